@@ -1,0 +1,81 @@
+cmake_minimum_required(VERSION 3.20)
+project(hairref VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Floating-point rule N2: no fast-math, no implicit contraction. Rule N8: baseline ISA only.
+set(HAIRREF_FP_FLAGS "-ffp-contract=off -fno-fast-math")
+set(CMAKE_CXX_FLAGS "${CMAKE_CXX_FLAGS} ${HAIRREF_FP_FLAGS} -Wall -Wextra -Wpedantic -Wno-missing-field-initializers")
+set(CMAKE_CXX_FLAGS_RELEASE "-O2")
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g")
+
+find_package(Eigen3 3.4 CONFIG REQUIRED)
+find_package(TBB 2021 CONFIG REQUIRED)
+find_package(embree 3 CONFIG REQUIRED)
+find_package(tomlplusplus CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json 3 CONFIG REQUIRED)
+find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
+
+option(HAIRREF_BUILD_TESTS "Build unit tests and benchmarks" ON)
+
+# Record compiler and flags for manifests (rule N7).
+string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
+set(HAIRREF_COMPILE_FLAGS "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}}")
+string(STRIP "${HAIRREF_COMPILE_FLAGS}" HAIRREF_COMPILE_FLAGS)
+configure_file(src/core/build_info.h.in ${CMAKE_BINARY_DIR}/generated/hairref/build_info.h @ONLY)
+
+file(GLOB HAIRREF_LIB_SOURCES CONFIGURE_DEPENDS
+  src/core/*.cpp src/io/*.cpp src/sim/*.cpp src/geom/*.cpp src/render/*.cpp src/pipeline/*.cpp)
+list(FILTER HAIRREF_LIB_SOURCES EXCLUDE REGEX "_(test|bench)\\.cpp$")
+
+add_library(hairref_lib STATIC ${HAIRREF_LIB_SOURCES})
+set_target_properties(hairref_lib PROPERTIES OUTPUT_NAME hairref POSITION_INDEPENDENT_CODE ON)
+target_include_directories(hairref_lib
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated
+  PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(hairref_lib
+  PUBLIC Eigen3::Eigen TBB::tbb
+  PRIVATE embree tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+
+add_executable(hairref src/cli/main.cpp)
+target_link_libraries(hairref PRIVATE hairref_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+if(HAIRREF_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest CONFIG REQUIRED)
+  include(GoogleTest)
+  file(GLOB HAIRREF_UNIT_TESTS CONFIGURE_DEPENDS src/*/*_test.cpp)
+  file(GLOB HAIRREF_SUITE_TESTS CONFIGURE_DEPENDS tests/*_test.cpp)
+  add_executable(hairref_tests ${HAIRREF_UNIT_TESTS} ${HAIRREF_SUITE_TESTS} tests/test_util.cpp)
+  target_include_directories(hairref_tests PRIVATE tests ${STB_INCLUDE_DIR})
+  target_link_libraries(hairref_tests PRIVATE hairref_lib embree GTest::gtest GTest::gtest_main
+    tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+  target_compile_definitions(hairref_tests PRIVATE
+    HAIRREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    HAIRREF_BINARY_PATH="$<TARGET_FILE:hairref>")
+  add_dependencies(hairref_tests hairref)
+  # Labels: suite names ending in "Stability" get the 'stability' label, "Slow" get 'slow',
+  # everything else is 'fast'. CI runs fast + stability.
+  gtest_discover_tests(hairref_tests
+    TEST_FILTER "-*Stability*:*Slow*" PROPERTIES LABELS fast DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(hairref_tests
+    TEST_FILTER "*Stability*" PROPERTIES LABELS stability DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(hairref_tests
+    TEST_FILTER "*Slow*" PROPERTIES LABELS slow DISCOVERY_TIMEOUT 60)
+
+  find_package(benchmark CONFIG)
+  if(benchmark_FOUND)
+    file(GLOB HAIRREF_BENCH CONFIGURE_DEPENDS src/*/*_bench.cpp tests/bench/*_bench.cpp)
+    if(HAIRREF_BENCH)
+      add_executable(hairref_bench ${HAIRREF_BENCH})
+      target_link_libraries(hairref_bench PRIVATE hairref_lib benchmark::benchmark benchmark::benchmark_main)
+      target_compile_definitions(hairref_bench PRIVATE HAIRREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+    endif()
+  endif()
+endif()

@@ -1,0 +1,129 @@
+// hairref: the command-line tool. Thin: parse arguments, call the library, print.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/parallel.h"
+#include "hairref/build_info.h"
+#include "pipeline/pipeline.h"
+
+using namespace hairref;
+
+namespace {
+
+std::vector<std::string> splitComma(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string t;
+  while (std::getline(ss, t, ','))
+    if (!t.empty()) out.push_back(t);
+  return out;
+}
+
+std::string mib(uint64_t b) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f MiB", double(b) / (1024.0 * 1024.0));
+  return buf;
+}
+
+int cmdInfo(const std::string& scenePath, const std::string& assets) {
+  SceneOverrides ov;
+  ov.assetsDir = assets;
+  Scene sc = loadScene(scenePath, ov);
+  Pipeline p(sc, loadSceneAssets(sc));
+  const HairAsset& a = p.asset();
+  std::printf("scene      %s (%s)\n", sc.name.c_str(), sc.path.c_str());
+  std::printf("frames     %u   precision %s   seed %llu\n", sc.frames, sc.precision.c_str(), (unsigned long long)sc.seed);
+  std::printf("asset      %s: %u strands, %u vertices, %zu obstacles, %zu meshes\n", a.name.c_str(), a.strandCount(),
+              a.vertexCount(), a.obstacles.size(), a.meshes.size());
+  std::printf("source     %s\n", a.source.c_str());
+  std::printf("multi-strand triangulation: %s\n", a.triangulationSource.c_str());
+  for (auto& n : a.notes) std::printf("note       %s\n", n.c_str());
+  std::printf("\nstages (in order; effects the scene does not name are not built):\n");
+  for (auto& s : p.stages()) std::printf("  %-18s %s\n", s.name.c_str(), s.params.c_str());
+  std::printf("\nbuffers (per frame):\n");
+  uint64_t total = 0;
+  for (auto& b : p.bufferCatalog()) {
+    uint64_t bytes = b.count * b.layout.stride;
+    total += bytes;
+    std::printf("  %-40s %-16s %10llu x %-26s %s\n", b.name.c_str(), b.stage.c_str(), (unsigned long long)b.count,
+                formatInfo(b.layout.fields[0].format).name, mib(bytes).c_str());
+  }
+  std::printf("  %-40s %-16s %s\n", "total", "", mib(total).c_str());
+  return 0;
+}
+
+int cmdRun(const std::string& scenePath, const std::string& assets, int frames, const std::string& out, int threads,
+           const std::string& dump, bool quiet) {
+  SceneOverrides ov;
+  ov.assetsDir = assets;
+  if (frames > 0) ov.frames = uint32_t(frames);
+  Scene sc = loadScene(scenePath, ov);
+  RunOptions opt;
+  opt.outDir = out;
+  opt.threads = threads;
+  opt.dump = splitComma(dump);
+  opt.quiet = quiet;
+  opt.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
+  RunResult r = runScene(sc, opt);
+  std::printf("hairref run: %s, %u frame(s) in %.3f s\n", sc.name.c_str(), sc.frames, r.seconds);
+  std::printf("  %-18s %12s %8s %12s\n", "stage", "total ms", "calls", "ms/call");
+  for (auto& t : r.stageTimes)
+    std::printf("  %-18s %12.3f %8d %12.3f\n", t.stage.c_str(), t.seconds * 1000, t.calls, t.seconds * 1000 / std::max(1, t.calls));
+  std::printf("  peak memory %s\n", mib(r.peakRssBytes).c_str());
+  std::printf("frames and buffers written to %s/ (image.png, *.npy, manifest.json per frame)\n", r.outDir.c_str());
+  if (!r.frameDirs.empty()) std::printf("last frame: %s/image.png\n", r.frameDirs.back().c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"hairref: CPU reference and validation oracle of the D3D11 GPU hair pipeline.\n"
+               "Runs every stage (simulate, tessellate, interpolate, render) on the CPU and writes each stage's\n"
+               "buffers (.npy) with a manifest, for diffing against a GPU build's stream-out buffers and frames."};
+  app.set_version_flag("--version", std::string("hairref ") + build::kVersion + " (" + build::kCompilerId + ", " + build::kFlags + ")");
+  app.require_subcommand(1);
+
+  std::string scene, assets, out = "out", dump;
+  int frames = 0, threads = 0;
+  bool quiet = false;
+
+  CLI::App* run = app.add_subcommand("run", "Run a scene: simulate, tessellate, interpolate and render each frame,\n"
+                                            "writing OUT/<scene>/frame_NNNN/{image.png,*.npy,manifest.json}.");
+  run->add_option("scene", scene, "Scene file (TOML), e.g. data/scenes/default.toml")->required();
+  run->add_option("--frames", frames, "Number of frames (overrides scene.frames)")->check(CLI::Range(1, 1000000));
+  run->add_option("--out", out, "Output folder (default: out)");
+  run->add_option("--threads", threads, "Worker threads (default: all cores); results are bit-identical for any count")
+      ->check(CLI::Range(0, 1024));
+  run->add_option("--dump", dump, "Comma-separated buffers to write (default: every stage output; 'none' for the image only;\n"
+                                  "sub-stage buffers such as g_HairVertexPositions.after_integrate on request).\n"
+                                  "'hairref info SCENE' lists them.");
+  run->add_option("--assets", assets, "Folder with the scene's asset files (overrides HAIRREF_ASSETS and assets.dir)");
+  run->add_flag("--quiet", quiet, "No progress output");
+
+  CLI::App* info = app.add_subcommand("info", "Print a scene's assets (strand and vertex counts), the stages that will run,\n"
+                                              "their parameters, and every buffer with its layout and size.");
+  info->add_option("scene", scene, "Scene file (TOML)")->required();
+  info->add_option("--assets", assets, "Folder with the scene's asset files");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  try {
+    if (*run) return cmdRun(scene, assets, frames, out, threads, dump, quiet);
+    if (*info) return cmdInfo(scene, assets);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "hairref: error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hairref: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,85 @@
+#pragma once
+// What a loaded hair asset is, in hair space (the SDK 11's left-handed space after its
+// loader conventions), independent of the file format it came from.
+#include <array>
+#include <cstdint>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "core/mat4.h"
+#include "core/vec.h"
+
+namespace hairref {
+
+// Pin flags carried in position.w, as in the SDK 11 build.
+inline constexpr float kPinned = -1.0f;    // first two vertices of a strand: not simulated
+inline constexpr float kInterior = 0.0f;
+inline constexpr float kTip = 1.0f;
+inline bool isFree(float w) { return w >= 0.0f; }
+
+// An implicit obstacle: the unit sphere or the unit cylinder (axis y in [-0.5, 0.5],
+// radius 1) under an object-to-hair transform. Spheres under non-uniform scale are
+// ellipsoids.
+struct Obstacle {
+  enum class Kind { kSphere, kCylinder };
+  Kind kind = Kind::kSphere;
+  std::string name;                 // 'head', 'chin', ... from the file's comment
+  std::set<std::string> labels;     // every quoted label on the comment lines
+  Mat4 toHair;                      // object -> hair space (row vectors, p' = p M)
+  Mat4 toObject;                    // its inverse
+  bool isHead() const { return labels.count("head") > 0; }
+  bool interpolationObstacle() const { return labels.count("barycentricObstacle") > 0; }
+};
+
+struct TriMesh {
+  std::string name;
+  std::vector<Vec3f> positions;
+  std::vector<Vec3f> normals;  // may be empty
+  std::vector<std::array<uint32_t, 3>> triangles;
+};
+
+struct HairAsset {
+  std::string name;
+  std::string source;                  // files it came from
+  std::vector<Vec4f> positions;        // all guide vertices, guide after guide; w = pin flag
+  std::vector<uint32_t> strandOffsets; // strand s is [offsets[s], offsets[s+1])
+  std::vector<Vec2f> rootUv;           // per strand scalp uv (empty when the format has none)
+  std::vector<Obstacle> obstacles;
+  std::vector<TriMesh> meshes;         // render (and shadow) geometry
+  // Multi-strand (barycentric) triangles over guides, from a file or built by hairref.
+  std::vector<std::array<uint32_t, 3>> guideTriangles;
+  std::string triangulationSource;
+  Mat4 scalpToMesh;                    // SDK 11 'scalpToMesh'
+  Mat4 initialTotalTransform;          // SDK 11 'InitialTotalTransform'
+  std::vector<std::string> notes;      // what the loaders did: flips, pins, padding, gaps
+
+  uint32_t strandCount() const { return strandOffsets.empty() ? 0 : uint32_t(strandOffsets.size() - 1); }
+  uint32_t vertexCount() const { return uint32_t(positions.size()); }
+  uint32_t strandSize(uint32_t s) const { return strandOffsets[s + 1] - strandOffsets[s]; }
+  // Append one strand; sets pin flags by the SDK rule unless keepW.
+  void addStrand(const std::vector<Vec4f>& verts);
+  void validate(const std::string& where) const;  // throws on NaN, empty strands, bad offsets
+};
+
+// The SDK 11 pin rule: the first two vertices pinned, interior 0, tip +1.
+void setSdkPinFlags(std::vector<Vec4f>& strand, int pinnedAtRoot = 2, int pinnedAtTip = 0);
+
+// Head motion: one hair-space transform per frame (row vectors).
+struct HeadAnimation {
+  std::string source;
+  std::vector<Mat4> frames;
+  // Frame f uses frames[f % size] (a recorded take loops; the manifest says so).
+  const Mat4& at(uint64_t frame) const { return frames[frame % frames.size()]; }
+};
+
+// An 8-bit texture (DDS RGBA8 or raw), channels in RGBA order after loading.
+struct Image8 {
+  std::string source;
+  int width = 0, height = 0, channels = 0;
+  std::vector<uint8_t> texels;
+  // Bilinear sample of one channel at uv in [0,1]^2 (clamped), value in [0,1].
+  float sample(float u, float v, int channel) const;
+};
+
+}  // namespace hairref

@@ -1,0 +1,90 @@
+#include <filesystem>
+
+#include "core/error.h"
+#include "geom/geom.h"
+#include "io/formats.h"
+#include "io/procedural.h"
+#include "io/sdk11.h"
+#include "pipeline/pipeline.h"
+
+namespace fs = std::filesystem;
+
+namespace hairref {
+
+namespace {
+std::string inDir(const Scene& sc, const std::string& f) {
+  fs::path p(f);
+  if (p.is_absolute()) return p.string();
+  return (fs::path(sc.assets.dir) / p).string();
+}
+
+Obstacle fromSpec(const ObstacleSpec& s) {
+  Obstacle o;
+  o.kind = s.kind == "cylinder" ? Obstacle::Kind::kCylinder : Obstacle::Kind::kSphere;
+  o.name = s.name;
+  o.labels = {s.name, "barycentricObstacle"};
+  o.toHair = Mat4::scale(s.radii.x, s.radii.y, s.radii.z) * Mat4::translation(s.centre.x, s.centre.y, s.centre.z);
+  o.toObject = o.toHair.inverse();
+  return o;
+}
+}  // namespace
+
+LoadedAssets loadSceneAssets(const Scene& sc) {
+  LoadedAssets la;
+  HairAsset& a = la.hair;
+  const AssetSpec& as = sc.assets;
+  if (!as.dir.empty() && as.kind != "procedural" && !fs::is_directory(as.dir))
+    fail(as.dir, "", cat("asset folder does not exist (scene ", sc.path, "); pass --assets DIR or set HAIRREF_ASSETS"));
+  if (as.kind == "procedural") {
+    a = makeProceduralAsset(as.procedural, sc.seed);
+  } else if (as.kind == "sdk11") {
+    Sdk11HairOptions opt;
+    opt.flipZ = as.flipZ;
+    opt.shortHair = as.shortHair;
+    a.name = "sdk11";
+    loadSdk11Hair(inDir(sc, as.hairFile), opt, &a);
+    if (!as.collisionFile.empty()) loadSdk11Collisions(inDir(sc, as.collisionFile), &a);
+  } else if (as.kind == "cyhair") {
+    a.name = "cyhair";
+    for (auto& f : as.files) loadCyHair(inDir(sc, f), &a);
+  } else if (as.kind == "tfx") {
+    a.name = "tfx";
+    for (auto& f : as.files) loadTfx(inDir(sc, f), &a);
+  }
+  for (auto& m : as.meshes) {
+    std::string path = inDir(sc, m);
+    if (fs::path(path).extension() == ".obj") {
+      a.meshes.push_back(loadObj(path));
+    } else if (fs::path(path).extension() == ".sdkmesh") {
+      for (auto& mm : loadSdkMesh(path)) a.meshes.push_back(std::move(mm));
+    } else {
+      fail(path, "", "unknown mesh format (expected .obj or .sdkmesh)");
+    }
+  }
+  for (auto& o : sc.extraObstacles) a.obstacles.push_back(fromSpec(o));
+  if (as.scale != 1.0) {
+    const float s = float(as.scale);
+    for (auto& p : a.positions) p.setXyz(p.xyz() * s);
+    for (auto& m : a.meshes)
+      for (auto& v : m.positions) v = v * s;
+    a.notes.push_back(cat("assets scaled by ", as.scale, " (strands and meshes; scene obstacles are not scaled)"));
+  }
+  a.validate(sc.path);
+  // Multi-strand triangulation: a file when given, otherwise Delaunay over root uv.
+  if (!as.triangulation.empty()) {
+    a.guideTriangles = loadTriangulation(inDir(sc, as.triangulation), a.strandCount());
+    a.triangulationSource = "file " + inDir(sc, as.triangulation);
+  } else if (!a.rootUv.empty()) {
+    TriangulationResult t = delaunay2d(a.rootUv);
+    a.guideTriangles = t.triangles;
+    a.triangulationSource = cat("built by hairref: Delaunay over the roots' scalp uv (", t.triangles.size(), " triangles",
+                                t.duplicatesSkipped ? cat(", ", t.duplicatesSkipped, " duplicate uv skipped") : "",
+                                "); the asset has no triangulation file");
+  } else {
+    a.triangulationSource = "none: the asset has no root uv; give assets.triangulation for multi-strand interpolation";
+  }
+  if (sc.animation.kind == "recorded") la.animation = loadRecordedTransforms(inDir(sc, sc.animation.file));
+  return la;
+}
+
+}  // namespace hairref

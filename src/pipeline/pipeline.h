@@ -1,0 +1,101 @@
+#pragma once
+// The pipeline: assembled from a scene, it owns the simulation state and every stage
+// buffer, runs one frame at a time, and hands back named buffers for dumping. A stage
+// the scene does not call for is never constructed (no allocation, no time).
+#include <functional>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "core/buffer.h"
+#include "core/timing.h"
+#include "io/asset.h"
+#include "pipeline/scene.h"
+#include "render/render.h"
+#include "sim/sim.h"
+
+namespace hairref {
+
+// Loads every file the scene names (strands, obstacles, meshes, animation, triangulation).
+struct LoadedAssets {
+  HairAsset hair;
+  std::optional<HeadAnimation> animation;
+};
+LoadedAssets loadSceneAssets(const Scene& sc);
+
+struct StageInfo {
+  std::string name;    // "sim.integrate", "geom.tessellate", ...
+  std::string params;  // printable parameters
+  std::vector<std::string> buffers;  // buffers it produces
+};
+
+struct BufferInfo {
+  std::string name, stage, note;
+  Layout layout;
+  uint64_t count = 0;
+};
+
+struct FrameOutput {
+  uint32_t frame = 0;
+  std::vector<Buffer> buffers;  // the selected buffers, in stage order
+  ImageF image;
+  SimDiagnostics sim;
+  TessellateDiagnostics tess;
+  RenderDiagnostics render;
+  uint64_t ribbonDegenerate = 0;
+};
+
+class Pipeline {
+ public:
+  Pipeline(const Scene& sc, LoadedAssets assets);
+  ~Pipeline();
+  Pipeline(Pipeline&&) noexcept;
+
+  const Scene& scene() const;
+  const HairAsset& asset() const;
+  const std::vector<StageInfo>& stages() const;
+  bool hasStage(const std::string& name) const;
+  // Every buffer a frame can produce (default and sub-stage), with its layout and count.
+  std::vector<BufferInfo> bufferCatalog() const;
+  // Bytes the pipeline holds for one stage (state, grids, outputs), or all stages ("").
+  uint64_t heldBytes(const std::string& stage = "") const;
+  const std::vector<StageTime>& stageTimes() const;
+
+  // Which buffers to hand back: empty = the default set (every stage output).
+  // Throws naming the unknown buffer.
+  void selectDumps(const std::vector<std::string>& names);
+  FrameOutput runFrame(uint32_t frame);
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+struct RunOptions {
+  std::string outDir = "out";
+  int threads = 0;                 // 0 = all cores
+  std::vector<std::string> dump;   // overrides the scene's [dump] when non-empty
+  bool writeFiles = true;
+  bool quiet = false;
+  std::function<void(const std::string&)> log;  // progress and summary lines (stderr in the CLI)
+};
+
+struct RunResult {
+  std::string outDir;
+  std::vector<std::string> frameDirs;
+  std::vector<StageTime> stageTimes;
+  uint64_t peakRssBytes = 0;
+  double seconds = 0;
+  std::vector<FrameOutput> frames;  // kept only when !writeFiles (tests)
+};
+
+RunResult runScene(const Scene& sc, const RunOptions& opt);
+
+// Manifest JSON text for one frame (pipeline/manifest.cpp).
+std::string manifestJson(const Pipeline& p, const FrameOutput& f, const std::vector<std::string>& files, int threads,
+                         double frameSeconds);
+
+}  // namespace hairref

@@ -1,0 +1,363 @@
+#include "pipeline/scene.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+#include "core/error.h"
+#include "io/text.h"
+
+namespace fs = std::filesystem;
+
+namespace hairref {
+
+std::string WindParams::str() const {
+  std::ostringstream os;
+  os << "grid=" << grid << "^3 velocity=(" << velocity.x << "," << velocity.y << "," << velocity.z << ") strength=" << strength;
+  return os.str();
+}
+
+namespace {
+
+// Strict reader over one TOML table: every key must be read or it is reported unknown.
+class Section {
+ public:
+  Section(const std::string& file, const toml::table* t, std::string prefix)
+      : file_(file), t_(t), prefix_(std::move(prefix)) {}
+
+  bool has(const std::string& k) const { return t_ && t_->contains(k); }
+
+  [[noreturn]] void failAt(const toml::node* n, const std::string& key, const std::string& what) const {
+    std::string place;
+    if (!n) n = t_;
+    if (n && n->source().begin.line) place = cat(n->source().begin.line, ":", n->source().begin.column);
+    fail(file_, place, cat("key '", prefix_, key, "': ", what));
+  }
+
+  const toml::node* node(const std::string& k) {
+    used_.insert(k);
+    return t_ ? t_->get(k) : nullptr;
+  }
+
+  double number(const std::string& k, double def, double lo, double hi, bool loOpen = false) {
+    const toml::node* n = node(k);
+    if (!n) return def;
+    if (!n->is_number()) failAt(n, k, cat("expected a number, found ", typeName(n)));
+    double v = n->value<double>().value();
+    if (!(loOpen ? v > lo : v >= lo) || !(v <= hi) || !std::isfinite(v))
+      failAt(n, k, cat(v, " is out of range ", loOpen ? "(" : "[", lo, ", ", hi, "]"));
+    return v;
+  }
+  int64_t integer(const std::string& k, int64_t def, int64_t lo, int64_t hi) {
+    const toml::node* n = node(k);
+    if (!n) return def;
+    if (!n->is_integer()) failAt(n, k, cat("expected an integer, found ", typeName(n)));
+    int64_t v = n->value<int64_t>().value();
+    if (v < lo || v > hi) failAt(n, k, cat(v, " is out of range [", lo, ", ", hi, "]"));
+    return v;
+  }
+  bool boolean(const std::string& k, bool def) {
+    const toml::node* n = node(k);
+    if (!n) return def;
+    if (!n->is_boolean()) failAt(n, k, cat("expected true or false, found ", typeName(n)));
+    return n->value<bool>().value();
+  }
+  std::string string(const std::string& k, const std::string& def, const std::vector<std::string>& allowed = {}) {
+    const toml::node* n = node(k);
+    if (!n) return def;
+    if (!n->is_string()) failAt(n, k, cat("expected a string, found ", typeName(n)));
+    std::string v = n->value<std::string>().value();
+    if (!allowed.empty()) {
+      bool ok = false;
+      std::string list;
+      for (auto& a : allowed) { ok |= a == v; list += (list.empty() ? "" : ", ") + a; }
+      if (!ok) failAt(n, k, cat("'", v, "' is not one of: ", list));
+    }
+    return v;
+  }
+  Vec3d vec3(const std::string& k, const Vec3d& def, double lo = -1e30, double hi = 1e30) {
+    const toml::node* n = node(k);
+    if (!n) return def;
+    const toml::array* a = n->as_array();
+    if (!a || a->size() != 3) failAt(n, k, "expected an array of 3 numbers, e.g. [0.0, 1.0, 0.0]");
+    Vec3d v;
+    for (int i = 0; i < 3; ++i) {
+      const toml::node& e = *a->get(size_t(i));
+      if (!e.is_number()) failAt(&e, k, cat("element ", i, " is ", typeName(&e), ", expected a number"));
+      v[i] = e.value<double>().value();
+      if (!std::isfinite(v[i]) || v[i] < lo || v[i] > hi) failAt(&e, k, cat("element ", i, " = ", v[i], " is out of range [", lo, ", ", hi, "]"));
+    }
+    return v;
+  }
+  std::vector<std::string> strings(const std::string& k) {
+    const toml::node* n = node(k);
+    std::vector<std::string> out;
+    if (!n) return out;
+    const toml::array* a = n->as_array();
+    if (!a) failAt(n, k, cat("expected an array of strings, found ", typeName(n)));
+    for (auto& e : *a) {
+      if (!e.is_string()) failAt(&e, k, cat("expected strings in the array, found ", typeName(&e)));
+      out.push_back(e.value<std::string>().value());
+    }
+    return out;
+  }
+  Section sub(const std::string& k) {
+    const toml::node* n = node(k);
+    if (n && !n->is_table()) failAt(n, k, cat("expected a table [", prefix_, k, "], found ", typeName(n)));
+    return Section(file_, n ? n->as_table() : nullptr, prefix_ + k + ".");
+  }
+  const toml::array* tableArray(const std::string& k) {
+    const toml::node* n = node(k);
+    if (!n) return nullptr;
+    const toml::array* a = n->as_array();
+    if (!a || !a->is_array_of_tables()) failAt(n, k, "expected an array of tables ([[" + prefix_ + k + "]])");
+    return a;
+  }
+  bool present() const { return t_ != nullptr; }
+  const toml::table* table() const { return t_; }
+  const std::string& file() const { return file_; }
+  const std::string& prefix() const { return prefix_; }
+
+  void finish() const {
+    if (!t_) return;
+    for (auto&& [k, v] : *t_) {
+      std::string key(k.str());
+      if (!used_.count(key)) {
+        std::string known;
+        for (auto& u : used_) known += (known.empty() ? "" : ", ") + u;
+        failAt(&v, key, "unknown key" + (known.empty() ? std::string() : " (known here: " + known + ")"));
+      }
+    }
+  }
+
+ private:
+  static std::string typeName(const toml::node* n) {
+    switch (n->type()) {
+      case toml::node_type::string: return "a string";
+      case toml::node_type::integer: return "an integer";
+      case toml::node_type::floating_point: return "a float";
+      case toml::node_type::boolean: return "a boolean";
+      case toml::node_type::array: return "an array";
+      case toml::node_type::table: return "a table";
+      default: return "a date/time";
+    }
+  }
+  std::string file_;
+  const toml::table* t_;
+  std::string prefix_;
+  std::set<std::string> used_;
+};
+
+}  // namespace
+
+Scene loadScene(const std::string& path, const SceneOverrides& ov) { return parseScene(path, readWholeFile(path), ov); }
+
+Scene parseScene(const std::string& path, const std::string& text, const SceneOverrides& ov) {
+  toml::table root;
+  try {
+    root = toml::parse(text, path);
+  } catch (const toml::parse_error& e) {
+    fail(path, cat(e.source().begin.line, ":", e.source().begin.column), cat("TOML syntax: ", e.description()));
+  }
+  Scene sc;
+  sc.path = path;
+  sc.text = text;
+  Section top(path, &root, "");
+
+  // [scene]
+  {
+    Section s = top.sub("scene");
+    sc.name = s.string("name", fs::path(path).stem().string());
+    sc.frames = uint32_t(s.integer("frames", 1, 1, 1000000));
+    sc.seed = uint64_t(s.integer("seed", 1, 0, INT64_MAX));
+    sc.precision = s.string("precision", "float", {"float", "double"});
+    s.finish();
+  }
+  if (ov.frames) sc.frames = *ov.frames;
+
+  // [assets]
+  {
+    Section s = top.sub("assets");
+    auto& a = sc.assets;
+    a.kind = s.string("kind", "procedural", {"procedural", "sdk11", "cyhair", "tfx"});
+    a.dirKey = s.string("dir", "");
+    a.files = s.strings("files");
+    a.meshes = s.strings("meshes");
+    a.triangulation = s.string("triangulation", "");
+    a.scale = s.number("scale", 1.0, 0.0, 1e6, true);
+    Section p = s.sub("procedural");
+    if (p.present() && a.kind != "procedural") p.failAt(nullptr, "", "an [assets.procedural] table needs assets.kind = \"procedural\"");
+    a.procedural.guides = uint32_t(p.integer("guides", 166, 1, 100000));
+    a.procedural.verticesMin = uint32_t(p.integer("vertices_min", 12, 3, 4096));
+    a.procedural.verticesMax = uint32_t(p.integer("vertices_max", 20, 3, 4096));
+    if (a.procedural.verticesMax < a.procedural.verticesMin)
+      p.failAt(p.node("vertices_max"), "vertices_max", "must be at least vertices_min");
+    a.procedural.length = p.number("length", 9.0, 0.0, 1e6, true);
+    p.finish();
+    Section k = s.sub("sdk11");
+    if (k.present() && a.kind != "sdk11") k.failAt(nullptr, "", "an [assets.sdk11] table needs assets.kind = \"sdk11\"");
+    a.hairFile = k.string("hair", "hair_vertices.txt");
+    a.collisionFile = k.string("collisions", "collision_objects.txt");
+    a.flipZ = k.boolean("flip_z", true);
+    a.shortHair = k.boolean("short_hair", false);
+    k.finish();
+    s.finish();
+    if ((a.kind == "cyhair" || a.kind == "tfx") && a.files.empty())
+      fail(path, "", cat("key 'assets.files': assets.kind = \"", a.kind, "\" needs at least one strand file"));
+    // Folder resolution: --assets, HAIRREF_ASSETS (non-procedural scenes), assets.dir.
+    fs::path sceneDir = fs::path(path).parent_path();
+    if (!ov.assetsDir.empty()) a.dir = ov.assetsDir;
+    else if (const char* env = std::getenv("HAIRREF_ASSETS"); env && *env && a.kind != "procedural") a.dir = env;
+    else if (!a.dirKey.empty()) a.dir = (fs::path(a.dirKey).is_absolute() ? fs::path(a.dirKey) : sceneDir / a.dirKey).lexically_normal().string();
+    if (a.kind != "procedural" && a.dir.empty())
+      fail(path, "", "this scene reads asset files but names no folder: pass --assets DIR, set HAIRREF_ASSETS, or set assets.dir");
+  }
+
+  // [[obstacles]]
+  if (const toml::array* arr = top.tableArray("obstacles")) {
+    int i = 0;
+    for (auto& e : *arr) {
+      Section o(path, e.as_table(), cat("obstacles[", i++, "]."));
+      ObstacleSpec os;
+      os.kind = o.string("kind", "sphere", {"sphere", "cylinder"});
+      os.name = o.string("name", cat("obstacle", i - 1));
+      os.centre = o.vec3("centre", {0, 0, 0});
+      if (o.has("radius")) {
+        double r = o.number("radius", 1, 0, 1e9, true);
+        os.radii = {r, r, r};
+      }
+      os.radii = o.vec3("radii", os.radii, 1e-9, 1e9);
+      o.finish();
+      sc.extraObstacles.push_back(os);
+    }
+  }
+
+  // [animation]
+  {
+    Section s = top.sub("animation");
+    sc.animation.kind = s.string("kind", "none", {"none", "recorded"});
+    sc.animation.file = s.string("file", "");
+    if (sc.animation.kind == "recorded" && sc.animation.file.empty())
+      s.failAt(s.node("kind"), "kind", "animation.kind = \"recorded\" needs animation.file");
+    s.finish();
+  }
+
+  // [effects]
+  bool windOn = false;
+  {
+    Section s = top.sub("effects");
+    sc.gravity = s.boolean("gravity", true);
+    sc.collisions = s.boolean("collisions", true);
+    windOn = s.boolean("wind", false);
+    for (const char* later : {"interhair", "curls"}) {
+      if (s.has(later) && s.boolean(later, false))
+        s.failAt(s.node(later), later, "this effect is not implemented yet in this build (see the open simulation/geometry issues); set it to false");
+      else if (s.has(later)) s.boolean(later, false);
+    }
+    s.finish();
+  }
+
+  // [sim]
+  {
+    Section s = top.sub("sim");
+    sc.integrate.dt = s.number("dt", 0.1, 0.0, 10.0, true);
+    sc.integrate.damping = s.number("damping", 0.02, 0.0, 1.0);
+    sc.integrate.gravity = s.vec3("gravity", {0.0, -9.8, 0.0}, -1e6, 1e6);
+    if (!sc.gravity) sc.integrate.gravity = {0, 0, 0};
+    sc.distance.iterations = int(s.integer("iterations", 20, 0, 100000));
+    s.string("order", "even_odd", {"even_odd"});
+    s.finish();
+  }
+
+  // [wind]
+  {
+    Section s = top.sub("wind");
+    if (s.present() && !windOn)
+      s.failAt(nullptr, "", "a [wind] table is given but effects.wind is false: enable the effect or remove the table");
+    if (windOn) {
+      WindParams w;
+      w.grid = int(s.integer("grid", 32, 2, 512));
+      w.velocity = s.vec3("velocity", {0.5, 0.0, 0.0}, -1e6, 1e6);
+      w.strength = s.number("strength", 1.0, 0.0, 1e6);
+      sc.wind = w;
+    }
+    s.finish();
+  }
+
+  // [tessellate]
+  {
+    Section s = top.sub("tessellate");
+    sc.tessellate.method = s.string("method", "catmull_rom", {"catmull_rom"});
+    sc.tessellate.segments = int(s.integer("segments", 2, 1, 64));
+    s.finish();
+  }
+
+  // [interpolate]
+  {
+    Section s = top.sub("interpolate");
+    auto& p = sc.interpolate;
+    p.method = s.string("method", "clump", {"clump"});
+    p.strandsPerGuide = int(s.integer("strands_per_guide", 16, 1, 4096));
+    p.clumpWidth = s.number("clump_width", 0.5, 0.0, 1e6);
+    p.width = s.number("width", 0.02, 0.0, 1e6, true);
+    p.tipWidth = s.number("tip_width", 0.3, 0.0, 10.0);
+    p.widthJitter = s.number("width_jitter", 0.25, 0.0, 0.99);
+    p.seed = sc.seed;
+    s.finish();
+  }
+
+  // [render], [camera], [light], [shading]
+  {
+    Section s = top.sub("render");
+    auto& r = sc.render;
+    r.width = int(s.integer("width", 640, 1, 16384));
+    r.height = int(s.integer("height", 480, 1, 16384));
+    int64_t samples = s.integer("samples", 4, 1, 16);
+    if (standardSamplePattern(int(samples)).empty())
+      s.failAt(s.node("samples"), "samples", cat(samples, " is not a D3D11 standard sample count (1, 2, 4, 8, 16)"));
+    r.samples = int(samples);
+    r.drawObstacles = s.boolean("draw_obstacles", true);
+    r.embreeIsa = s.string("embree_isa", "sse4.2", {"sse2", "sse4.2", "avx", "avx2", "avx512", "native"});
+    s.finish();
+    Section c = top.sub("camera");
+    sc.cameraAuto = c.boolean("auto", false);
+    r.camera.eye = c.vec3("eye", r.camera.eye);
+    r.camera.target = c.vec3("target", r.camera.target);
+    r.camera.up = c.vec3("up", r.camera.up);
+    r.camera.fovYDeg = c.number("fov_deg", 40, 0.0, 179.0, true);
+    if (length(r.camera.target - r.camera.eye) == 0) c.failAt(c.node("eye"), "eye", "camera eye and target coincide");
+    c.finish();
+    Section l = top.sub("light");
+    r.light.direction = l.vec3("direction", r.light.direction);
+    if (length(r.light.direction) == 0) l.failAt(l.node("direction"), "direction", "light direction is the zero vector");
+    r.light.color = l.vec3("color", r.light.color, 0.0, 1e6);
+    l.finish();
+    Section h = top.sub("shading");
+    r.shading.hairColor = h.vec3("hair_color", r.shading.hairColor, 0.0, 1e6);
+    r.shading.ka = h.number("ka", r.shading.ka, 0.0, 1e6);
+    r.shading.kd = h.number("kd", r.shading.kd, 0.0, 1e6);
+    r.shading.ks = h.number("ks", r.shading.ks, 0.0, 1e6);
+    r.shading.specPower = h.number("spec_power", r.shading.specPower, 0.0, 1e4, true);
+    r.shading.meshColor = h.vec3("mesh_color", r.shading.meshColor, 0.0, 1e6);
+    r.shading.background = h.vec3("background", r.shading.background, 0.0, 1e6);
+    h.finish();
+  }
+
+  // [dump]
+  {
+    Section s = top.sub("dump");
+    auto names = s.strings("buffers");
+    if (!names.empty() && !(names.size() == 1 && names[0] == "all")) {
+      sc.dump.all = false;
+      sc.dump.names = names;
+    }
+    s.finish();
+  }
+  top.finish();
+  return sc;
+}
+
+}  // namespace hairref

@@ -1,0 +1,106 @@
+#include <cmath>
+#include <sstream>
+
+#include "render/render.h"
+
+namespace hairref {
+
+std::string RenderParams::str() const {
+  std::ostringstream os;
+  os << width << "x" << height << " samples=" << samples << " eye=(" << camera.eye.x << "," << camera.eye.y << ","
+     << camera.eye.z << ") fov=" << camera.fovYDeg << " spec_power=" << shading.specPower << " isa=" << embreeIsa;
+  return os.str();
+}
+
+const std::vector<std::array<int, 2>>& standardSamplePattern(int count) {
+  static const std::vector<std::array<int, 2>> k1{{0, 0}};
+  static const std::vector<std::array<int, 2>> k2{{4, 4}, {-4, -4}};
+  static const std::vector<std::array<int, 2>> k4{{-2, -6}, {6, -2}, {-6, 2}, {2, 6}};
+  static const std::vector<std::array<int, 2>> k8{{1, -3}, {-1, 3}, {5, 1}, {-3, -5}, {-5, 5}, {-7, -1}, {3, 7}, {7, -7}};
+  static const std::vector<std::array<int, 2>> k16{{1, 1},   {-1, -3}, {-3, 2}, {4, -1}, {-5, -2}, {2, 5},
+                                                   {5, 3},   {3, -5},  {-2, 6}, {0, -7}, {-4, -6}, {-6, 4},
+                                                   {-8, 0},  {7, -4},  {6, 7},  {-7, -8}};
+  static const std::vector<std::array<int, 2>> kNone;
+  switch (count) {
+    case 1: return k1;
+    case 2: return k2;
+    case 4: return k4;
+    case 8: return k8;
+    case 16: return k16;
+    default: return kNone;
+  }
+}
+
+KajiyaKay kajiyaKay(const Vec3d& T, const Vec3d& L, const Vec3d& E, double p) {
+  double tl = dot(T, L), te = dot(T, E);
+  double sinTL = std::sqrt(std::max(0.0, 1.0 - tl * tl));
+  double sinTE = std::sqrt(std::max(0.0, 1.0 - te * te));
+  double base = tl * te + sinTL * sinTE;
+  return {sinTL, base > 0.0 ? std::pow(base, p) : 0.0};
+}
+
+Ribbons expandRibbons(const std::vector<Vec4f>& pw, const std::vector<Vec4f>& tan, const std::vector<uint32_t>& off,
+                      const Vec3d& eyeD) {
+  Ribbons r;
+  r.vertices.resize(pw.size() * 2);
+  const Vec3f eye(eyeD);
+  size_t segs = 0;
+  for (size_t s = 0; s + 1 < off.size(); ++s) segs += off[s + 1] - off[s] - 1;
+  r.triangles.reserve(segs * 2);
+  r.segmentVertex.reserve(segs);
+  for (size_t s = 0; s + 1 < off.size(); ++s) {
+    for (uint32_t i = off[s]; i < off[s + 1]; ++i) {
+      Vec3f p = pw[i].xyz(), t = tan[i].xyz();
+      Vec3f side = cross(t, eye - p);
+      float l = length(side);
+      if (!(l > 0.0f)) { ++r.degenerate; side = Vec3f(0, 0, 0); }
+      else side = side / l;
+      Vec3f h = side * (0.5f * pw[i].w);
+      r.vertices[2 * i] = Vec4f(p - h, 0.0f);
+      r.vertices[2 * i + 1] = Vec4f(p + h, 0.0f);
+      if (i + 1 < off[s + 1]) {
+        uint32_t a = 2 * i;
+        r.triangles.push_back({a, a + 1, a + 2});
+        r.triangles.push_back({a + 1, a + 3, a + 2});
+        r.segmentVertex.push_back(i);
+      }
+    }
+  }
+  return r;
+}
+
+TriMesh obstacleMesh(const Obstacle& o, int slices, int stacks) {
+  TriMesh m;
+  m.name = o.name;
+  const double pi = 3.14159265358979323846;
+  if (o.kind == Obstacle::Kind::kSphere) {
+    for (int i = 0; i <= stacks; ++i) {
+      double th = pi * i / stacks;
+      for (int j = 0; j <= slices; ++j) {
+        double ph = 2 * pi * j / slices;
+        Vec3d q(std::sin(th) * std::cos(ph), std::cos(th), std::sin(th) * std::sin(ph));
+        m.positions.push_back(Vec3f(o.toHair.transformPoint(q)));
+      }
+    }
+    for (int i = 0; i < stacks; ++i)
+      for (int j = 0; j < slices; ++j) {
+        uint32_t a = uint32_t(i * (slices + 1) + j), b = a + 1, c = a + uint32_t(slices + 1), d = c + 1;
+        m.triangles.push_back({a, c, b});
+        m.triangles.push_back({b, c, d});
+      }
+  } else {
+    for (int i = 0; i <= 1; ++i)
+      for (int j = 0; j <= slices; ++j) {
+        double ph = 2 * pi * j / slices;
+        m.positions.push_back(Vec3f(o.toHair.transformPoint(Vec3d(std::cos(ph), i ? 0.5 : -0.5, std::sin(ph)))));
+      }
+    for (int j = 0; j < slices; ++j) {
+      uint32_t a = uint32_t(j), b = a + 1, c = a + uint32_t(slices + 1), d = c + 1;
+      m.triangles.push_back({a, c, b});
+      m.triangles.push_back({b, c, d});
+    }
+  }
+  return m;
+}
+
+}  // namespace hairref
