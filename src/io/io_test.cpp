@@ -1,0 +1,423 @@
+// Loader tests: good files, and malformed ones (truncated, wrong counts, NaN, huge
+// counts), each of which must fail with an error naming the file and the place.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "core/error.h"
+#include "io/formats.h"
+#include "io/image_io.h"
+#include "io/npy.h"
+#include "io/sdk11.h"
+#include "test_util.h"
+
+using namespace hairref;
+using hairref::test::tempDir;
+using hairref::test::writeFile;
+
+namespace {
+
+// Expects fn to throw hairref::Error whose message contains every fragment.
+template <class F>
+void expectError(F&& fn, std::initializer_list<const char*> fragments) {
+  try {
+    fn();
+    ADD_FAILURE() << "expected an error containing '" << *fragments.begin() << "'";
+  } catch (const Error& e) {
+    std::string msg = e.what();
+    for (const char* f : fragments) EXPECT_NE(msg.find(f), std::string::npos) << "message: " << msg << "\nmissing: " << f;
+  }
+}
+
+template <class T> void put(std::string& s, size_t off, T v) {
+  if (s.size() < off + sizeof(T)) s.resize(off + sizeof(T), '\0');
+  std::memcpy(&s[off], &v, sizeof(T));
+}
+
+const char* kTwoGuides =
+    "3 // \r\n"
+    "t 0.5 0.25\r\n"
+    "0 1 2\r\n"
+    "0 0 2\r\n"
+    "0 -1 2\r\n"
+    "\r\n"
+    "2 //\n"
+    "t 0.1 0.2\n"
+    "1 1 1\n"
+    "1 0 1\n";
+
+}  // namespace
+
+TEST(Sdk11Hair, ReadsGuidesWithZFlipAndPinFlags) {
+  std::string d = tempDir("sdk11_good");
+  writeFile(d + "/h.txt", kTwoGuides);
+  HairAsset a;
+  loadSdk11Hair(d + "/h.txt", {}, &a);
+  ASSERT_EQ(a.strandCount(), 2u);
+  EXPECT_EQ(a.vertexCount(), 5u);
+  EXPECT_EQ(a.positions[0].z, -2.0f);  // z negated
+  EXPECT_EQ(a.positions[0].w, kPinned);
+  EXPECT_EQ(a.positions[1].w, kPinned);
+  EXPECT_EQ(a.positions[2].w, kTip);
+  EXPECT_FLOAT_EQ(a.rootUv[0].x, 0.5f);
+  EXPECT_FLOAT_EQ(a.rootUv[1].y, 0.2f);
+  Sdk11HairOptions keep;
+  keep.flipZ = false;
+  HairAsset b;
+  loadSdk11Hair(d + "/h.txt", keep, &b);
+  EXPECT_EQ(b.positions[0].z, 2.0f);
+}
+
+TEST(Sdk11Hair, ShortHairKeepsFirstVertices) {
+  std::string d = tempDir("sdk11_short");
+  writeFile(d + "/h.txt", kTwoGuides);
+  Sdk11HairOptions o;
+  o.shortHair = true;
+  o.shortVertices = 2;
+  HairAsset a;
+  loadSdk11Hair(d + "/h.txt", o, &a);
+  EXPECT_EQ(a.vertexCount(), 4u);
+}
+
+TEST(Sdk11Hair, MalformedFilesNameFileAndLine) {
+  std::string d = tempDir("sdk11_bad");
+  writeFile(d + "/trunc.txt", "3 //\nt 0 0\n1 2 3\n4 5 6\n");
+  expectError([&] { HairAsset a; loadSdk11Hair(d + "/trunc.txt", {}, &a); }, {"trunc.txt", "line 4", "2 of 3"});
+  writeFile(d + "/nan.txt", "2 //\nt 0 0\n1 nan 3\n4 5 6\n");
+  expectError([&] { HairAsset a; loadSdk11Hair(d + "/nan.txt", {}, &a); }, {"nan.txt:line 3", "not finite"});
+  writeFile(d + "/huge.txt", "999999999 //\nt 0 0\n1 2 3\n");
+  expectError([&] { HairAsset a; loadSdk11Hair(d + "/huge.txt", {}, &a); }, {"huge.txt:line 1", "999999999"});
+  writeFile(d + "/garbage.txt", "2 //\nt 0 0\n1 2 x3\n4 5 6\n");
+  expectError([&] { HairAsset a; loadSdk11Hair(d + "/garbage.txt", {}, &a); }, {"line 3", "x3"});
+  writeFile(d + "/nouv.txt", "2 //\n1 2 3\n4 5 6\n");
+  expectError([&] { HairAsset a; loadSdk11Hair(d + "/nouv.txt", {}, &a); }, {"line 2", "t u v"});
+  expectError([&] { HairAsset a; loadSdk11Hair(d + "/missing.txt", {}, &a); }, {"missing.txt", "cannot open"});
+}
+
+TEST(Sdk11Collisions, BuildsScaleRotateTranslateTimesInverseInitialTransform) {
+  std::string d = tempDir("coll");
+  writeFile(d + "/c.txt",
+            "# comment\n"
+            "// 's' this is the 'head'\n// 'barycentricObstacle'\n// 'basePoseToMeshBind'\n"
+            "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n2 3 4\n0 0 0\n1 2 3\n\n"
+            "// 'c' 'X' this is the 'arm'\n// 'basePoseToMeshBind'\n"
+            "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n1 1 1\n0 0 1.5707963267948966\n0 0 0\n"
+            "// 'scalpToMesh'\n1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n"
+            "// 'InitialTotalTransform'\n1 0 0 0 0 1 0 0 0 0 -1 0 0 0 0 1 // \n");
+  HairAsset a;
+  loadSdk11Collisions(d + "/c.txt", &a);
+  ASSERT_EQ(a.obstacles.size(), 2u);
+  const Obstacle& h = a.obstacles[0];
+  EXPECT_EQ(h.name, "head");
+  EXPECT_TRUE(h.isHead());
+  EXPECT_TRUE(h.interpolationObstacle());
+  // Unit-sphere point (0,0,1): scaled to (0,0,4), translated to (1,2,7), z-flipped by the
+  // inverse InitialTotalTransform to (1,2,-7).
+  Vec3d p = h.toHair.transformPoint(Vec3d(0, 0, 1));
+  EXPECT_NEAR(p.x, 1, 1e-12);
+  EXPECT_NEAR(p.y, 2, 1e-12);
+  EXPECT_NEAR(p.z, -7, 1e-12);
+  EXPECT_EQ(a.obstacles[1].kind, Obstacle::Kind::kCylinder);
+  EXPECT_FALSE(a.obstacles[1].interpolationObstacle());
+  EXPECT_TRUE(a.obstacles[1].labels.count("X"));
+  Vec3d q = a.obstacles[1].toHair.transformPoint(Vec3d(1, 0, 0));  // RotZ(pi/2): +x -> +y
+  EXPECT_NEAR(q.y, 1, 1e-12);
+}
+
+TEST(Sdk11Collisions, MalformedBlocks) {
+  std::string d = tempDir("coll_bad");
+  writeFile(d + "/c.txt", "// 's' this is the 'head'\n// 'basePoseToMeshBind'\n1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n2 3\n");
+  expectError([&] { HairAsset a; loadSdk11Collisions(d + "/c.txt", &a); }, {"c.txt:line 4", "expected 3 numbers for scale"});
+  writeFile(d + "/z.txt", "// 's' this is the 'head'\n// 'basePoseToMeshBind'\n1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n0 1 1\n0 0 0\n0 0 0\n");
+  expectError([&] { HairAsset a; loadSdk11Collisions(d + "/z.txt", &a); }, {"z.txt:line 4", "zero"});
+}
+
+TEST(RecordedTransforms, ReadsRowsAndRejectsShortLines) {
+  std::string d = tempDir("xf");
+  writeFile(d + "/t.txt", "\n1 0 0 0 0 1 0 0 0 0 1 0 0.5 0 0 1\n1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n");
+  HeadAnimation a = loadRecordedTransforms(d + "/t.txt");
+  ASSERT_EQ(a.frames.size(), 2u);
+  EXPECT_EQ(a.frames[0].m[3][0], 0.5);
+  EXPECT_EQ(&a.at(2), &a.frames[0]);  // loops
+  writeFile(d + "/bad.txt", "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0\n");
+  expectError([&] { loadRecordedTransforms(d + "/bad.txt"); }, {"bad.txt:line 1", "expected 16 numbers"});
+}
+
+namespace {
+std::string makeDds(uint32_t w, uint32_t h, uint32_t flags = 0x40, uint32_t bits = 32) {
+  std::string s(128, '\0');
+  std::memcpy(&s[0], "DDS ", 4);
+  put<uint32_t>(s, 4, 124);
+  put<uint32_t>(s, 12, h);
+  put<uint32_t>(s, 16, w);
+  put<uint32_t>(s, 76, 32);
+  put<uint32_t>(s, 80, flags);
+  put<uint32_t>(s, 88, bits);
+  put<uint32_t>(s, 92, 0x00ff0000);
+  put<uint32_t>(s, 96, 0x0000ff00);
+  put<uint32_t>(s, 100, 0x000000ff);
+  for (uint32_t i = 0; i < w * h; ++i) {
+    uint8_t px[4] = {uint8_t(i), 10, 200, 0};  // B G R X in memory
+    s.append(reinterpret_cast<char*>(px), 4);
+  }
+  return s;
+}
+}  // namespace
+
+TEST(Dds, ReadsBgrxAsRgbaAndRejectsBadHeaders) {
+  std::string d = tempDir("dds");
+  writeFile(d + "/ok.dds", makeDds(4, 2));
+  Image8 im = loadDds(d + "/ok.dds");
+  EXPECT_EQ(im.width, 4);
+  EXPECT_EQ(im.height, 2);
+  EXPECT_EQ(im.texels[0], 200);  // R
+  EXPECT_EQ(im.texels[1], 10);   // G
+  EXPECT_EQ(im.texels[2 + 4 * 3], 3);  // B of texel 3
+  EXPECT_EQ(im.texels[3], 255);  // no alpha mask -> opaque
+  std::string t = makeDds(4, 2);
+  t.resize(t.size() - 5);
+  writeFile(d + "/trunc.dds", t);
+  expectError([&] { loadDds(d + "/trunc.dds"); }, {"trunc.dds", "truncated"});
+  std::string huge = makeDds(1, 1);
+  put<uint32_t>(huge, 16, 1u << 30);
+  writeFile(d + "/huge.dds", huge);
+  expectError([&] { loadDds(d + "/huge.dds"); }, {"huge.dds:byte 12", "outside"});
+  writeFile(d + "/dxt.dds", makeDds(1, 1, 0x4, 0));
+  expectError([&] { loadDds(d + "/dxt.dds"); }, {"compressed"});
+  writeFile(d + "/not.dds", "hello, this is not a dds file at all.........");
+  expectError([&] { loadDds(d + "/not.dds"); }, {"not.dds", "shorter"});
+}
+
+TEST(Raw8, SizeMustMatch) {
+  std::string d = tempDir("raw");
+  writeFile(d + "/m.raw", std::string(16, '\x80'));
+  Image8 m = loadRaw8(d + "/m.raw", 4, 4);
+  EXPECT_NEAR(m.sample(0.5f, 0.5f, 0), 128.0f / 255.0f, 1e-6);
+  expectError([&] { loadRaw8(d + "/m.raw", 8, 8); }, {"m.raw", "64 bytes", "16"});
+}
+
+namespace {
+// A minimal valid SDKMESH with one mesh: 3 vertices (stride 32: pos, normal, uv), 3 16-bit indices.
+std::string makeSdkMesh() {
+  std::string s;
+  const uint64_t vbOff = 104, ibOff = vbOff + 288, meshOff = ibOff + 32, vdata = meshOff + 224, idata = vdata + 3 * 32;
+  put<uint32_t>(s, 0, 101);
+  put<uint32_t>(s, 32, 1);
+  put<uint32_t>(s, 36, 1);
+  put<uint32_t>(s, 40, 1);
+  put<uint64_t>(s, 56, vbOff);
+  put<uint64_t>(s, 64, ibOff);
+  put<uint64_t>(s, 72, meshOff);
+  put<uint64_t>(s, vbOff, 3);
+  put<uint64_t>(s, vbOff + 8, 96);
+  put<uint64_t>(s, vbOff + 16, 32);
+  // decl: position float3 @0, normal float3 @12, end
+  put<uint16_t>(s, vbOff + 24, 0); put<uint16_t>(s, vbOff + 26, 0); put<uint8_t>(s, vbOff + 28, 2); put<uint8_t>(s, vbOff + 30, 0);
+  put<uint16_t>(s, vbOff + 32, 0); put<uint16_t>(s, vbOff + 34, 12); put<uint8_t>(s, vbOff + 36, 2); put<uint8_t>(s, vbOff + 38, 3);
+  put<uint16_t>(s, vbOff + 40, 0xFF); put<uint8_t>(s, vbOff + 44, 17);
+  put<uint64_t>(s, vbOff + 280, vdata);
+  put<uint64_t>(s, ibOff, 3);
+  put<uint64_t>(s, ibOff + 8, 6);
+  put<uint32_t>(s, ibOff + 16, 0);
+  put<uint64_t>(s, ibOff + 24, idata);
+  std::memcpy(&s[meshOff], "tri", 3);
+  put<uint8_t>(s, meshOff + 100, 1);
+  put<uint32_t>(s, meshOff + 104, 0);
+  put<uint32_t>(s, meshOff + 168, 0);
+  float v[3][8] = {{0, 0, 0, 0, 0, 1, 0, 0}, {1, 0, 0, 0, 0, 1, 1, 0}, {0, 1, 0, 0, 0, 1, 0, 1}};
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 8; ++k) put<float>(s, vdata + 32 * i + 4 * k, v[i][k]);
+  put<uint16_t>(s, idata, 0); put<uint16_t>(s, idata + 2, 1); put<uint16_t>(s, idata + 4, 2);
+  return s;
+}
+}  // namespace
+
+TEST(SdkMesh, ReadsPositionsNormalsIndicesAndChecksBounds) {
+  std::string d = tempDir("sdkmesh");
+  writeFile(d + "/m.sdkmesh", makeSdkMesh());
+  auto meshes = loadSdkMesh(d + "/m.sdkmesh");
+  ASSERT_EQ(meshes.size(), 1u);
+  EXPECT_EQ(meshes[0].name, "tri");
+  ASSERT_EQ(meshes[0].positions.size(), 3u);
+  EXPECT_EQ(meshes[0].positions[1].x, 1.0f);
+  EXPECT_EQ(meshes[0].normals[2].z, 1.0f);
+  ASSERT_EQ(meshes[0].triangles.size(), 1u);
+  EXPECT_EQ(meshes[0].triangles[0][2], 2u);
+  std::string t = makeSdkMesh();
+  t.resize(t.size() - 4);
+  writeFile(d + "/trunc.sdkmesh", t);
+  expectError([&] { loadSdkMesh(d + "/trunc.sdkmesh"); }, {"trunc.sdkmesh:byte", "indices"});
+  std::string huge = makeSdkMesh();
+  put<uint64_t>(huge, 104, uint64_t(1) << 40);  // vertex count
+  writeFile(d + "/huge.sdkmesh", huge);
+  expectError([&] { loadSdkMesh(d + "/huge.sdkmesh"); }, {"huge.sdkmesh:byte", "vertices"});
+  std::string badIdx = makeSdkMesh();
+  put<uint16_t>(badIdx, badIdx.size() - 2, 7);
+  writeFile(d + "/idx.sdkmesh", badIdx);
+  expectError([&] { loadSdkMesh(d + "/idx.sdkmesh"); }, {"index 7 is outside"});
+  std::string nan = makeSdkMesh();
+  put<float>(nan, 104 + 288 + 32 + 224 + 4, std::numeric_limits<float>::quiet_NaN());
+  writeFile(d + "/nan.sdkmesh", nan);
+  expectError([&] { loadSdkMesh(d + "/nan.sdkmesh"); }, {"NaN"});
+}
+
+TEST(CyHair, WriteReadRoundTripAndMalformed) {
+  std::string d = tempDir("cyhair");
+  HairAsset a;
+  a.addStrand({{0, 0, 0, 0}, {0, 1, 0, 0}, {0, 2, 0.5f, 0}});
+  a.addStrand({{1, 0, 0, 0}, {1, -1, 0, 0}});
+  std::vector<float> thick{0.1f, 0.2f, 0.3f, 0.4f, 0.5f};
+  writeCyHair(d + "/h.hair", a, &thick, "test");
+  HairAsset b;
+  CyHairExtras ex;
+  loadCyHair(d + "/h.hair", &b, &ex);
+  ASSERT_EQ(b.strandCount(), 2u);
+  ASSERT_EQ(b.vertexCount(), 5u);
+  for (size_t i = 0; i < 5; ++i) EXPECT_EQ(b.positions[i].xyz(), a.positions[i].xyz());
+  EXPECT_EQ(ex.thickness, thick);
+  EXPECT_EQ(ex.info, "test");
+  std::string f = hairref::test::readFile(d + "/h.hair");
+  writeFile(d + "/trunc.hair", f.substr(0, f.size() - 30));
+  expectError([&] { HairAsset c; loadCyHair(d + "/trunc.hair", &c); }, {"trunc.hair:byte", "thickness"});
+  std::string wrong = f;
+  put<uint32_t>(wrong, 8, 6);  // point count disagrees with the segments
+  writeFile(d + "/count.hair", wrong);
+  expectError([&] { HairAsset c; loadCyHair(d + "/count.hair", &c); }, {"count.hair", "differs"});
+  std::string huge = f;
+  put<uint32_t>(huge, 4, 0xFFFFFFFFu);
+  writeFile(d + "/huge.hair", huge);
+  expectError([&] { HairAsset c; loadCyHair(d + "/huge.hair", &c); }, {"huge.hair:byte 4", "outside"});
+  std::string nan = f;
+  put<float>(nan, 128 + 4 + 12 * 2 + 4, std::numeric_limits<float>::infinity());
+  writeFile(d + "/nan.hair", nan);
+  expectError([&] { HairAsset c; loadCyHair(d + "/nan.hair", &c); }, {"point 2", "NaN or Inf"});
+  writeFile(d + "/sig.hair", std::string(200, 'x'));
+  expectError([&] { HairAsset c; loadCyHair(d + "/sig.hair", &c); }, {"HAIR"});
+}
+
+namespace {
+std::string makeTfx3(uint32_t strands, uint32_t vps, int bothEnds) {
+  std::string s(296, '\0');
+  put<float>(s, 0, 3.0f);
+  put<uint32_t>(s, 4, strands);
+  put<uint32_t>(s, 8, vps);
+  put<int32_t>(s, 16, bothEnds);
+  for (uint32_t i = 0; i < strands * vps; ++i) {
+    float v[3] = {float(i / vps), -float(i % vps), 0.0f};
+    s.append(reinterpret_cast<char*>(v), 12);
+  }
+  return s;
+}
+std::string makeTfx4(uint32_t strands, uint32_t vps) {
+  std::string s(160, '\0');
+  put<float>(s, 0, 4.0f);
+  put<uint32_t>(s, 4, strands);
+  put<uint32_t>(s, 8, vps);
+  put<uint32_t>(s, 12, 160);
+  for (uint32_t i = 0; i < strands * vps; ++i) {
+    float v[4] = {float(i / vps), -float(i % vps), 0.0f, (i % vps) < 2 ? 0.0f : 1.0f};
+    s.append(reinterpret_cast<char*>(v), 16);
+  }
+  return s;
+}
+}  // namespace
+
+TEST(Tfx, Version3KeepsEveryStrandAndPinsLikeAmd) {
+  std::string d = tempDir("tfx3");
+  writeFile(d + "/a.tfx", makeTfx3(70, 4, 1));
+  HairAsset a;
+  loadTfx(d + "/a.tfx", &a);
+  EXPECT_EQ(a.strandCount(), 70u);  // AMD would truncate to 64
+  EXPECT_EQ(a.positions[0].w, kPinned);
+  EXPECT_EQ(a.positions[1].w, kPinned);
+  EXPECT_EQ(a.positions[2].w, kPinned);  // both ends pinned
+  EXPECT_EQ(a.positions[3].w, kPinned);
+  ASSERT_FALSE(a.notes.empty());
+  EXPECT_NE(a.notes.back().find("truncates to 64"), std::string::npos);
+}
+
+TEST(Tfx, Version4MapsPinFlags) {
+  std::string d = tempDir("tfx4");
+  writeFile(d + "/a.tfx", makeTfx4(3, 4));
+  HairAsset a;
+  loadTfx(d + "/a.tfx", &a);
+  EXPECT_EQ(a.strandCount(), 3u);
+  EXPECT_EQ(a.positions[1].w, kPinned);
+  EXPECT_EQ(a.positions[2].w, kInterior);
+  EXPECT_EQ(a.positions[3].w, kTip);
+  EXPECT_NE(a.notes.back().find("unpadded"), std::string::npos);
+}
+
+TEST(Tfx, Malformed) {
+  std::string d = tempDir("tfx_bad");
+  std::string t = makeTfx3(2, 4, 0);
+  writeFile(d + "/trunc.tfx", t.substr(0, t.size() - 1));
+  expectError([&] { HairAsset a; loadTfx(d + "/trunc.tfx", &a); }, {"trunc.tfx:byte 296", "float3 vertices"});
+  std::string huge = makeTfx4(1, 4);
+  put<uint32_t>(huge, 4, 4000000000u);
+  writeFile(d + "/huge.tfx", huge);
+  expectError([&] { HairAsset a; loadTfx(d + "/huge.tfx", &a); }, {"huge.tfx:byte 4"});
+  std::string nan = makeTfx4(1, 4);
+  put<float>(nan, 160 + 16 + 4, std::numeric_limits<float>::quiet_NaN());
+  writeFile(d + "/nan.tfx", nan);
+  expectError([&] { HairAsset a; loadTfx(d + "/nan.tfx", &a); }, {"vertex 1 of strand 0", "NaN"});
+  std::string ver = makeTfx4(1, 4);
+  put<float>(ver, 0, 5.0f);
+  writeFile(d + "/ver.tfx", ver);
+  expectError([&] { HairAsset a; loadTfx(d + "/ver.tfx", &a); }, {"version 5"});
+}
+
+TEST(Obj, TrianglesPolygonsAndNegativeIndices) {
+  std::string d = tempDir("obj");
+  writeFile(d + "/m.obj", "# quad\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1 4//1\nf -4 -3 -2\n");
+  TriMesh m = loadObj(d + "/m.obj");
+  EXPECT_EQ(m.positions.size(), 4u);
+  ASSERT_EQ(m.triangles.size(), 3u);
+  EXPECT_EQ(m.triangles[1], (std::array<uint32_t, 3>{0, 2, 3}));
+  EXPECT_EQ(m.triangles[2], (std::array<uint32_t, 3>{0, 1, 2}));
+  writeFile(d + "/bad.obj", "v 0 0 0\nv 1 0 0\nf 1 2 3\n");
+  expectError([&] { loadObj(d + "/bad.obj"); }, {"bad.obj:line 3", "outside"});
+  writeFile(d + "/nan.obj", "v 0 nan 0\n");
+  expectError([&] { loadObj(d + "/nan.obj"); }, {"nan.obj:line 1", "not finite"});
+}
+
+TEST(Triangulation, FileIsValidated) {
+  std::string d = tempDir("tri");
+  writeFile(d + "/t.txt", "# guides\n0 1 2\n2 1 3\n");
+  auto t = loadTriangulation(d + "/t.txt", 4);
+  ASSERT_EQ(t.size(), 2u);
+  expectError([&] { loadTriangulation(d + "/t.txt", 3); }, {"t.txt:line 3", "outside"});
+  writeFile(d + "/rep.txt", "0 0 1\n");
+  expectError([&] { loadTriangulation(d + "/rep.txt", 4); }, {"repeats"});
+}
+
+TEST(Npy, WriteReadRoundTripAndHeaderAlignment) {
+  std::string d = tempDir("npy");
+  std::vector<Vec4f> v{{1, 2, 3, 4}, {5, 6, 7, 8}, {9, 10, 11, 12}};
+  Buffer b = makeFloat4Buffer("g_P", "t", v);
+  writeNpy(d + "/p.npy", b);
+  std::string raw = hairref::test::readFile(d + "/p.npy");
+  uint16_t hl;
+  std::memcpy(&hl, &raw[8], 2);
+  EXPECT_EQ((10 + hl) % 64, 0u);
+  EXPECT_NE(raw.find("'shape': (3, 4)"), std::string::npos);
+  Buffer r = readNpy(d + "/p.npy");
+  EXPECT_EQ(r.count, 3u);
+  EXPECT_EQ(r.layout.fields[0].format, Format::R32G32B32A32_FLOAT);
+  EXPECT_EQ(r.data, b.data);
+  Layout l = Layout::packed({{"pos", Format::R32G32B32A32_FLOAT}, {"id", Format::R32_UINT}});
+  Buffer s{"g_S", "t", "", l, 2, "", std::vector<std::byte>(40)};
+  EXPECT_NE(npyHeader(s).find("'names': ['pos', 'id']"), std::string::npos);
+  writeFile(d + "/short.npy", raw.substr(0, raw.size() - 4));
+  expectError([&] { readNpy(d + "/short.npy"); }, {"short.npy", "data bytes"});
+}
+
+TEST(Png, SrgbEncodingOfKnownValues) {
+  EXPECT_EQ(linearToSrgb8(0.0f), 0);
+  EXPECT_EQ(linearToSrgb8(1.0f), 255);
+  EXPECT_EQ(linearToSrgb8(0.5f), 188);  // 1.055 * 0.5^(1/2.4) - 0.055 = 0.7354 -> 187.5 -> 188
+  EXPECT_EQ(linearToSrgb8(std::numeric_limits<float>::quiet_NaN()), 0);
+  EXPECT_EQ(linearToSrgb8(0.002f), 7);   // linear segment: 12.92 * 0.002 * 255 = 6.59
+}

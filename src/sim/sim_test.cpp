@@ -1,0 +1,194 @@
+// Simulation skeleton: analytic answers for each sub-stage.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sim/sim.h"
+#include "sim/wind.h"
+
+using namespace hairref;
+
+namespace {
+// A strand along +x with unit segments; first two pinned.
+std::vector<Vec4f> straightStrand(int n, Vec3f dir = {1, 0, 0}, float seg = 1.0f) {
+  std::vector<Vec4f> s;
+  for (int i = 0; i < n; ++i) s.push_back(Vec4f(dir * (seg * float(i)), 0.0f));
+  setSdkPinFlags(s);
+  return s;
+}
+std::vector<uint32_t> offsetsFor(const std::vector<std::vector<Vec4f>>& strands, std::vector<Vec4f>* all) {
+  std::vector<uint32_t> off{0};
+  for (auto& s : strands) {
+    all->insert(all->end(), s.begin(), s.end());
+    off.push_back(uint32_t(all->size()));
+  }
+  return off;
+}
+Obstacle sphere(Vec3d c, Vec3d r) {
+  Obstacle o;
+  o.toHair = Mat4::scale(r.x, r.y, r.z) * Mat4::translation(c.x, c.y, c.z);
+  o.toObject = o.toHair.inverse();
+  return o;
+}
+}  // namespace
+
+TEST(Verlet, FreeParticleMatchesClosedForm) {
+  // x_{n+1} = x_n + (1-c)(x_n - x_{n-1}) + g dt^2. From rest: x1 = x0 + g dt^2 exactly.
+  std::vector<Vec4f> rest{{0, 0, 0, -1}, {0, 0, 0, -1}, {0, 0, 0, 1}};
+  std::vector<uint32_t> off{0, 3};
+  SimState<double> s = initialState<double>(rest);
+  IntegrateParams p;
+  p.dt = 0.1;
+  p.damping = 0.25;
+  p.gravity = {0, -10, 0};
+  applyVerlet(p, off, s);
+  EXPECT_DOUBLE_EQ(s.pos[2].y, -10 * 0.1 * 0.1);
+  EXPECT_EQ(s.pos[0].y, 0.0);  // pinned untouched
+  applyVerlet(p, off, s);
+  EXPECT_NEAR(s.pos[2].y, -0.1 + 0.75 * -0.1 - 0.1, 1e-15);
+}
+
+TEST(Distance, RestPoseIsABitwiseFixedPoint) {
+  std::vector<Vec4f> all;
+  auto off = offsetsFor({straightStrand(7, normalize(Vec3f(1, 2, 3)), 0.37f), straightStrand(4)}, &all);
+  auto rest = restLengths<float>(all, off);
+  SimState<float> s = initialState<float>(all);
+  // Rounded rest lengths are not exactly the float distances, so one sweep may move a
+  // vertex by rounding; the fixed point is reached after it and holds bitwise.
+  SimDiagnostics d;
+  solveConstraints(DistanceParams{2}, rest, nullptr, off, s, &d);
+  SimState<float> before = s;
+  solveConstraints(DistanceParams{20}, rest, nullptr, off, s, &d);
+  for (size_t i = 0; i < all.size(); ++i) EXPECT_EQ(s.pos[i], before.pos[i]) << i;
+  for (size_t i = 0; i < all.size(); ++i) EXPECT_NEAR(s.pos[i].x, all[i].x, 2e-6f);
+}
+
+TEST(Distance, FreePinnedMovesFreeByFullDeltaFreeFreeSplitsHalf) {
+  // Strand 0-1 pinned, 2, 3 free; stretch segment (1,2) to length 3 (rest 1).
+  std::vector<Vec4f> rest = straightStrand(4);
+  std::vector<uint32_t> off{0, 4};
+  auto rl = restLengths<double>(rest, off);
+  SimState<double> s = initialState<double>(rest);
+  s.pos[2].x = 4;  // was 2
+  s.pos[3].x = 5;  // was 3; segment (2,3) keeps length 1
+  solveDistanceBatch(1, rl, off, s);  // odd batch: (1,2) only (pairs (1,2),(3,4)...)
+  EXPECT_DOUBLE_EQ(s.pos[2].x, 2.0);  // free/pinned: the free one moves the whole delta
+  EXPECT_DOUBLE_EQ(s.pos[3].x, 5.0);
+  solveDistanceBatch(0, rl, off, s);  // even: (0,1) pinned/pinned, (2,3) free/free
+  EXPECT_DOUBLE_EQ(s.pos[2].x, 3.0);  // (2,3) had length 3: each moves half of delta = 2
+  EXPECT_DOUBLE_EQ(s.pos[3].x, 4.0);
+}
+
+TEST(Distance, DegenerateZeroLengthSegmentIsCountedNotNaN) {
+  std::vector<Vec4f> rest = straightStrand(4);
+  std::vector<uint32_t> off{0, 4};
+  auto rl = restLengths<float>(rest, off);
+  SimState<float> s = initialState<float>(rest);
+  s.pos[3] = s.pos[2];
+  uint64_t degen = 0;
+  solveDistanceBatch(0, rl, off, s, &degen);
+  EXPECT_EQ(degen, 1u);
+  for (auto& p : s.pos) EXPECT_TRUE(isFinite(p.xyz()));
+}
+
+TEST(Verlet, PinnedStrandUnderGravitySettlesStraightDownAtRestLengths) {
+  // A horizontal strand pinned at its first two vertices... the SDK rule pins two, so the
+  // strand starts vertical segment (0,1) pointing down and the rest sideways.
+  std::vector<Vec4f> rest;
+  for (int i = 0; i < 10; ++i) rest.push_back(i < 2 ? Vec4f(0, -float(i), 0, 0) : Vec4f(float(i - 1), -1, 0, 0));
+  setSdkPinFlags(rest);
+  std::vector<uint32_t> off{0, 10};
+  auto rl = restLengths<double>(rest, off);
+  SimState<double> s = initialState<double>(rest);
+  IntegrateParams ip;
+  ip.damping = 0.05;
+  SimDiagnostics d;
+  for (int step = 0; step < 3000; ++step) {
+    applyVerlet(ip, off, s);
+    solveConstraints(DistanceParams{50}, rl, nullptr, off, s, &d);
+  }
+  for (int i = 2; i < 10; ++i) {
+    EXPECT_NEAR(s.pos[i].x, 0.0, 1e-6) << i;
+    EXPECT_NEAR(s.pos[i].y, -double(i), 1e-6) << i;
+  }
+}
+
+TEST(Collide, PointInsideUnitSphereGoesExactlyToSurface) {
+  std::vector<Vec4f> rest{{0, 0, 0, -1}, {0, 0, 0, -1}, {0.3f, 0.1f, -0.2f, 0}, {0, 0, 0, 1}};
+  std::vector<uint32_t> off{0, 4};
+  SimState<double> s = initialState<double>(rest);
+  std::vector<Obstacle> obs{sphere({0, 0, 0}, {1, 1, 1})};
+  uint64_t res = 0, deg = 0;
+  collideObstacles(obs, off, s, &res, &deg);
+  EXPECT_NEAR(length(s.pos[2].xyz()), 1.0, 1e-15);
+  Vec3d dir = normalize(Vec3d(0.3f, 0.1f, -0.2f));
+  EXPECT_NEAR(s.pos[2].x, dir.x, 1e-15);
+  EXPECT_EQ(deg, 1u);  // vertex 3 sits exactly at the centre: pushed along +y, counted
+  EXPECT_NEAR(s.pos[3].y, 1.0, 1e-15);
+  EXPECT_EQ(res, 2u);
+  EXPECT_EQ(s.pos[0].xyz(), Vec3d(0, 0, 0));  // pinned vertices are not collided
+}
+
+TEST(Collide, EllipsoidPushOutLandsOnSurfaceInFloat) {
+  std::vector<Vec4f> rest{{0, 0, 0, -1}, {0, 0, 0, -1}, {1.0f, 2.5f, 3.0f, 1}};
+  std::vector<uint32_t> off{0, 3};
+  SimState<float> s = initialState<float>(rest);
+  std::vector<Obstacle> obs{sphere({1, 2, 3}, {2.4, 2.8, 3.0})};
+  uint64_t res = 0, deg = 0;
+  collideObstacles(obs, off, s, &res, &deg);
+  Vec3d q = obs[0].toObject.transformPoint(Vec3d(s.pos[2].xyz()));
+  EXPECT_NEAR(length(q), 1.0, 1e-6);
+  EXPECT_NEAR(s.pos[2].y, 2.0 + 2.8, 1e-5);  // straight up along y
+}
+
+TEST(Collide, CylinderShorterExit) {
+  Obstacle c = sphere({0, 0, 0}, {1, 1, 1});
+  c.kind = Obstacle::Kind::kCylinder;
+  std::vector<Vec4f> rest{{0, 0, 0, -1}, {0, 0, 0, -1}, {0.9f, 0.0f, 0.0f, 0}, {0.0f, 0.45f, 0.1f, 1}};
+  std::vector<uint32_t> off{0, 4};
+  SimState<double> s = initialState<double>(rest);
+  uint64_t r = 0, d = 0;
+  collideObstacles({c}, off, s, &r, &d);
+  EXPECT_NEAR(s.pos[2].x, 1.0, 1e-7);  // radial exit 0.1 < axial 0.5
+  EXPECT_NEAR(s.pos[3].y, 0.5, 1e-7);  // axial exit 0.05 < radial 0.9
+  EXPECT_NEAR(s.pos[3].z, 0.1, 1e-7);
+}
+
+TEST(Measure, ReportsLengthErrorPenetrationAndNonFinite) {
+  std::vector<Vec4f> rest = straightStrand(3);
+  std::vector<uint32_t> off{0, 3};
+  auto rl = restLengths<double>(rest, off);
+  SimState<double> s = initialState<double>(rest);
+  s.pos[2].x = 2.5;  // segment (1,2): length 1.5 vs 1
+  std::vector<Obstacle> obs{sphere({2.5, 0, 0}, {0.5, 0.5, 0.5})};
+  SimDiagnostics d;
+  measure(rl, &obs, off, s, &d);
+  EXPECT_DOUBLE_EQ(d.maxRelLengthError, 0.5);
+  EXPECT_DOUBLE_EQ(d.rmsRelLengthError, std::sqrt(0.25 / 2));
+  EXPECT_EQ(d.penetratingVertices, 1u);
+  EXPECT_DOUBLE_EQ(d.maxPenetration, 0.5);  // at the centre: 0.5 to the surface along +y
+  s.pos[2].y = std::numeric_limits<double>::quiet_NaN();
+  measure(rl, &obs, off, s, &d);
+  EXPECT_EQ(d.nonFinite, 1u);
+}
+
+TEST(Wind, UniformGridSamplesUniformlyEverywhere) {
+  VelocityGrid g = VelocityGrid::uniform(8, {-1, -1, -1}, {1, 2, 3}, {0.5, -0.25, 2});
+  EXPECT_EQ(g.bytes(), 8u * 8 * 8 * 12);
+  for (Vec3d p : {Vec3d(0, 0, 0), Vec3d(-5, 9, 1), Vec3d(0.33, 1.7, 2.9)}) {
+    Vec3d v = g.sample(p);
+    EXPECT_NEAR(v.x, 0.5, 1e-7);
+    EXPECT_NEAR(v.y, -0.25, 1e-7);
+    EXPECT_NEAR(v.z, 2.0, 1e-7);
+  }
+}
+
+TEST(HeadTransform, PinnedVerticesFollowFreeOnesDoNot) {
+  std::vector<Vec4f> rest = straightStrand(4);
+  std::vector<uint32_t> off{0, 4};
+  SimState<double> s = initialState<double>(rest);
+  applyHeadTransform(Mat4::translation(0, 5, 0), rest, off, s);
+  EXPECT_EQ(s.pos[1].y, 5.0);
+  EXPECT_EQ(s.prev[1].y, 5.0);
+  EXPECT_EQ(s.pos[2].y, 0.0);
+}
