@@ -76,7 +76,7 @@ TEST(Frames, StayOrthonormalAlongAHelixWithoutFlips) {
     EXPECT_NEAR(dot(T, Y), 0.0f, 1e-6f);
     EXPECT_NEAR(dot(T, Z), 0.0f, 1e-6f);
     EXPECT_NEAR(dot(Y, Z), 0.0f, 1e-6f);
-    if (i > 0) EXPECT_GT(dot(Y, t.frameY[i - 1].xyz()), 0.9f) << "frame flipped at " << i;
+    if (i > 0) { EXPECT_GT(dot(Y, t.frameY[i - 1].xyz()), 0.9f) << "frame flipped at " << i; }
   }
 }
 

@@ -202,6 +202,7 @@ namespace {
 // A minimal valid SDKMESH with one mesh: 3 vertices (stride 32: pos, normal, uv), 3 16-bit indices.
 std::string makeSdkMesh() {
   std::string s;
+  s.resize(104 + 288 + 32 + 224 + 3 * 32 + 6, '\0');
   const uint64_t vbOff = 104, ibOff = vbOff + 288, meshOff = ibOff + 32, vdata = meshOff + 224, idata = vdata + 3 * 32;
   put<uint32_t>(s, 0, 101);
   put<uint32_t>(s, 32, 1);
@@ -279,7 +280,7 @@ TEST(CyHair, WriteReadRoundTripAndMalformed) {
   EXPECT_EQ(ex.thickness, thick);
   EXPECT_EQ(ex.info, "test");
   std::string f = hairref::test::readFile(d + "/h.hair");
-  writeFile(d + "/trunc.hair", f.substr(0, f.size() - 30));
+  writeFile(d + "/trunc.hair", f.substr(0, f.size() - 8));  // cuts into the thickness array
   expectError([&] { HairAsset c; loadCyHair(d + "/trunc.hair", &c); }, {"trunc.hair:byte", "thickness"});
   std::string wrong = f;
   put<uint32_t>(wrong, 8, 6);  // point count disagrees with the segments

@@ -88,7 +88,10 @@ TEST(Trace, EmptySceneIsBackgroundAndARibbonCoversItsPixels) {
   for (int x = 0; x < 64; ++x) covered += img.coverage[24 * 64 + x] > 0 ? 1 : 0;
   double expectPx = 1.0 / (2 * 10 * std::tan(20.0 * 3.14159265358979323846 / 180)) * 48;
   EXPECT_NEAR(covered, expectPx, 1.0);
-  EXPECT_NEAR(img.depth[24 * 64 + 32], 10.0f, 1e-4f);
+  // Depth is the distance along the ray through pixel (32, 24)'s centre to the plane z = 0.
+  double th = std::tan(20.0 * 3.14159265358979323846 / 180), ndcx = (2 * 32.5 / 64 - 1) * th * 64 / 48,
+         ndcy = (1 - 2 * 24.5 / 48) * th;
+  EXPECT_NEAR(img.depth[24 * 64 + 32], 10.0 * std::sqrt(1 + ndcx * ndcx + ndcy * ndcy), 2e-6 * 10);
   // Unsupported sample count is an error, not a silent fallback.
   p.samples = 3;
   EXPECT_THROW(renderFrame(p, r, tan, attr, {}, &d), std::exception);

@@ -1,0 +1,91 @@
+// Scene parsing: every error names the file, the line and the key.
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "pipeline/pipeline.h"
+#include "test_util.h"
+
+using namespace hairref;
+
+namespace {
+std::string errorOf(const std::string& toml) {
+  try {
+    parseScene("s.toml", toml);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Scene, DefaultsAndValues) {
+  Scene s = parseScene("s.toml", "[scene]\nname = \"x\"\nframes = 3\n[sim]\ndt = 0.05\niterations = 7\n[effects]\ncollisions = false\n");
+  EXPECT_EQ(s.name, "x");
+  EXPECT_EQ(s.frames, 3u);
+  EXPECT_DOUBLE_EQ(s.integrate.dt, 0.05);
+  EXPECT_EQ(s.distance.iterations, 7);
+  EXPECT_FALSE(s.collisions);
+  EXPECT_FALSE(s.wind.has_value());
+  EXPECT_EQ(s.assets.kind, "procedural");
+  EXPECT_TRUE(s.dump.all);
+}
+
+TEST(Scene, UnknownKeyNamesFileLineAndKey) {
+  std::string e = errorOf("[scene]\nname = \"x\"\n\n[sim]\niteratons = 3\n");
+  EXPECT_NE(e.find("s.toml:5:1"), std::string::npos) << e;
+  EXPECT_NE(e.find("'sim.iteratons'"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
+  e = errorOf("[scenery]\nname = 1\n");
+  EXPECT_NE(e.find("'scenery'"), std::string::npos) << e;
+}
+
+TEST(Scene, WrongTypeAndOutOfRange) {
+  std::string e = errorOf("[sim]\ndt = \"fast\"\n");
+  EXPECT_NE(e.find("s.toml:2:6"), std::string::npos) << e;
+  EXPECT_NE(e.find("'sim.dt'"), std::string::npos) << e;
+  EXPECT_NE(e.find("expected a number"), std::string::npos) << e;
+  e = errorOf("[sim]\ndt = -1.0\n");
+  EXPECT_NE(e.find("out of range"), std::string::npos) << e;
+  e = errorOf("[render]\nsamples = 3\n");
+  EXPECT_NE(e.find("'render.samples'"), std::string::npos) << e;
+  EXPECT_NE(e.find("D3D11"), std::string::npos) << e;
+  e = errorOf("[tessellate]\nmethod = \"bezier\"\n");
+  EXPECT_NE(e.find("not one of"), std::string::npos) << e;
+  e = errorOf("[camera]\neye = [1, 2]\n");
+  EXPECT_NE(e.find("array of 3 numbers"), std::string::npos) << e;
+  e = errorOf("[scene]\nframes = 1.5\n");
+  EXPECT_NE(e.find("expected an integer"), std::string::npos) << e;
+}
+
+TEST(Scene, SyntaxErrorHasPosition) {
+  std::string e = errorOf("[scene\nname = 1\n");
+  EXPECT_NE(e.find("s.toml:1:"), std::string::npos) << e;
+  EXPECT_NE(e.find("TOML syntax"), std::string::npos) << e;
+}
+
+TEST(Scene, EffectTablesNeedTheirEffect) {
+  std::string e = errorOf("[wind]\ngrid = 16\n");
+  EXPECT_NE(e.find("effects.wind is false"), std::string::npos) << e;
+  Scene s = parseScene("s.toml", "[effects]\nwind = true\n[wind]\ngrid = 16\nvelocity = [1, 0, 0]\n");
+  ASSERT_TRUE(s.wind.has_value());
+  EXPECT_EQ(s.wind->grid, 16);
+  e = errorOf("[effects]\ninterhair = true\n");
+  EXPECT_NE(e.find("not implemented"), std::string::npos) << e;
+}
+
+TEST(Scene, AssetFilesNeedAFolder) {
+  std::string e = errorOf("[assets]\nkind = \"tfx\"\nfiles = [\"a.tfx\"]\n");
+  EXPECT_NE(e.find("--assets"), std::string::npos) << e;
+  SceneOverrides ov;
+  ov.assetsDir = "/some/where";
+  Scene s = parseScene("s.toml", "[assets]\nkind = \"tfx\"\nfiles = [\"a.tfx\"]\ndir = \"x\"\n", ov);
+  EXPECT_EQ(s.assets.dir, "/some/where");  // --assets wins over assets.dir
+}
+
+TEST(Scene, ShippedScenesParse) {
+  for (const char* n : {"default", "nvidia-longhair", "sintel-lite", "tressfx-ponytail"}) {
+    SceneOverrides ov;
+    ov.assetsDir = "/nonexistent";  // parsing does not touch the assets
+    EXPECT_NO_THROW(loadScene(hairref::test::sourceDir() + "/data/scenes/" + n + ".toml", ov)) << n;
+  }
+}

@@ -1,0 +1,64 @@
+// Determinism: the same scene gives bit-identical buffers for any thread count and run.
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "core/sha256.h"
+#include "pipeline/pipeline.h"
+#include "test_util.h"
+
+using namespace hairref;
+
+namespace {
+std::map<std::string, std::string> hashes(const Scene& sc, int threads) {
+  RunOptions o;
+  o.threads = threads;
+  o.writeFiles = false;
+  o.quiet = true;
+  RunResult r = runScene(sc, o);
+  std::map<std::string, std::string> h;
+  for (auto& f : r.frames) {
+    for (auto& b : f.buffers) h[std::to_string(f.frame) + "/" + b.name] = sha256Hex(b.data.data(), b.data.size());
+    h[std::to_string(f.frame) + "/image"] = sha256Hex(f.image.rgb.data(), f.image.rgb.size() * 4);
+  }
+  return h;
+}
+
+void expectSameAcrossThreadsAndRuns(const Scene& sc) {
+  auto a = hashes(sc, 1), b = hashes(sc, 2), c = hashes(sc, 1), d = hashes(sc, 2);
+  ASSERT_FALSE(a.empty());
+  for (auto& [k, v] : a) {
+    EXPECT_EQ(v, b[k]) << k << " differs between 1 and 2 threads";
+    EXPECT_EQ(v, c[k]) << k << " differs between two 1-thread runs";
+    EXPECT_EQ(v, d[k]) << k << " differs between two 2-thread runs";
+  }
+}
+}  // namespace
+
+TEST(Determinism, DefaultSceneBitIdenticalFor1And2ThreadsTwice) {
+  SceneOverrides ov;
+  ov.frames = 2;
+  Scene sc = loadScene(hairref::test::sourceDir() + "/data/scenes/default.toml", ov);
+  sc.render.width = 160;  // the image path is the same at any size; keep the test quick
+  sc.render.height = 120;
+  expectSameAcrossThreadsAndRuns(sc);
+}
+
+TEST(Determinism, WindAndDoublePrecisionBitIdenticalAcrossThreads) {
+  Scene sc = parseScene("s.toml",
+                        "[scene]\nframes = 2\nprecision = \"double\"\n[assets.procedural]\nguides = 40\n"
+                        "[effects]\nwind = true\n[wind]\ngrid = 8\nvelocity = [0.5, 0, 0.2]\n"
+                        "[interpolate]\nstrands_per_guide = 8\n[render]\nwidth = 64\nheight = 48\nsamples = 8\n");
+  expectSameAcrossThreadsAndRuns(sc);
+}
+
+TEST(Determinism, NvidiaLonghairBitIdenticalAcrossThreads) {
+  HAIRREF_REQUIRE_DATA(dir, "nvidia-longhair");
+  SceneOverrides ov;
+  ov.assetsDir = dir;
+  Scene sc = loadScene(hairref::test::sourceDir() + "/data/scenes/nvidia-longhair.toml", ov);
+  sc.render.width = 96;
+  sc.render.height = 60;
+  sc.interpolate.strandsPerGuide = 8;
+  expectSameAcrossThreadsAndRuns(sc);
+}
