@@ -45,9 +45,18 @@ template <class Real>
 void catmullRom(const Vec3<Real>& p0, const Vec3<Real>& p1, const Vec3<Real>& p2, const Vec3<Real>& p3, Real t,
                 Vec3<Real>* pos, Vec3<Real>* deriv);
 
+// Writes into *out, reusing its storage across frames (first-touch page faults dominate
+// fresh allocations on small machines; the GPU's buffers are preallocated too).
+template <class Real>
+void tessellate(const TessellateParams& p, const std::vector<Vec4<Real>>& guidePos,
+                const std::vector<uint32_t>& guideOffsets, TessellatedGuides<Real>* out, TessellateDiagnostics* d);
 template <class Real>
 TessellatedGuides<Real> tessellate(const TessellateParams& p, const std::vector<Vec4<Real>>& guidePos,
-                                   const std::vector<uint32_t>& guideOffsets, TessellateDiagnostics* d);
+                                   const std::vector<uint32_t>& guideOffsets, TessellateDiagnostics* d) {
+  TessellatedGuides<Real> t;
+  tessellate(p, guidePos, guideOffsets, &t, d);
+  return t;
+}
 
 struct InterpolateParams {
   std::string method = "clump";
@@ -72,7 +81,13 @@ struct InterpolatedStrands {
 Vec2f clumpOffset(uint64_t seed, uint32_t strand);
 
 template <class Real>
-InterpolatedStrands<Real> interpolateClump(const InterpolateParams& p, const TessellatedGuides<Real>& g);
+void interpolateClump(const InterpolateParams& p, const TessellatedGuides<Real>& g, InterpolatedStrands<Real>* out);
+template <class Real>
+InterpolatedStrands<Real> interpolateClump(const InterpolateParams& p, const TessellatedGuides<Real>& g) {
+  InterpolatedStrands<Real> s;
+  interpolateClump(p, g, &s);
+  return s;
+}
 
 // Delaunay triangulation (Bowyer-Watson, double precision) of 2D points, used to build
 // the multi-strand triangles over the roots' scalp uv when the asset has none.

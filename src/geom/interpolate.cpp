@@ -28,11 +28,11 @@ Vec2f clumpOffset(uint64_t seed, uint32_t strand) {
 }
 
 template <class Real>
-InterpolatedStrands<Real> interpolateClump(const InterpolateParams& p, const TessellatedGuides<Real>& g) {
+void interpolateClump(const InterpolateParams& p, const TessellatedGuides<Real>& g, InterpolatedStrands<Real>* outp) {
   const uint32_t nGuides = uint32_t(g.offsets.size() - 1);
   const uint32_t K = uint32_t(std::max(1, p.strandsPerGuide));
   const uint32_t nStrands = nGuides * K;
-  InterpolatedStrands<Real> out;
+  InterpolatedStrands<Real>& out = *outp;
   out.offsets.resize(nStrands + 1);
   out.offsets[0] = 0;
   for (uint32_t s = 0; s < nStrands; ++s) {
@@ -61,10 +61,9 @@ InterpolatedStrands<Real> interpolateClump(const InterpolateParams& p, const Tes
       out.attr[o] = Vec4<Real>(Real(s), Real(1), L, Real(gi));
     }
   });
-  return out;
 }
 
-template InterpolatedStrands<float> interpolateClump<float>(const InterpolateParams&, const TessellatedGuides<float>&);
-template InterpolatedStrands<double> interpolateClump<double>(const InterpolateParams&, const TessellatedGuides<double>&);
+template void interpolateClump<float>(const InterpolateParams&, const TessellatedGuides<float>&, InterpolatedStrands<float>*);
+template void interpolateClump<double>(const InterpolateParams&, const TessellatedGuides<double>&, InterpolatedStrands<double>*);
 
 }  // namespace hairref

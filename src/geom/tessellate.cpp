@@ -23,11 +23,11 @@ void catmullRom(const Vec3<Real>& p0, const Vec3<Real>& p1, const Vec3<Real>& p2
 }
 
 template <class Real>
-TessellatedGuides<Real> tessellate(const TessellateParams& p, const std::vector<Vec4<Real>>& gp,
-                                   const std::vector<uint32_t>& go, TessellateDiagnostics* diag) {
+void tessellate(const TessellateParams& p, const std::vector<Vec4<Real>>& gp, const std::vector<uint32_t>& go,
+                TessellatedGuides<Real>* outp, TessellateDiagnostics* diag) {
   const uint32_t nGuides = uint32_t(go.size() - 1);
   const int S = std::max(1, p.segments);
-  TessellatedGuides<Real> out;
+  TessellatedGuides<Real>& out = *outp;
   out.offsets.resize(go.size());
   out.offsets[0] = 0;
   for (uint32_t g = 0; g < nGuides; ++g) out.offsets[g + 1] = out.offsets[g] + (go[g + 1] - go[g] - 1) * S + 1;
@@ -100,14 +100,13 @@ TessellatedGuides<Real> tessellate(const TessellateParams& p, const std::vector<
   });
   if (diag)
     for (auto v : degen) diag->degenerateTangents += v;
-  return out;
 }
 
 template void catmullRom<float>(const Vec3f&, const Vec3f&, const Vec3f&, const Vec3f&, float, Vec3f*, Vec3f*);
 template void catmullRom<double>(const Vec3d&, const Vec3d&, const Vec3d&, const Vec3d&, double, Vec3d*, Vec3d*);
-template TessellatedGuides<float> tessellate<float>(const TessellateParams&, const std::vector<Vec4f>&,
-                                                    const std::vector<uint32_t>&, TessellateDiagnostics*);
-template TessellatedGuides<double> tessellate<double>(const TessellateParams&, const std::vector<Vec4d>&,
-                                                      const std::vector<uint32_t>&, TessellateDiagnostics*);
+template void tessellate<float>(const TessellateParams&, const std::vector<Vec4f>&, const std::vector<uint32_t>&,
+                                TessellatedGuides<float>*, TessellateDiagnostics*);
+template void tessellate<double>(const TessellateParams&, const std::vector<Vec4d>&, const std::vector<uint32_t>&,
+                                 TessellatedGuides<double>*, TessellateDiagnostics*);
 
 }  // namespace hairref

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <type_traits>
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -37,11 +38,17 @@ Buffer buf(const std::string& name, const std::string& stage, Format f, const st
 
 template <class T> uint64_t vbytes(const std::vector<T>& v) { return v.size() * sizeof(T); }
 
+// The float32 view of a Real buffer: itself in float runs, a reused converted copy in
+// double runs (rendering consumes float32, as the GPU's geometry stage does).
 template <class Real>
-std::vector<Vec4f> toFloat(const std::vector<Vec4<Real>>& v) {
-  std::vector<Vec4f> r(v.size());
-  for (size_t i = 0; i < v.size(); ++i) r[i] = Vec4f(v[i]);
-  return r;
+const std::vector<Vec4f>& asFloat(const std::vector<Vec4<Real>>& v, std::vector<Vec4f>* scratch) {
+  if constexpr (std::is_same_v<Real, float>) {
+    return v;
+  } else {
+    scratch->resize(v.size());
+    for (size_t i = 0; i < v.size(); ++i) (*scratch)[i] = Vec4f(v[i]);
+    return *scratch;
+  }
 }
 
 }  // namespace
@@ -86,6 +93,7 @@ struct EngineT : Engine {
   TessellatedGuides<Real> tess;
   InterpolatedStrands<Real> interp;
   Ribbons ribbons;
+  std::vector<Vec4f> scratchPos, scratchTan, scratchAttr;
 
   explicit EngineT(Pipeline::Impl& impl) : P(impl), off(impl.asset.strandOffsets) {
     rest = restLengths<Real>(P.asset.positions, off);
@@ -169,7 +177,7 @@ struct EngineT : Engine {
     // ---- geom.tessellate
     {
       Stopwatch sw;
-      tess = tessellate(sc.tessellate, state.pos, off, &out.tess);
+      tessellate(sc.tessellate, state.pos, off, &tess, &out.tess);
       P.timeOf("geom.tessellate") += sw.seconds();
       const std::string st = "geom.tessellate", ix = "g_TessellatedStrandOffsets";
       if (dump(ix)) out.buffers.push_back(buf(ix, st, Format::R32_UINT, tess.offsets, "first tessellated vertex of each guide"));
@@ -182,7 +190,7 @@ struct EngineT : Engine {
     // ---- geom.interpolate
     {
       Stopwatch sw;
-      interp = interpolateClump(sc.interpolate, tess);
+      interpolateClump(sc.interpolate, tess, &interp);
       P.timeOf("geom.interpolate") += sw.seconds();
       const std::string st = "geom.interpolate", ix = "g_InterpolatedStrandOffsets";
       if (dump(ix)) out.buffers.push_back(buf(ix, st, Format::R32_UINT, interp.offsets, "first vertex of each interpolated strand"));
@@ -191,10 +199,12 @@ struct EngineT : Engine {
       if (dump("g_InterpolatedIdAlphaTex")) out.buffers.push_back(buf("g_InterpolatedIdAlphaTex", st, kF4<Real>, interp.attr, "(strand id, alpha, L, guide index)", ix));
     }
     // ---- render.ribbons (float32, as the GPU's geometry stage)
-    std::vector<Vec4f> ipos = toFloat(interp.pos), itan = toFloat(interp.tangent), iattr = toFloat(interp.attr);
+    const std::vector<Vec4f>& ipos = asFloat(interp.pos, &scratchPos);
+    const std::vector<Vec4f>& itan = asFloat(interp.tangent, &scratchTan);
+    const std::vector<Vec4f>& iattr = asFloat(interp.attr, &scratchAttr);
     {
       Stopwatch sw;
-      ribbons = expandRibbons(ipos, itan, interp.offsets, sc.render.camera.eye);
+      expandRibbons(ipos, itan, interp.offsets, sc.render.camera.eye, &ribbons);
       out.ribbonDegenerate = ribbons.degenerate;
       P.timeOf("render.ribbons") += sw.seconds();
       if (dump("g_RibbonVertices"))

@@ -55,8 +55,14 @@ struct Ribbons {
   uint64_t degenerate = 0;                      // tangent parallel to the eye vector (rule N6)
 };
 
-Ribbons expandRibbons(const std::vector<Vec4f>& posWidth, const std::vector<Vec4f>& tangent,
-                      const std::vector<uint32_t>& offsets, const Vec3d& eye);
+void expandRibbons(const std::vector<Vec4f>& posWidth, const std::vector<Vec4f>& tangent,
+                   const std::vector<uint32_t>& offsets, const Vec3d& eye, Ribbons* out);
+inline Ribbons expandRibbons(const std::vector<Vec4f>& posWidth, const std::vector<Vec4f>& tangent,
+                             const std::vector<uint32_t>& offsets, const Vec3d& eye) {
+  Ribbons r;
+  expandRibbons(posWidth, tangent, offsets, eye, &r);
+  return r;
+}
 
 struct KajiyaKay { double diffuse, specular; };
 KajiyaKay kajiyaKay(const Vec3d& T, const Vec3d& L, const Vec3d& E, double specPower);

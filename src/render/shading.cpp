@@ -1,6 +1,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "core/parallel.h"
 #include "render/render.h"
 
 namespace hairref {
@@ -39,34 +40,37 @@ KajiyaKay kajiyaKay(const Vec3d& T, const Vec3d& L, const Vec3d& E, double p) {
   return {sinTL, base > 0.0 ? std::pow(base, p) : 0.0};
 }
 
-Ribbons expandRibbons(const std::vector<Vec4f>& pw, const std::vector<Vec4f>& tan, const std::vector<uint32_t>& off,
-                      const Vec3d& eyeD) {
-  Ribbons r;
-  r.vertices.resize(pw.size() * 2);
+void expandRibbons(const std::vector<Vec4f>& pw, const std::vector<Vec4f>& tan, const std::vector<uint32_t>& off,
+                   const Vec3d& eyeD, Ribbons* out) {
+  Ribbons& r = *out;
   const Vec3f eye(eyeD);
-  size_t segs = 0;
-  for (size_t s = 0; s + 1 < off.size(); ++s) segs += off[s + 1] - off[s] - 1;
-  r.triangles.reserve(segs * 2);
-  r.segmentVertex.reserve(segs);
-  for (size_t s = 0; s + 1 < off.size(); ++s) {
+  const size_t nStrands = off.size() - 1;
+  const size_t segs = pw.size() - nStrands;
+  r.vertices.resize(pw.size() * 2);
+  r.triangles.resize(segs * 2);
+  r.segmentVertex.resize(segs);
+  std::vector<uint32_t> degen(nStrands, 0);
+  // Strand s owns segments [off[s] - s, off[s+1] - s - 1): independent, so parallel (N4).
+  parallelFor(nStrands, [&](size_t s) {
     for (uint32_t i = off[s]; i < off[s + 1]; ++i) {
       Vec3f p = pw[i].xyz(), t = tan[i].xyz();
       Vec3f side = cross(t, eye - p);
       float l = length(side);
-      if (!(l > 0.0f)) { ++r.degenerate; side = Vec3f(0, 0, 0); }
+      if (!(l > 0.0f)) { ++degen[s]; side = Vec3f(0, 0, 0); }
       else side = side / l;
       Vec3f h = side * (0.5f * pw[i].w);
       r.vertices[2 * i] = Vec4f(p - h, 0.0f);
       r.vertices[2 * i + 1] = Vec4f(p + h, 0.0f);
       if (i + 1 < off[s + 1]) {
-        uint32_t a = 2 * i;
-        r.triangles.push_back({a, a + 1, a + 2});
-        r.triangles.push_back({a + 1, a + 3, a + 2});
-        r.segmentVertex.push_back(i);
+        uint32_t a = 2 * i, seg = i - uint32_t(s);
+        r.triangles[2 * seg] = {a, a + 1, a + 2};
+        r.triangles[2 * seg + 1] = {a + 1, a + 3, a + 2};
+        r.segmentVertex[seg] = i;
       }
     }
-  }
-  return r;
+  });
+  r.degenerate = 0;
+  for (auto d : degen) r.degenerate += d;
 }
 
 TriMesh obstacleMesh(const Obstacle& o, int slices, int stacks) {
