@@ -1,0 +1,140 @@
+// Google Benchmarks, one per stage (built, not run by the test command).
+// Data: ../shared/data when present (nvidia-longhair, tressfx-ponytail), otherwise the
+// procedural default. Arg(0) = thread count (0 = all cores).
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+
+#include "core/parallel.h"
+#include "geom/geom.h"
+#include "pipeline/pipeline.h"
+#include "render/render.h"
+#include "sim/sim.h"
+
+using namespace hairref;
+
+namespace {
+
+std::string dataDir(const std::string& name) {
+  auto p = std::filesystem::path(HAIRREF_SOURCE_DIR).parent_path() / "shared" / "data" / name;
+  return std::filesystem::is_directory(p) ? p.string() : "";
+}
+
+Scene sceneFor(const std::string& name) {
+  std::string dir = dataDir(name == "tressfx-ponytail" ? "tressfx-ponytail" : "nvidia-longhair");
+  SceneOverrides ov;
+  ov.assetsDir = dir;
+  std::string file = dir.empty() ? "default" : name;
+  return loadScene(std::string(HAIRREF_SOURCE_DIR) + "/data/scenes/" + file + ".toml", ov);
+}
+
+struct Fixture {
+  Scene scene;
+  HairAsset asset;
+  std::vector<float> rest;
+  explicit Fixture(const std::string& name) : scene(sceneFor(name)) {
+    asset = loadSceneAssets(scene).hair;
+    rest = restLengths<float>(asset.positions, asset.strandOffsets);
+  }
+};
+
+Fixture& longhair() { static Fixture f("nvidia-longhair"); return f; }
+Fixture& ponytail() { static Fixture f("tressfx-ponytail"); return f; }
+
+void BM_SimStep(benchmark::State& st) {
+  ThreadLimit tl(int(st.range(0)));
+  Fixture& f = longhair();
+  SimState<float> s = initialState<float>(f.asset.positions);
+  for (auto _ : st) {
+    SimDiagnostics d;
+    applyVerlet(f.scene.integrate, f.asset.strandOffsets, s);
+    solveConstraints(f.scene.distance, f.rest, &f.asset.obstacles, f.asset.strandOffsets, s, &d);
+    benchmark::DoNotOptimize(s.pos.data());
+  }
+  st.SetLabel(f.asset.name + " 20 it, collisions; threads=" + std::to_string(tl.threads()));
+}
+BENCHMARK(BM_SimStep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_DistanceEvenOddPonytail(benchmark::State& st) {
+  ThreadLimit tl(int(st.range(0)));
+  Fixture& f = ponytail();
+  SimState<float> s = initialState<float>(f.asset.positions);
+  // Stretch every free vertex a little so the solve does real work each iteration.
+  for (auto& p : s.pos) p.y *= 1.01f;
+  const int iterations = 20;
+  uint64_t constraints = f.asset.vertexCount() - f.asset.strandCount();
+  for (auto _ : st) {
+    for (int i = 0; i < iterations; ++i) {
+      solveDistanceBatch(0, f.rest, f.asset.strandOffsets, s);
+      solveDistanceBatch(1, f.rest, f.asset.strandOffsets, s);
+    }
+    benchmark::DoNotOptimize(s.pos.data());
+  }
+  st.SetItemsProcessed(int64_t(st.iterations()) * int64_t(constraints) * iterations);
+  st.counters["ns_per_constraint_iter"] = benchmark::Counter(double(constraints) * iterations,
+                                                             benchmark::Counter::kIsIterationInvariantRate |
+                                                                 benchmark::Counter::kInvert);
+  st.SetLabel(std::to_string(f.asset.strandCount()) + " strands; threads=" + std::to_string(tl.threads()));
+}
+BENCHMARK(BM_DistanceEvenOddPonytail)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Tessellate(benchmark::State& st) {
+  ThreadLimit tl(int(st.range(0)));
+  Fixture& f = longhair();
+  std::vector<Vec4f> pos = f.asset.positions;
+  TessellatedGuides<float> out;
+  for (auto _ : st) {
+    tessellate(f.scene.tessellate, pos, f.asset.strandOffsets, &out, nullptr);
+    benchmark::DoNotOptimize(out.pos.data());
+  }
+}
+BENCHMARK(BM_Tessellate)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+void BM_InterpolateClump(benchmark::State& st) {
+  ThreadLimit tl(int(st.range(0)));
+  Fixture& f = longhair();
+  TessellatedGuides<float> t = tessellate(f.scene.tessellate, f.asset.positions, f.asset.strandOffsets, nullptr);
+  InterpolatedStrands<float> out;
+  InterpolateParams p = f.scene.interpolate;
+  for (auto _ : st) {
+    interpolateClump(p, t, &out);
+    benchmark::DoNotOptimize(out.pos.data());
+  }
+  st.SetLabel(std::to_string(f.asset.strandCount() * uint32_t(p.strandsPerGuide)) + " strands, " +
+              std::to_string(out.pos.size()) + " vertices");
+}
+BENCHMARK(BM_InterpolateClump)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Ribbons(benchmark::State& st) {
+  ThreadLimit tl(int(st.range(0)));
+  Fixture& f = longhair();
+  TessellatedGuides<float> t = tessellate(f.scene.tessellate, f.asset.positions, f.asset.strandOffsets, nullptr);
+  InterpolatedStrands<float> s = interpolateClump(f.scene.interpolate, t);
+  Ribbons r;
+  for (auto _ : st) {
+    expandRibbons(s.pos, s.tangent, s.offsets, f.scene.render.camera.eye, &r);
+    benchmark::DoNotOptimize(r.vertices.data());
+  }
+  st.SetLabel(std::to_string(r.triangles.size()) + " triangles");
+}
+BENCHMARK(BM_Ribbons)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_RenderFrame(benchmark::State& st) {
+  ThreadLimit tl(int(st.range(0)));
+  Fixture& f = longhair();
+  TessellatedGuides<float> t = tessellate(f.scene.tessellate, f.asset.positions, f.asset.strandOffsets, nullptr);
+  InterpolatedStrands<float> s = interpolateClump(f.scene.interpolate, t);
+  Ribbons r = expandRibbons(s.pos, s.tangent, s.offsets, f.scene.render.camera.eye);
+  RenderParams p = f.scene.render;
+  RenderDiagnostics d;
+  for (auto _ : st) {
+    ImageF img = renderFrame(p, r, s.tangent, s.attr, f.asset.meshes, &d);
+    benchmark::DoNotOptimize(img.rgb.data());
+  }
+  st.counters["rays_per_s"] = benchmark::Counter(double(p.width) * p.height * p.samples, benchmark::Counter::kIsIterationInvariantRate);
+  st.SetLabel(std::to_string(p.width) + "x" + std::to_string(p.height) + "x" + std::to_string(p.samples) + ", " +
+              std::to_string(r.triangles.size()) + " triangles");
+}
+BENCHMARK(BM_RenderFrame)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
+}  // namespace
