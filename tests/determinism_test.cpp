@@ -47,7 +47,7 @@ TEST(Determinism, DefaultSceneBitIdenticalFor1And2ThreadsTwice) {
 TEST(Determinism, WindAndDoublePrecisionBitIdenticalAcrossThreads) {
   Scene sc = parseScene("s.toml",
                         "[scene]\nframes = 2\nprecision = \"double\"\n[assets.procedural]\nguides = 40\n"
-                        "[effects]\nwind = true\n[wind]\ngrid = 8\nvelocity = [0.5, 0, 0.2]\n"
+                        "[effects]\nwind = true\ninterhair = true\n[wind]\ngrid = 8\nambient = [0.5, 0, 0.2]\n"
                         "[interpolate]\nstrands_per_guide = 8\n[render]\nwidth = 64\nheight = 48\nsamples = 8\n");
   expectSameAcrossThreadsAndRuns(sc);
 }

@@ -18,17 +18,19 @@ inline constexpr float kInterior = 0.0f;
 inline constexpr float kTip = 1.0f;
 inline bool isFree(float w) { return w >= 0.0f; }
 
-// An implicit obstacle: the unit sphere or the unit cylinder (axis y in [-0.5, 0.5],
-// radius 1) under an object-to-hair transform. Spheres under non-uniform scale are
-// ellipsoids.
+// An implicit obstacle: the unit sphere, the unit cylinder (axis y in [-0.5, 0.5],
+// radius 1) or a capsule (radius 1 around the y segment [-h, h]) under an object-to-hair
+// transform. Spheres under non-uniform scale are ellipsoids.
 struct Obstacle {
-  enum class Kind { kSphere, kCylinder };
+  enum class Kind { kSphere, kCylinder, kCapsule };
   Kind kind = Kind::kSphere;
   std::string name;                 // 'head', 'chin', ... from the file's comment
   std::set<std::string> labels;     // every quoted label on the comment lines
   Mat4 toHair;                      // object -> hair space (row vectors, p' = p M)
   Mat4 toObject;                    // its inverse
+  double capsuleHalfLength = 0.5;   // capsule: unit radius around the y axis segment [-h, h]
   bool isHead() const { return labels.count("head") > 0; }
+  bool noMove() const { return labels.count("no-move") > 0 || labels.count("noMove") > 0; }
   bool interpolationObstacle() const { return labels.count("barycentricObstacle") > 0; }
 };
 

@@ -1,3 +1,4 @@
+#include <cmath>
 #include <filesystem>
 
 #include "core/error.h"
@@ -20,12 +21,29 @@ std::string inDir(const Scene& sc, const std::string& f) {
 
 Obstacle fromSpec(const ObstacleSpec& s) {
   Obstacle o;
-  o.kind = s.kind == "cylinder" ? Obstacle::Kind::kCylinder : Obstacle::Kind::kSphere;
+  o.kind = s.kind == "cylinder" ? Obstacle::Kind::kCylinder : s.kind == "capsule" ? Obstacle::Kind::kCapsule : Obstacle::Kind::kSphere;
   o.name = s.name;
   o.labels = {s.name, "barycentricObstacle"};
-  o.toHair = Mat4::scale(s.radii.x, s.radii.y, s.radii.z) * Mat4::translation(s.centre.x, s.centre.y, s.centre.z);
+  for (auto& l : s.labels) o.labels.insert(l);
+  o.capsuleHalfLength = s.halfLength;
+  o.toHair = Mat4::scale(s.radii.x, s.radii.y, s.radii.z) * Mat4::rotationX(s.rotationRad.x) * Mat4::rotationY(s.rotationRad.y) *
+             Mat4::rotationZ(s.rotationRad.z) * Mat4::translation(s.centre.x, s.centre.y, s.centre.z);
   o.toObject = o.toHair.inverse();
   return o;
+}
+
+HeadAnimation scripted(const AnimationSpec& a) {
+  HeadAnimation h;
+  h.source = cat("scripted: rotation about y of ", a.amplitudeDeg, " deg and translation (", a.translation.x, ",",
+                 a.translation.y, ",", a.translation.z, "), sinusoidal, period ", a.periodFrames, " frames");
+  const int n = std::max(1, int(std::lround(a.periodFrames)));
+  const double pi = 3.14159265358979323846;
+  for (int f = 0; f < n; ++f) {
+    double s = std::sin(2 * pi * f / a.periodFrames);
+    h.frames.push_back(Mat4::rotationY(a.amplitudeDeg * pi / 180 * s) *
+                       Mat4::translation(a.translation.x * s, a.translation.y * s, a.translation.z * s));
+  }
+  return h;
 }
 }  // namespace
 
@@ -84,6 +102,13 @@ LoadedAssets loadSceneAssets(const Scene& sc) {
     a.triangulationSource = "none: the asset has no root uv; give assets.triangulation for multi-strand interpolation";
   }
   if (sc.animation.kind == "recorded") la.animation = loadRecordedTransforms(inDir(sc, sc.animation.file));
+  if (sc.animation.kind == "scripted") la.animation = scripted(sc.animation);
+  if (!sc.stiffnessMap.empty()) {
+    Image8 map = loadDds(inDir(sc, sc.stiffnessMap));
+    if (a.rootUv.empty()) fail(sc.path, "sim.stiffness_map", "the asset has no root uv to sample the stiffness map at");
+    for (auto& uv : a.rootUv) la.rootStiffness.push_back(map.sample(uv.x, uv.y, 0));
+    a.notes.push_back(cat("stiffness: channel R of ", inDir(sc, sc.stiffnessMap), " at each root uv"));
+  }
   return la;
 }
 

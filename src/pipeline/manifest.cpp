@@ -16,7 +16,7 @@ std::string manifestJson(const Pipeline& p, const FrameOutput& f, const std::vec
   json j;
   j["hairref_version"] = build::kVersion;
   j["scene"] = {{"path", sc.path}, {"name", sc.name}, {"sha256", sha256Hex(sc.text.data(), sc.text.size())},
-                {"precision", sc.precision}, {"seed", sc.seed}, {"frames", sc.frames}};
+                {"precision", sc.precision}, {"profile", sc.profile}, {"seed", sc.seed}, {"frames", sc.frames}};
   j["frame"] = f.frame;
   j["threads"] = threads;
   j["build"] = {{"compiler", build::kCompilerId}, {"flags", build::kFlags}, {"build_type", build::kBuildType},
@@ -45,7 +45,12 @@ std::string manifestJson(const Pipeline& p, const FrameOutput& f, const std::vec
   j["diagnostics"] = {{"sim", {{"max_rel_length_error", f.sim.maxRelLengthError}, {"rms_rel_length_error", f.sim.rmsRelLengthError},
                                {"max_penetration", f.sim.maxPenetration}, {"penetrating_vertices", f.sim.penetratingVertices},
                                {"collisions_resolved", f.sim.collisionsResolved}, {"degenerate", f.sim.degenerate},
-                               {"non_finite", f.sim.nonFinite}}},
+                               {"non_finite", f.sim.nonFinite}, {"strands_reset", f.sim.strandsReset},
+                               {"max_angle_error", f.sim.maxAngleError}, {"kinetic_energy", f.sim.kineticEnergy},
+                               {"iterations_used", f.sim.iterationsUsed}, {"skipped_static", f.sim.skipped}}},
+                      {"wind", {{"pressure_iterations", f.wind.pressureIterations}, {"pressure_residual", f.wind.pressureResidual},
+                                {"max_divergence", f.wind.maxDivergence}, {"rms_divergence", f.wind.rmsDivergence},
+                                {"solid_cells", f.wind.solidCells}, {"impulse_scale", f.wind.impulseScale}}},
                       {"tessellate", {{"degenerate_tangents", f.tess.degenerateTangents}}},
                       {"render", {{"rays", f.render.rays}, {"hair_hits", f.render.hairHits}, {"mesh_hits", f.render.meshHits},
                                   {"ribbon_degenerate", f.ribbonDegenerate}}}};

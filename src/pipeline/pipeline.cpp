@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <cctype>
 #include <map>
 #include <type_traits>
 
@@ -14,7 +15,7 @@
 #include "geom/geom.h"
 #include "io/image_io.h"
 #include "io/npy.h"
-#include "sim/wind.h"
+#include "io/vdb.h"
 
 namespace fs = std::filesystem;
 
@@ -51,6 +52,29 @@ const std::vector<Vec4f>& asFloat(const std::vector<Vec4<Real>>& v, std::vector<
   }
 }
 
+template <class Real>
+std::vector<Vec3f> asFloat3(const std::vector<Vec3<Real>>& v) {
+  std::vector<Vec3f> r(v.size());
+  for (size_t i = 0; i < v.size(); ++i) r[i] = Vec3f(v[i]);
+  return r;
+}
+
+// "g_HairVertexPositions.iter<k>.<batch>": a snapshot after one batch of iteration k.
+bool isIterationSnapshot(const std::string& n, const Scene& sc) {
+  const std::string pre = "g_HairVertexPositions.iter";
+  if (n.rfind(pre, 0) != 0) return false;
+  size_t dot = n.find('.', pre.size());
+  if (dot == std::string::npos || dot == pre.size()) return false;
+  for (size_t i = pre.size(); i < dot; ++i)
+    if (!std::isdigit(static_cast<unsigned char>(n[i]))) return false;
+  int it = std::stoi(n.substr(pre.size(), dot - pre.size()));
+  std::string batch = n.substr(dot + 1);
+  bool evenOdd = sc.sim.distance.order == DistanceOrder::kEvenOdd;
+  bool ok = (evenOdd && (batch == "even" || batch == "odd")) || (!evenOdd && batch == "distance") ||
+            (batch == "shape" && sc.sim.shape.method != ShapeMethod::kNone) || (batch == "collide" && sc.sim.collisions);
+  return ok && (sc.sim.distance.tolerance > 0 || it < sc.sim.distance.iterations);
+}
+
 }  // namespace
 
 // The engine is the precision-specific body (rule N1: one code path, Real = float or double).
@@ -58,6 +82,7 @@ struct Engine {
   virtual ~Engine() = default;
   virtual FrameOutput runFrame(uint32_t frame, const std::set<std::string>& want) = 0;
   virtual uint64_t heldBytes(const std::string& stage) const = 0;
+  virtual std::vector<DenseGridView> grids() const = 0;
 };
 
 struct Pipeline::Impl {
@@ -84,36 +109,19 @@ template <class Real>
 struct EngineT : Engine {
   Pipeline::Impl& P;
   const std::vector<uint32_t>& off;
-  std::vector<Real> rest;
-  SimState<Real> state;
-  std::vector<Obstacle> obstacles;  // at the current head pose
-  std::optional<VelocityGrid> windGrid;
-  std::vector<Vec3<Real>> windAccel;
-  // Latest outputs (kept so their size is accounted for and dumps can read them).
+  Simulator<Real> sim;
+  // Latest outputs (kept so their size is accounted for and the storage is reused).
   TessellatedGuides<Real> tess;
   InterpolatedStrands<Real> interp;
   Ribbons ribbons;
   std::vector<Vec4f> scratchPos, scratchTan, scratchAttr;
 
-  explicit EngineT(Pipeline::Impl& impl) : P(impl), off(impl.asset.strandOffsets) {
-    rest = restLengths<Real>(P.asset.positions, off);
-    state = initialState<Real>(P.asset.positions);
-    obstacles = P.asset.obstacles;
-    if (P.scene.wind) {
-      // Grid over the hair's rest bounds, padded by half the strand extent.
-      Vec3d lo(1e30, 1e30, 1e30), hi(-1e30, -1e30, -1e30);
-      for (auto& p : P.asset.positions)
-        for (int a = 0; a < 3; ++a) { lo[a] = std::min(lo[a], double(p.xyz()[a])); hi[a] = std::max(hi[a], double(p.xyz()[a])); }
-      Vec3d pad = (hi - lo) * 0.25;
-      windGrid = VelocityGrid::uniform(P.scene.wind->grid, lo - pad, hi + pad, P.scene.wind->velocity);
-    }
-  }
+  EngineT(Pipeline::Impl& impl, const std::vector<float>& rootStiffness)
+      : P(impl), off(impl.asset.strandOffsets), sim(impl.scene.sim, impl.asset, rootStiffness) {}
 
   uint64_t heldBytes(const std::string& stage) const override {
     std::map<std::string, uint64_t> b;
-    b["sim.integrate"] = vbytes(state.pos) + vbytes(state.prev);
-    b["sim.constraints"] = vbytes(rest);
-    if (windGrid) b["sim.wind"] = windGrid->bytes() + vbytes(windAccel);
+    for (const char* st : {"sim.integrate", "sim.constraints", "sim.density", "sim.wind"}) b[st] = sim.heldBytes(st);
     b["geom.tessellate"] = vbytes(tess.pos) + vbytes(tess.tangent) + vbytes(tess.frameY) + vbytes(tess.frameZ) +
                            vbytes(tess.lengthToRoot) + vbytes(tess.offsets);
     b["geom.interpolate"] = vbytes(interp.pos) + vbytes(interp.tangent) + vbytes(interp.attr) + vbytes(interp.offsets);
@@ -130,73 +138,68 @@ struct EngineT : Engine {
     auto dump = [&](const std::string& name) { return want.count(name) > 0; };
     const Scene& sc = P.scene;
 
-    // ---- sim.head: roots and obstacles follow the head transform.
-    if (P.animation) {
-      Stopwatch sw;
-      const Mat4& head = P.animation->at(frame);
-      applyHeadTransform(head, P.asset.positions, off, state);
-      for (size_t i = 0; i < obstacles.size(); ++i) {
-        obstacles[i].toHair = P.asset.obstacles[i].toHair * head;
-        obstacles[i].toObject = obstacles[i].toHair.inverse();
-      }
-      P.timeOf("sim.head") += sw.seconds();
-    }
-    // ---- sim.wind
-    if (windGrid) {
-      Stopwatch sw;
-      windForce(*windGrid, sc.wind->strength, state.pos, &windAccel);
-      P.timeOf("sim.wind") += sw.seconds();
-      if (dump("g_WindVelocity"))
-        out.buffers.push_back(buf("g_WindVelocity", "sim.wind", Format::R32G32B32_FLOAT, windGrid->v,
-                                  cat("velocity at cell centres, ", windGrid->n, "^3, x fastest")));
-    }
-    // ---- sim.integrate
-    {
-      Stopwatch sw;
-      applyVerlet(sc.integrate, off, state, windGrid ? &windAccel : nullptr);
-      P.timeOf("sim.integrate") += sw.seconds();
-      if (dump("g_HairVertexPositions.after_integrate"))
-        out.buffers.push_back(buf("g_HairVertexPositions.after_integrate", "sim.integrate", kF4<Real>, state.pos,
-                                  "positions after Verlet, before constraints", "g_StrandOffsets"));
-    }
-    // ---- sim.constraints
-    {
-      Stopwatch sw;
-      solveConstraints(sc.distance, rest, sc.collisions ? &obstacles : nullptr, off, state, &out.sim);
-      measure(rest, sc.collisions ? &obstacles : nullptr, off, state, &out.sim);
-      P.timeOf("sim.constraints") += sw.seconds();
-    }
-    if (dump("g_StrandOffsets")) out.buffers.push_back(buf("g_StrandOffsets", "sim", Format::R32_UINT, off, "first vertex of each guide, plus the total"));
+    // ---- simulation (sub-stage snapshots through the observer when asked)
+    const Mat4 head = P.animation ? P.animation->at(frame) : Mat4::identity();
+    bool snapshots = false;
+    for (auto& w : want) snapshots |= w.rfind("g_HairVertexPositions.", 0) == 0;
+    SimObserver<Real> observe;
+    if (snapshots)
+      observe = [&](const std::string& tag, const SimState<Real>& s) {
+        std::string name = "g_HairVertexPositions." + (tag == "integrate" ? std::string("after_integrate") : tag);
+        if (dump(name)) out.buffers.push_back(buf(name, "sim", kF4<Real>, s.pos, "positions after sub-stage " + tag, "g_StrandOffsets"));
+      };
+    StageTimer timer = [&](const char* st, double sec) { P.timeOf(st) += sec; };
+    out.sim = sim.step(head, frame, snapshots ? &observe : nullptr, &timer);
+    const SimState<Real>& state = sim.state();
+    const std::string ix = "g_StrandOffsets";
+    if (dump(ix)) out.buffers.push_back(buf(ix, "sim", Format::R32_UINT, off, "first vertex of each guide, plus the total"));
     if (dump("g_HairVertexPositions"))
-      out.buffers.push_back(buf("g_HairVertexPositions", "sim", kF4<Real>, state.pos, "simulated guide vertices, hair space; w = pin flag (-1 pinned, 0, +1 tip)", "g_StrandOffsets"));
+      out.buffers.push_back(buf("g_HairVertexPositions", "sim", kF4<Real>, state.pos, "simulated guide vertices, hair space; w = pin flag (-1 pinned, 0, +1 tip)", ix));
     if (dump("g_HairVertexPositionsPrev"))
-      out.buffers.push_back(buf("g_HairVertexPositionsPrev", "sim", kF4<Real>, state.prev, "previous positions (Verlet)", "g_StrandOffsets"));
+      out.buffers.push_back(buf("g_HairVertexPositionsPrev", "sim", kF4<Real>, state.prev, "previous positions (Verlet)", ix));
     if (dump("g_HairRestLengths"))
-      out.buffers.push_back(buf("g_HairRestLengths", "sim", kF1<Real>, rest, "rest length of the segment (i, i+1); 0 at tips", "g_StrandOffsets"));
+      out.buffers.push_back(buf("g_HairRestLengths", "sim", kF1<Real>, sim.rest(), "rest length of the segment (i, i+1); 0 at tips", ix));
+    if (dump("g_HairStiffness"))
+      out.buffers.push_back(buf("g_HairStiffness", "sim", kF1<Real>, sim.stiffness(), "per-vertex stiffness k in [0, 1]", ix));
+    if (dump("g_HairSpringRestLengths"))
+      out.buffers.push_back(buf("g_HairSpringRestLengths", "sim", kF1<Real>, sim.shapeRest().springRest, "rest length of the i -> i+2 spring", ix));
+    if (dump("g_HairVertexFrames"))
+      out.buffers.push_back(buf("g_HairVertexFrames", "sim", kF4<Real>, sim.frames(), "3 per vertex: x, y, z axes (SDK 11 frames)", ""));
+    if (const DensityField* dn = sim.density()) {
+      if (dump("g_HairDensity")) out.buffers.push_back(buf("g_HairDensity", "sim.density", Format::R32_FLOAT, dn->density, cat("vertices per cell, ", dn->frame.n, "^3, x fastest")));
+      if (dump("g_HairDensityGradient")) out.buffers.push_back(buf("g_HairDensityGradient", "sim.density", Format::R32G32B32_FLOAT, dn->gradient, "density gradient per hair unit"));
+      if (dump("g_InterHairForce")) out.buffers.push_back(buf("g_InterHairForce", "sim.density", Format::R32G32B32_FLOAT, asFloat3(sim.interHairAccel()), "inter-hair acceleration per vertex", ix));
+    }
+    if (const WindFluid* w = sim.wind()) {
+      if (dump("g_WindVelocity")) out.buffers.push_back(buf("g_WindVelocity", "sim.wind", Format::R32G32B32_FLOAT, w->velocity(), cat("cells per time unit at cell centres, ", w->frame().n, "^3, x fastest")));
+      if (dump("g_WindPressure")) out.buffers.push_back(buf("g_WindPressure", "sim.wind", Format::R32_FLOAT, w->pressure(), "pressure after the solve"));
+      if (dump("g_WindForce")) out.buffers.push_back(buf("g_WindForce", "sim.wind", Format::R32G32B32_FLOAT, asFloat3(sim.windAccel()), "wind acceleration per vertex (before the per-vertex wind rule)", ix));
+    }
+    out.wind = sim.wind() ? sim.windDiagnostics() : WindDiagnostics{};
 
     // ---- geom.tessellate
     {
       Stopwatch sw;
       tessellate(sc.tessellate, state.pos, off, &tess, &out.tess);
       P.timeOf("geom.tessellate") += sw.seconds();
-      const std::string st = "geom.tessellate", ix = "g_TessellatedStrandOffsets";
-      if (dump(ix)) out.buffers.push_back(buf(ix, st, Format::R32_UINT, tess.offsets, "first tessellated vertex of each guide"));
-      if (dump("g_TessellatedMasterStrand")) out.buffers.push_back(buf("g_TessellatedMasterStrand", st, kF4<Real>, tess.pos, "xyz, w = L (0 root .. 1 tip)", ix));
-      if (dump("g_TessellatedTangents")) out.buffers.push_back(buf("g_TessellatedTangents", st, kF4<Real>, tess.tangent, "unit tangent (analytic derivative)", ix));
-      if (dump("g_TessellatedCoordFrameY")) out.buffers.push_back(buf("g_TessellatedCoordFrameY", st, kF4<Real>, tess.frameY, "frame y axis (rotation minimizing)", ix));
-      if (dump("g_TessellatedCoordFrameZ")) out.buffers.push_back(buf("g_TessellatedCoordFrameZ", st, kF4<Real>, tess.frameZ, "frame z axis = tangent x y", ix));
-      if (dump("g_TessellatedLengthsToRoots")) out.buffers.push_back(buf("g_TessellatedLengthsToRoots", st, kF1<Real>, tess.lengthToRoot, "running chord length from the root", ix));
+      const std::string st = "geom.tessellate", tx = "g_TessellatedStrandOffsets";
+      if (dump(tx)) out.buffers.push_back(buf(tx, st, Format::R32_UINT, tess.offsets, "first tessellated vertex of each guide"));
+      if (dump("g_TessellatedMasterStrand")) out.buffers.push_back(buf("g_TessellatedMasterStrand", st, kF4<Real>, tess.pos, "xyz, w = L (0 root .. 1 tip)", tx));
+      if (dump("g_TessellatedTangents")) out.buffers.push_back(buf("g_TessellatedTangents", st, kF4<Real>, tess.tangent, "unit tangent (analytic derivative)", tx));
+      if (dump("g_TessellatedCoordFrameY")) out.buffers.push_back(buf("g_TessellatedCoordFrameY", st, kF4<Real>, tess.frameY, "frame y axis (rotation minimizing)", tx));
+      if (dump("g_TessellatedCoordFrameZ")) out.buffers.push_back(buf("g_TessellatedCoordFrameZ", st, kF4<Real>, tess.frameZ, "frame z axis = tangent x y", tx));
+      if (dump("g_TessellatedLengthsToRoots")) out.buffers.push_back(buf("g_TessellatedLengthsToRoots", st, kF1<Real>, tess.lengthToRoot, "running chord length from the root", tx));
     }
     // ---- geom.interpolate
     {
       Stopwatch sw;
       interpolateClump(sc.interpolate, tess, &interp);
       P.timeOf("geom.interpolate") += sw.seconds();
-      const std::string st = "geom.interpolate", ix = "g_InterpolatedStrandOffsets";
-      if (dump(ix)) out.buffers.push_back(buf(ix, st, Format::R32_UINT, interp.offsets, "first vertex of each interpolated strand"));
-      if (dump("g_InterpolatedPositionAndWidth")) out.buffers.push_back(buf("g_InterpolatedPositionAndWidth", st, kF4<Real>, interp.pos, "xyz, w = width", ix));
-      if (dump("g_InterpolatedTangent")) out.buffers.push_back(buf("g_InterpolatedTangent", st, kF4<Real>, interp.tangent, "unit tangent", ix));
-      if (dump("g_InterpolatedIdAlphaTex")) out.buffers.push_back(buf("g_InterpolatedIdAlphaTex", st, kF4<Real>, interp.attr, "(strand id, alpha, L, guide index)", ix));
+      const std::string st = "geom.interpolate", sx = "g_InterpolatedStrandOffsets";
+      if (dump(sx)) out.buffers.push_back(buf(sx, st, Format::R32_UINT, interp.offsets, "first vertex of each interpolated strand"));
+      if (dump("g_InterpolatedPositionAndWidth")) out.buffers.push_back(buf("g_InterpolatedPositionAndWidth", st, kF4<Real>, interp.pos, "xyz, w = width", sx));
+      if (dump("g_InterpolatedTangent")) out.buffers.push_back(buf("g_InterpolatedTangent", st, kF4<Real>, interp.tangent, "unit tangent", sx));
+      if (dump("g_InterpolatedIdAlphaTex")) out.buffers.push_back(buf("g_InterpolatedIdAlphaTex", st, kF4<Real>, interp.attr, "(strand id, alpha, L, guide index)", sx));
     }
     // ---- render.ribbons (float32, as the GPU's geometry stage)
     const std::vector<Vec4f>& ipos = asFloat(interp.pos, &scratchPos);
@@ -216,11 +219,25 @@ struct EngineT : Engine {
       Stopwatch sw;
       std::vector<TriMesh> meshes = P.asset.meshes;
       if (sc.render.drawObstacles)
-        for (auto& o : obstacles) meshes.push_back(obstacleMesh(o));
+        for (auto& o : sim.obstacles()) meshes.push_back(obstacleMesh(o));
       out.image = renderFrame(sc.render, ribbons, itan, iattr, meshes, &out.render);
       P.timeOf("render.trace") += sw.seconds();
     }
     return out;
+  }
+
+  // .vdb export of the grids the frame has (density, wind velocity).
+  std::vector<DenseGridView> grids() const override {
+    std::vector<DenseGridView> g;
+    if (const DensityField* d = sim.density()) {
+      const GridFrame& f = d->frame;
+      g.push_back({"density", f.n, f.n, f.n, f.origin + d->shift, f.cell, d->density.data(), nullptr});
+    }
+    if (const WindFluid* w = sim.wind()) {
+      const GridFrame& f = w->frame();
+      g.push_back({"velocity", f.n, f.n, f.n, f.origin, f.cell, nullptr, w->velocity().data()});
+    }
+    return g;
   }
 };
 
@@ -244,11 +261,17 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
     s.render.camera.eye = c + dir * dist;
   }
   // Stage list: only what the scene calls for.
+  const SimConfig& sim = s.sim;
   const uint64_t nv = I.asset.vertexCount(), ng = I.asset.strandCount();
-  if (I.animation) I.stages.push_back({"sim.head", cat(I.animation->frames.size(), " recorded transforms from ", I.animation->source, " (loops)"), {}});
-  if (s.wind) I.stages.push_back({"sim.wind", s.wind->str(), {"g_WindVelocity"}});
-  I.stages.push_back({"sim.integrate", s.integrate.str(), {"g_HairVertexPositions.after_integrate"}});
-  I.stages.push_back({"sim.constraints", s.distance.str() + (s.collisions ? cat(" collisions=", I.asset.obstacles.size(), " implicits") : " collisions=off"),
+  if (I.animation) I.stages.push_back({"sim.head", cat(I.animation->frames.size(), " transforms, ", I.animation->source, " (loops)"), {}});
+  if (sim.density) I.stages.push_back({"sim.density", sim.density->str(), {"g_HairDensity", "g_HairDensityGradient", "g_InterHairForce"}});
+  if (sim.wind) I.stages.push_back({"sim.wind", sim.wind->str(), {"g_WindVelocity", "g_WindPressure", "g_WindForce"}});
+  I.stages.push_back({"sim.integrate", sim.integrate.str() + cat(" stiffness=", la.rootStiffness.empty() ? cat(sim.stiffness) : std::string("map"),
+                                                                  " tip_scale=", sim.tipStiffnessScale),
+                      {"g_HairVertexPositions.after_integrate", "g_HairStiffness"}});
+  std::string collide = sim.collisions ? cat(" collisions=", I.asset.obstacles.size(), " implicits") : " collisions=off";
+  if (sim.collisions && sim.meshSdf && !I.asset.meshes.empty()) collide += " + mesh SDF (" + sim.meshSdf->str() + ")";
+  I.stages.push_back({"sim.constraints", sim.distance.str() + " " + sim.shape.str() + collide,
                       {"g_StrandOffsets", "g_HairVertexPositions", "g_HairVertexPositionsPrev", "g_HairRestLengths"}});
   I.stages.push_back({"geom.tessellate", s.tessellate.str(),
                       {"g_TessellatedStrandOffsets", "g_TessellatedMasterStrand", "g_TessellatedTangents", "g_TessellatedCoordFrameY",
@@ -267,12 +290,26 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   auto add = [&](const std::string& n, const std::string& st, Format f, uint64_t count) {
     I.catalog.push_back({n, st, "", Layout::single("value", f), count});
   };
-  if (s.wind) add("g_WindVelocity", "sim.wind", Format::R32G32B32_FLOAT, uint64_t(s.wind->grid) * s.wind->grid * s.wind->grid);
+  if (sim.density) {
+    uint64_t c = uint64_t(sim.density->grid) * sim.density->grid * sim.density->grid;
+    add("g_HairDensity", "sim.density", Format::R32_FLOAT, c);
+    add("g_HairDensityGradient", "sim.density", Format::R32G32B32_FLOAT, c);
+    add("g_InterHairForce", "sim.density", Format::R32G32B32_FLOAT, nv);
+  }
+  if (sim.wind) {
+    uint64_t c = uint64_t(sim.wind->grid) * sim.wind->grid * sim.wind->grid;
+    add("g_WindVelocity", "sim.wind", Format::R32G32B32_FLOAT, c);
+    add("g_WindPressure", "sim.wind", Format::R32_FLOAT, c);
+    add("g_WindForce", "sim.wind", Format::R32G32B32_FLOAT, nv);
+  }
   add("g_HairVertexPositions.after_integrate", "sim.integrate", f4, nv);
   add("g_StrandOffsets", "sim", Format::R32_UINT, ng + 1);
   add("g_HairVertexPositions", "sim", f4, nv);
   add("g_HairVertexPositionsPrev", "sim", f4, nv);
   add("g_HairRestLengths", "sim", f1, nv);
+  add("g_HairStiffness", "sim", f1, nv);
+  if (sim.shape.method != ShapeMethod::kNone) add("g_HairSpringRestLengths", "sim", f1, nv);
+  if (sim.updateFrames) add("g_HairVertexFrames", "sim", f4, 3 * nv);
   add("g_TessellatedStrandOffsets", "geom.tessellate", Format::R32_UINT, ng + 1);
   for (auto* n : {"g_TessellatedMasterStrand", "g_TessellatedTangents", "g_TessellatedCoordFrameY", "g_TessellatedCoordFrameZ"})
     add(n, "geom.tessellate", f4, nt);
@@ -282,8 +319,8 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   add("g_RibbonVertices", "render.ribbons", Format::R32G32B32A32_FLOAT, nt * K * 2);
 
   selectDumps({});
-  if (s.precision == "double") I.engine = std::make_unique<EngineT<double>>(I);
-  else I.engine = std::make_unique<EngineT<float>>(I);
+  if (s.precision == "double") I.engine = std::make_unique<EngineT<double>>(I, la.rootStiffness);
+  else I.engine = std::make_unique<EngineT<float>>(I, la.rootStiffness);
 }
 
 Pipeline::~Pipeline() = default;
@@ -314,6 +351,7 @@ void Pipeline::selectDumps(const std::vector<std::string>& names) {
     if (n == "none") continue;
     bool known = false;
     for (auto& b : I.catalog) known |= b.name == n;
+    known |= isIterationSnapshot(n, I.scene);
     if (!known) {
       std::string all;
       for (auto& b : I.catalog) all += (all.empty() ? "" : ", ") + b.name;
@@ -324,6 +362,7 @@ void Pipeline::selectDumps(const std::vector<std::string>& names) {
 }
 
 FrameOutput Pipeline::runFrame(uint32_t frame) { return impl_->engine->runFrame(frame, impl_->want); }
+std::vector<DenseGridView> Pipeline::grids() const { return impl_->engine->grids(); }
 
 RunResult runScene(const Scene& sc, const RunOptions& opt) {
   Stopwatch total;
@@ -331,6 +370,8 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
   auto log = [&](const std::string& s) { if (opt.log && !opt.quiet) opt.log(s); };
   Pipeline p(sc, loadSceneAssets(sc));
   if (!opt.dump.empty()) p.selectDumps(opt.dump);
+  if (p.asset().strandCount() > 0 && sc.sim.meshSdf && p.asset().meshes.empty())
+    log("warning: collide.mesh_sdf is set but the scene has no mesh; no SDF obstacle is built");
   RunResult res;
   res.outDir = (fs::path(opt.outDir) / sc.name).string();
   if (opt.writeFiles) fs::create_directories(res.outDir);
@@ -346,10 +387,19 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
       fs::path dir = fs::path(res.outDir) / dirName;
       fs::create_directories(dir);
       std::vector<std::string> files;
+      bool wantVdb = false;
       for (auto& b : fo.buffers) {
         std::string file = b.name + ".npy";
         writeNpy((dir / file).string(), b);
         files.push_back(file);
+        wantVdb |= b.name == "g_HairDensity" || b.name == "g_WindVelocity";
+      }
+      if (wantVdb) {
+        auto grids = p.grids();
+        if (!grids.empty()) {
+          writeVdb((dir / "grids.vdb").string(), grids);
+          files.push_back("grids.vdb");
+        }
       }
       const ImageF& im = fo.image;
       writePngLinear((dir / "image.png").string(), im.width, im.height, im.rgb);

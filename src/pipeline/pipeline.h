@@ -12,9 +12,10 @@
 #include "core/buffer.h"
 #include "core/timing.h"
 #include "io/asset.h"
+#include "io/vdb.h"
 #include "pipeline/scene.h"
 #include "render/render.h"
-#include "sim/sim.h"
+#include "sim/simulator.h"
 
 namespace hairref {
 
@@ -22,6 +23,7 @@ namespace hairref {
 struct LoadedAssets {
   HairAsset hair;
   std::optional<HeadAnimation> animation;
+  std::vector<float> rootStiffness;  // per strand, from the stiffness map (empty: constant)
 };
 LoadedAssets loadSceneAssets(const Scene& sc);
 
@@ -42,6 +44,7 @@ struct FrameOutput {
   std::vector<Buffer> buffers;  // the selected buffers, in stage order
   ImageF image;
   SimDiagnostics sim;
+  WindDiagnostics wind;
   TessellateDiagnostics tess;
   RenderDiagnostics render;
   uint64_t ribbonDegenerate = 0;
@@ -67,6 +70,8 @@ class Pipeline {
   // Throws naming the unknown buffer.
   void selectDumps(const std::vector<std::string>& names);
   FrameOutput runFrame(uint32_t frame);
+  // The grids of the last frame (density, wind velocity) for .vdb export.
+  std::vector<DenseGridView> grids() const;
 
   struct Impl;
 

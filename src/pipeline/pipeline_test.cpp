@@ -35,7 +35,7 @@ TEST(Pipeline, SceneWithoutWindHasNoWindStageAndNoGrid) {
 TEST(Pipeline, WindPushesHairAlongTheWind) {
   Scene calm = parseScene("s.toml", std::string(kSmall) + "[effects]\ngravity = false\ncollisions = false\n");
   Scene windy = parseScene("s.toml", std::string(kSmall) +
-                                         "[effects]\ngravity = false\ncollisions = false\nwind = true\n[wind]\nvelocity = [2.0, 0, 0]\n");
+                                         "[effects]\ngravity = false\ncollisions = false\nwind = true\n[wind]\nambient = [2.0, 0, 0]\nimpulse = 0.0\n");
   Pipeline a(calm, loadSceneAssets(calm)), b(windy, loadSceneAssets(windy));
   FrameOutput fa = a.runFrame(0), fb = b.runFrame(0);
   auto mean = [](const FrameOutput& f) {

@@ -14,11 +14,6 @@ namespace fs = std::filesystem;
 
 namespace hairref {
 
-std::string WindParams::str() const {
-  std::ostringstream os;
-  os << "grid=" << grid << "^3 velocity=(" << velocity.x << "," << velocity.y << "," << velocity.z << ") strength=" << strength;
-  return os.str();
-}
 
 namespace {
 
@@ -222,7 +217,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     for (auto& e : *arr) {
       Section o(path, e.as_table(), cat("obstacles[", i++, "]."));
       ObstacleSpec os;
-      os.kind = o.string("kind", "sphere", {"sphere", "cylinder"});
+      os.kind = o.string("kind", "sphere", {"sphere", "cylinder", "capsule"});
       os.name = o.string("name", cat("obstacle", i - 1));
       os.centre = o.vec3("centre", {0, 0, 0});
       if (o.has("radius")) {
@@ -230,6 +225,9 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
         os.radii = {r, r, r};
       }
       os.radii = o.vec3("radii", os.radii, 1e-9, 1e9);
+      os.rotationRad = o.vec3("rotation", {0, 0, 0}, -100, 100);
+      os.halfLength = o.number("half_length", 0.5, 0.0, 1e6);
+      os.labels = o.strings("labels");
       o.finish();
       sc.extraObstacles.push_back(os);
     }
@@ -238,37 +236,116 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
   // [animation]
   {
     Section s = top.sub("animation");
-    sc.animation.kind = s.string("kind", "none", {"none", "recorded"});
-    sc.animation.file = s.string("file", "");
-    if (sc.animation.kind == "recorded" && sc.animation.file.empty())
-      s.failAt(s.node("kind"), "kind", "animation.kind = \"recorded\" needs animation.file");
+    auto& a = sc.animation;
+    a.kind = s.string("kind", "none", {"none", "recorded", "scripted"});
+    a.file = s.string("file", "");
+    a.amplitudeDeg = s.number("amplitude_deg", 20.0, -3600, 3600);
+    a.translation = s.vec3("translation", {0, 0, 0});
+    a.periodFrames = s.number("period_frames", 60.0, 0.0, 1e9, true);
+    if (a.kind == "recorded" && a.file.empty()) s.failAt(s.node("kind"), "kind", "animation.kind = \"recorded\" needs animation.file");
     s.finish();
   }
 
   // [effects]
-  bool windOn = false;
+  bool windOn = false, interhairOn = false;
+  SimConfig& sim = sc.sim;
   {
     Section s = top.sub("effects");
     sc.gravity = s.boolean("gravity", true);
-    sc.collisions = s.boolean("collisions", true);
+    sim.collisions = s.boolean("collisions", true);
     windOn = s.boolean("wind", false);
-    for (const char* later : {"interhair", "curls"}) {
-      if (s.has(later) && s.boolean(later, false))
-        s.failAt(s.node(later), later, "this effect is not implemented yet in this build (see the open simulation/geometry issues); set it to false");
-      else if (s.has(later)) s.boolean(later, false);
-    }
+    interhairOn = s.boolean("interhair", false);
+    if (s.has("curls") && s.boolean("curls", false))
+      s.failAt(s.node("curls"), "curls", "curls are not implemented yet in this build (the geometry issue); set it to false");
     s.finish();
   }
 
   // [sim]
   {
     Section s = top.sub("sim");
-    sc.integrate.dt = s.number("dt", 0.1, 0.0, 10.0, true);
-    sc.integrate.damping = s.number("damping", 0.02, 0.0, 1.0);
-    sc.integrate.gravity = s.vec3("gravity", {0.0, -9.8, 0.0}, -1e6, 1e6);
-    if (!sc.gravity) sc.integrate.gravity = {0, 0, 0};
-    sc.distance.iterations = int(s.integer("iterations", 20, 0, 100000));
-    s.string("order", "even_odd", {"even_odd"});
+    auto& ip = sim.integrate;
+    sc.profile = s.string("profile", "custom", {"custom", "sdk11", "talk"});
+    ip.dt = s.number("dt", 0.1, 0.0, 10.0, true);
+    ip.substeps = int(s.integer("substeps", 1, 1, 1000));
+    ip.damping = s.number("damping", 0.02, 0.0, 1.0);
+    ip.dampingPerStiffness = s.number("damping_per_stiffness", 0.0, 0.0, 1.0);
+    ip.gravity = s.vec3("gravity", {0.0, -9.8, 0.0}, -1e6, 1e6);
+    if (!sc.gravity) ip.gravity = {0, 0, 0};
+    ip.gravityBase = s.number("gravity_base", 1.0, 0.0, 1e3);
+    ip.gravityPerSoftness = s.number("gravity_per_softness", 0.0, -1e3, 1e3);
+    ip.windBase = s.number("wind_base", 1.0, 0.0, 1e3);
+    ip.windPerSoftness = s.number("wind_per_softness", 0.0, -1e3, 1e3);
+    ip.slowSpeed = s.number("slow_speed", 0.0, 0.0, 1e6);
+    ip.slowStiffnessScale = s.number("slow_stiffness_scale", 1.0, 0.0, 1e3);
+    ip.fastSpeed = s.number("fast_speed", 1e30, 0.0, 1e30);
+    ip.fastForceScale = s.number("fast_force_scale", 1.0, 0.0, 1e3);
+    ip.restPull = s.number("rest_pull", 0.0, 0.0, 1.0);
+    ip.restPullRange = s.number("rest_pull_range", 0.0, 0.0, 1e6);
+    auto& dp = sim.distance;
+    dp.iterations = int(s.integer("iterations", 20, 0, 100000));
+    std::string order = s.string("order", "even_odd", {"even_odd", "gauss_seidel", "jacobi", "xpbd"});
+    dp.order = order == "even_odd" ? DistanceOrder::kEvenOdd : order == "gauss_seidel" ? DistanceOrder::kGaussSeidel
+             : order == "jacobi" ? DistanceOrder::kJacobi : DistanceOrder::kXpbd;
+    dp.tolerance = s.number("tolerance", 0.0, 0.0, 1.0);
+    dp.maxIterations = int(s.integer("max_iterations", 100000, 1, 10000000));
+    dp.compliance = s.number("compliance", 0.0, 0.0, 1e6);
+    dp.jacobiRelax = s.number("jacobi_relax", 1.0, 0.0, 2.0, true);
+    sim.stiffness = s.number("stiffness", 0.0, 0.0, 1.0);
+    sim.tipStiffnessScale = s.number("tip_stiffness_scale", 1.0, 0.0, 10.0);
+    sc.stiffnessMap = s.string("stiffness_map", "");
+    sim.noMovePull = s.number("no_move_pull", 0.525, 0.0, 1.0);
+    sim.skipStatic = s.boolean("skip_static", true);
+    sim.updateFrames = s.boolean("frames", false);
+    sim.seed = sc.seed;
+    s.finish();
+  }
+
+  // [shape]
+  {
+    Section s = top.sub("shape");
+    auto& sp = sim.shape;
+    std::string m = s.string("method", "none", {"none", "angular", "sdk11_springs"});
+    sp.method = m == "none" ? ShapeMethod::kNone : m == "angular" ? ShapeMethod::kAngular : ShapeMethod::kSdk11Springs;
+    sp.stiffness = s.number("stiffness", 0.5, 0.0, 1.0);
+    sp.scaleByVertexStiffness = s.boolean("scale_by_vertex_stiffness", false);
+    sp.frameBlend = s.number("frame_blend", 0.1, 0.0, 1.0);
+    s.finish();
+  }
+
+  // [collide]
+  {
+    Section s = top.sub("collide");
+    if (s.boolean("mesh_sdf", false)) {
+      MeshSdfParams mp;
+      mp.voxel = s.number("sdf_voxel", 0.0, 0.0, 1e6);
+      mp.bandVoxels = s.number("sdf_band", 3.0, 1.0, 100.0);
+      sim.meshSdf = mp;
+    } else {
+      s.number("sdf_voxel", 0.0, 0.0, 1e6);
+      s.number("sdf_band", 3.0, 1.0, 100.0);
+    }
+    s.finish();
+  }
+
+  // [interhair]
+  {
+    Section s = top.sub("interhair");
+    if (s.present() && !interhairOn)
+      s.failAt(nullptr, "", "an [interhair] table is given but effects.interhair is false: enable the effect or remove the table");
+    if (interhairOn) {
+      DensityParams d;
+      d.grid = int(s.integer("grid", 32, 2, 512));
+      d.pad = s.number("pad", 0.15, 0.0, 10.0);
+      d.blurRadius = int(s.integer("blur_radius", 5, 0, 64));
+      d.blurSigma = s.number("blur_sigma", 4.0, 0.0, 1e3, true);
+      d.threshold = s.number("threshold", 10.4, 0.0, 1e9);
+      d.strength = s.number("strength", 0.001, 0.0, 1e6);
+      std::string f = s.string("force", "gradient", {"gradient", "bertails", "off"});
+      d.force = f == "gradient" ? DensityForce::kGradient : f == "bertails" ? DensityForce::kBertails : DensityForce::kOff;
+      d.obstacles = s.boolean("obstacles", false);
+      d.obstacleDensity = s.number("obstacle_density", 20.0, 0.0, 1e9);
+      sim.density = d;
+    }
     s.finish();
   }
 
@@ -279,10 +356,25 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
       s.failAt(nullptr, "", "a [wind] table is given but effects.wind is false: enable the effect or remove the table");
     if (windOn) {
       WindParams w;
-      w.grid = int(s.integer("grid", 32, 2, 512));
-      w.velocity = s.vec3("velocity", {0.5, 0.0, 0.0}, -1e6, 1e6);
+      w.grid = int(s.integer("grid", 32, 4, 512));
+      w.pad = s.number("pad", 0.15, 0.0, 10.0);
+      w.ambient = s.vec3("ambient", {0, 0, 0}, -1e6, 1e6);
+      w.direction = s.vec3("direction", {1, 0, 0}, -1e6, 1e6);
+      if (length(w.direction) == 0) s.failAt(s.node("direction"), "direction", "wind direction is the zero vector");
+      w.impulse = s.number("impulse", 0.08, 0.0, 1e6);
+      w.variation = s.number("variation", 0.5, 0.0, 10.0);
+      w.smoothFrames = int(s.integer("smooth_frames", 15, 1, 100000));
+      w.sourceRadius = s.number("source_radius", 4.0, 0.5, 1e3);
+      w.timeStep = s.number("time_step", 2.0, 0.0, 1e3, true);
+      w.jacobiIterations = int(s.integer("jacobi_iterations", 6, 0, 1000000));
+      w.pressureTolerance = s.number("pressure_tolerance", 0.0, 0.0, 1e3);
+      w.maxPressureIterations = int(s.integer("max_pressure_iterations", 20000, 1, 10000000));
+      w.hairObstacles = s.boolean("hair_obstacles", true);
+      w.hairObstacleDensity = s.number("hair_obstacle_density", 4.0, 0.0, 1e9);
+      w.implicitObstacles = s.boolean("implicit_obstacles", true);
       w.strength = s.number("strength", 1.0, 0.0, 1e6);
-      sc.wind = w;
+      w.seed = sc.seed;
+      sim.wind = w;
     }
     s.finish();
   }

@@ -11,7 +11,7 @@
 #include "geom/geom.h"
 #include "io/procedural.h"
 #include "render/render.h"
-#include "sim/sim.h"
+#include "sim/simulator.h"
 
 namespace hairref {
 
@@ -32,22 +32,22 @@ struct AssetSpec {
 };
 
 struct ObstacleSpec {
-  std::string kind = "sphere";  // sphere | cylinder
+  std::string kind = "sphere";  // sphere | cylinder | capsule
   std::string name;
   Vec3d centre{0, 0, 0};
-  Vec3d radii{1, 1, 1};  // semi-axes (cylinder: radius x, height y, radius z)
+  Vec3d radii{1, 1, 1};         // semi-axes (cylinder: radius x, height y, radius z)
+  Vec3d rotationRad{0, 0, 0};   // D3DX order: RotX * RotY * RotZ
+  double halfLength = 0.5;      // capsule: half length of the axis segment, in radii
+  std::vector<std::string> labels;  // e.g. "no-move"
 };
 
 struct AnimationSpec {
-  std::string kind = "none";  // none | recorded
-  std::string file;           // relative to the asset folder
-};
-
-struct WindParams {
-  int grid = 32;                 // cells per side of the coarse velocity grid
-  Vec3d velocity{0.0, 0.0, 0.0}; // uniform source velocity (hair units per time unit)
-  double strength = 1.0;         // force = velocity x strength (SDK 11 scales by 5(1-k)+5)
-  std::string str() const;
+  std::string kind = "none";  // none | recorded | scripted
+  std::string file;           // recorded: relative to the asset folder
+  // scripted: rotation about y and translation, both sinusoidal with one period.
+  double amplitudeDeg = 20.0;
+  Vec3d translation{0, 0, 0};
+  double periodFrames = 60.0;
 };
 
 struct DumpSpec {
@@ -62,18 +62,16 @@ struct Scene {
   uint32_t frames = 1;
   uint64_t seed = 1;
   std::string precision = "float";  // float | double (rule N1)
+  std::string profile = "custom";   // sdk11 | talk | custom: a note of which preset the file follows
 
   AssetSpec assets;
   std::vector<ObstacleSpec> extraObstacles;
   AnimationSpec animation;
 
-  // Effects: absent = not constructed.
+  // Effects: absent = not constructed (sim.density and sim.wind are optionals).
   bool gravity = true;
-  bool collisions = true;
-  std::optional<WindParams> wind;
-
-  IntegrateParams integrate;   // gravity zeroed when the effect is off
-  DistanceParams distance;
+  SimConfig sim;               // gravity zeroed when the effect is off
+  std::string stiffnessMap;    // DDS in the asset folder, channel R at the root uv
   TessellateParams tessellate;
   InterpolateParams interpolate;
   RenderParams render;

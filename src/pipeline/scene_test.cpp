@@ -22,10 +22,10 @@ TEST(Scene, DefaultsAndValues) {
   Scene s = parseScene("s.toml", "[scene]\nname = \"x\"\nframes = 3\n[sim]\ndt = 0.05\niterations = 7\n[effects]\ncollisions = false\n");
   EXPECT_EQ(s.name, "x");
   EXPECT_EQ(s.frames, 3u);
-  EXPECT_DOUBLE_EQ(s.integrate.dt, 0.05);
-  EXPECT_EQ(s.distance.iterations, 7);
-  EXPECT_FALSE(s.collisions);
-  EXPECT_FALSE(s.wind.has_value());
+  EXPECT_DOUBLE_EQ(s.sim.integrate.dt, 0.05);
+  EXPECT_EQ(s.sim.distance.iterations, 7);
+  EXPECT_FALSE(s.sim.collisions);
+  EXPECT_FALSE(s.sim.wind.has_value());
   EXPECT_EQ(s.assets.kind, "procedural");
   EXPECT_TRUE(s.dump.all);
 }
@@ -66,10 +66,12 @@ TEST(Scene, SyntaxErrorHasPosition) {
 TEST(Scene, EffectTablesNeedTheirEffect) {
   std::string e = errorOf("[wind]\ngrid = 16\n");
   EXPECT_NE(e.find("effects.wind is false"), std::string::npos) << e;
-  Scene s = parseScene("s.toml", "[effects]\nwind = true\n[wind]\ngrid = 16\nvelocity = [1, 0, 0]\n");
-  ASSERT_TRUE(s.wind.has_value());
-  EXPECT_EQ(s.wind->grid, 16);
-  e = errorOf("[effects]\ninterhair = true\n");
+  Scene s = parseScene("s.toml", "[effects]\nwind = true\n[wind]\ngrid = 16\nambient = [1, 0, 0]\n");
+  ASSERT_TRUE(s.sim.wind.has_value());
+  EXPECT_EQ(s.sim.wind->grid, 16);
+  e = errorOf("[interhair]\ngrid = 16\n");
+  EXPECT_NE(e.find("effects.interhair is false"), std::string::npos) << e;
+  e = errorOf("[effects]\ncurls = true\n");
   EXPECT_NE(e.find("not implemented"), std::string::npos) << e;
 }
 

@@ -10,10 +10,41 @@ namespace hairref {
 
 std::string IntegrateParams::str() const {
   std::ostringstream os;
-  os << "dt=" << dt << " gravity=(" << gravity.x << "," << gravity.y << "," << gravity.z << ") damping=" << damping;
+  os << "dt=" << dt << " substeps=" << substeps << " gravity=(" << gravity.x << "," << gravity.y << "," << gravity.z
+     << ") damping=" << damping << "+" << dampingPerStiffness << "k gravity_scale=" << gravityBase << "+"
+     << gravityPerSoftness << "(1-k) wind_scale=" << windBase << "+" << windPerSoftness << "(1-k)";
+  if (slowSpeed > 0) os << " slow<" << slowSpeed << ":k*" << slowStiffnessScale;
+  if (std::isfinite(fastSpeed)) os << " fast>" << fastSpeed << ":F*" << fastForceScale;
+  if (restPull > 0) os << " rest_pull=" << restPull << "k within " << restPullRange;
   return os.str();
 }
-std::string DistanceParams::str() const { return "order=even_odd iterations=" + std::to_string(iterations); }
+
+const char* distanceOrderName(DistanceOrder o) {
+  switch (o) {
+    case DistanceOrder::kEvenOdd: return "even_odd";
+    case DistanceOrder::kGaussSeidel: return "gauss_seidel";
+    case DistanceOrder::kJacobi: return "jacobi";
+    case DistanceOrder::kXpbd: return "xpbd";
+  }
+  return "?";
+}
+
+std::string DistanceParams::str() const {
+  std::ostringstream os;
+  os << "order=" << distanceOrderName(order);
+  if (tolerance > 0) os << " to_residual=" << tolerance << " max_iterations=" << maxIterations;
+  else os << " iterations=" << iterations;
+  if (order == DistanceOrder::kXpbd) os << " compliance=" << compliance;
+  if (order == DistanceOrder::kJacobi) os << " relax=" << jacobiRelax;
+  return os.str();
+}
+
+std::string ShapeParams::str() const {
+  std::ostringstream os;
+  os << "shape=" << (method == ShapeMethod::kNone ? "none" : method == ShapeMethod::kAngular ? "angular" : "sdk11_springs");
+  if (method != ShapeMethod::kNone) os << " stiffness=" << stiffness << (scaleByVertexStiffness ? "*k" : "");
+  return os.str();
+}
 
 template <class Real>
 std::vector<Real> restLengths(const std::vector<Vec4f>& rp, const std::vector<uint32_t>& off) {
@@ -45,49 +76,280 @@ void applyHeadTransform(const Mat4& head, const std::vector<Vec4f>& rp, const st
 }
 
 template <class Real>
-void applyVerlet(const IntegrateParams& p, const std::vector<uint32_t>& off, SimState<Real>& s,
-                 const std::vector<Vec3<Real>>* extra) {
-  const Real keep = Real(1) - Real(p.damping);
+void applyVerlet(const IntegrateParams& p, const std::vector<uint32_t>& off, SimState<Real>& s, const VerletInputs<Real>& in) {
   const Real dt2 = Real(p.dt) * Real(p.dt);
-  const Vec3<Real> step = Vec3<Real>(p.gravity) * dt2;  // F dt^2, hoisted: the same for every vertex
+  const Vec3<Real> g(p.gravity);
   parallelFor(off.size() - 1, [&](size_t st) {
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
       if (!isFree(float(s.pos[i].w))) continue;
       Vec3<Real> x = s.pos[i].xyz(), xp = s.prev[i].xyz();
-      Vec3<Real> xn = (x + (x - xp) * keep) + step;
-      if (extra) xn += (*extra)[i] * dt2;
+      Vec3<Real> v = x - xp;
+      Real speed = length(v);
+      Real k = in.stiffness ? (*in.stiffness)[i] : Real(0);
+      if (speed < Real(p.slowSpeed)) k = std::min(Real(1), k * Real(p.slowStiffnessScale));
+      const Real c = Real(p.damping) + Real(p.dampingPerStiffness) * k;
+      Vec3<Real> F = g * (Real(p.gravityBase) + Real(p.gravityPerSoftness) * (Real(1) - k));
+      if (in.windAccel) F += (*in.windAccel)[i] * (Real(p.windBase) + Real(p.windPerSoftness) * (Real(1) - k));
+      if (in.extraAccel) F += (*in.extraAccel)[i];
+      if (speed > Real(p.fastSpeed)) F = F * Real(p.fastForceScale);
+      Vec3<Real> xn = (x + v * (Real(1) - c)) + F * dt2;
+      if (in.restWorld && p.restPull > 0) {
+        Vec3<Real> d = (*in.restWorld)[i].xyz() - xn;
+        if (length(d) < Real(p.restPullRange)) xn += d * (Real(p.restPull) * k);
+      }
       s.prev[i].setXyz(x);
       s.pos[i].setXyz(xn);
     }
   });
 }
 
+namespace {
+// The SDK 11 distance correction of one pair; returns true when degenerate.
+template <class Real>
+inline bool distancePair(Vec4<Real>& P, Vec4<Real>& Q, Real restLen) {
+  bool fp = isFree(float(P.w)), fq = isFree(float(Q.w));
+  if (!fp && !fq) return false;
+  Vec3<Real> d = Q.xyz() - P.xyz();
+  Real len = length(d);
+  Vec3<Real> delta = d * (Real(1) - restLen / std::max(len, Real(1e-7)));
+  if (fp && fq) {
+    P.setXyz(P.xyz() + delta * Real(0.5));
+    Q.setXyz(Q.xyz() - delta * Real(0.5));
+  } else if (fp) {
+    P.setXyz(P.xyz() + delta);
+  } else {
+    Q.setXyz(Q.xyz() - delta);
+  }
+  return !(len > Real(1e-7));
+}
+
+template <class F>
+void perStrandCount(size_t nStrands, uint64_t* total, F&& f) {
+  std::vector<uint32_t> c(nStrands, 0);
+  parallelFor(nStrands, [&](size_t st) { c[st] = f(st); });
+  if (total)
+    for (uint32_t v : c) *total += v;
+}
+}  // namespace
+
 template <class Real>
 void solveDistanceBatch(int parity, const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s,
                         uint64_t* degenerate) {
-  std::vector<uint32_t> degen(off.size() - 1, 0);
-  parallelFor(off.size() - 1, [&](size_t st) {
-    for (uint32_t i = off[st] + uint32_t(parity); i + 1 < off[st + 1]; i += 2) {
+  perStrandCount(off.size() - 1, degenerate, [&](size_t st) {
+    uint32_t n = 0;
+    for (uint32_t i = off[st] + uint32_t(parity); i + 1 < off[st + 1]; i += 2) n += distancePair(s.pos[i], s.pos[i + 1], rest[i]);
+    return n;
+  });
+}
+
+template <class Real>
+void solveDistanceGaussSeidel(const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s,
+                              uint64_t* degenerate) {
+  perStrandCount(off.size() - 1, degenerate, [&](size_t st) {
+    uint32_t n = 0;
+    for (uint32_t i = off[st]; i + 1 < off[st + 1]; ++i) n += distancePair(s.pos[i], s.pos[i + 1], rest[i]);
+    return n;
+  });
+}
+
+template <class Real>
+void solveDistanceJacobi(double relax, const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s,
+                         std::vector<Vec3<Real>>* scratch, uint64_t* degenerate) {
+  scratch->resize(s.pos.size());
+  perStrandCount(off.size() - 1, degenerate, [&](size_t st) {
+    uint32_t n = 0;
+    const uint32_t b = off[st], e = off[st + 1];
+    for (uint32_t i = b; i < e; ++i) (*scratch)[i] = Vec3<Real>(0, 0, 0);
+    for (uint32_t i = b; i + 1 < e; ++i) {
+      Vec4<Real> P = s.pos[i], Q = s.pos[i + 1];
+      n += distancePair(P, Q, rest[i]);  // on copies: every correction from the same state
+      (*scratch)[i] += P.xyz() - s.pos[i].xyz();
+      (*scratch)[i + 1] += Q.xyz() - s.pos[i + 1].xyz();
+    }
+    // End vertices are in one constraint, interior vertices in two.
+    for (uint32_t i = b; i < e; ++i) {
+      const Real count = (i == b || i + 1 == e) ? Real(1) : Real(2);
+      if (isFree(float(s.pos[i].w))) s.pos[i].setXyz(s.pos[i].xyz() + (*scratch)[i] * (Real(relax) / count));
+    }
+    return n;
+  });
+}
+
+template <class Real>
+void solveDistanceXpbd(double compliance, double dt, const std::vector<Real>& rest, const std::vector<uint32_t>& off,
+                       SimState<Real>& s, std::vector<Real>* lambda, uint64_t* degenerate) {
+  const Real alphaTilde = Real(compliance) / (Real(dt) * Real(dt));
+  perStrandCount(off.size() - 1, degenerate, [&](size_t st) {
+    uint32_t n = 0;
+    for (uint32_t i = off[st]; i + 1 < off[st + 1]; ++i) {
       Vec4<Real>& P = s.pos[i];
       Vec4<Real>& Q = s.pos[i + 1];
-      bool fp = isFree(float(P.w)), fq = isFree(float(Q.w));
-      if (!fp && !fq) continue;
+      Real wp = isFree(float(P.w)) ? Real(1) : Real(0), wq = isFree(float(Q.w)) ? Real(1) : Real(0);
+      if (wp + wq == Real(0)) continue;
       Vec3<Real> d = Q.xyz() - P.xyz();
       Real len = length(d);
-      if (!(len > Real(1e-7))) ++degen[st];
-      Vec3<Real> delta = d * (Real(1) - rest[i] / std::max(len, Real(1e-7)));
-      if (fp && fq) {
-        P.setXyz(P.xyz() + delta * Real(0.5));
-        Q.setXyz(Q.xyz() - delta * Real(0.5));
-      } else if (fp) {
-        P.setXyz(P.xyz() + delta);
-      } else {
-        Q.setXyz(Q.xyz() - delta);
+      if (!(len > Real(1e-7))) { ++n; continue; }
+      Vec3<Real> nrm = d / len;
+      Real C = len - rest[i];
+      Real& lam = (*lambda)[i];
+      Real dl = (-C - alphaTilde * lam) / (wp + wq + alphaTilde);
+      lam += dl;
+      // grad_P C = -nrm, grad_Q C = +nrm
+      P.setXyz(P.xyz() - nrm * (wp * dl));
+      Q.setXyz(Q.xyz() + nrm * (wq * dl));
+    }
+    return n;
+  });
+}
+
+namespace {
+// Parallel transport of a unit vector y from tangent a to tangent b (both unit): the
+// minimal rotation taking a to b, applied to y (Rodrigues' formula, stable form).
+template <class Real>
+Vec3<Real> transport(const Vec3<Real>& y, const Vec3<Real>& a, const Vec3<Real>& b) {
+  Real c = dot(a, b);
+  Vec3<Real> axis = cross(a, b);
+  if (c <= Real(-1) + Real(1e-6)) return y - a * (Real(2) * dot(a, y));  // reversed: reflect
+  // R y = y c + (axis x y) + axis (axis . y) / (1 + c)
+  return (y * c + cross(axis, y)) + axis * (dot(axis, y) / (Real(1) + c));
+}
+
+template <class Real>
+Vec3<Real> orthoY(const Vec3<Real>& t, const Vec3<Real>& y) {
+  Vec3<Real> r = y - t * dot(t, y);
+  Real l = length(r);
+  if (l > Real(1e-12)) return r / l;
+  Vec3<Real> ref = std::abs(t.x) < Real(0.9) ? Vec3<Real>(1, 0, 0) : Vec3<Real>(0, 1, 0);
+  return normalize(cross(cross(t, ref), t));
+}
+}  // namespace
+
+template <class Real>
+ShapeRest<Real> shapeRest(const std::vector<Vec4f>& rp, const std::vector<uint32_t>& off) {
+  ShapeRest<Real> r;
+  r.localDir.assign(rp.size(), Vec3<Real>(0, 0, 0));
+  r.springRest.assign(rp.size(), Real(0));
+  r.rootY.resize(off.size() - 1);
+  for (size_t st = 0; st + 1 < off.size(); ++st) {
+    const uint32_t b = off[st], e = off[st + 1];
+    for (uint32_t i = b; i + 2 < e; ++i) r.springRest[i] = Real(length(Vec3d(rp[i + 2].xyz()) - Vec3d(rp[i].xyz())));
+    // Frame carried along the rest strand: x = segment direction, y transported.
+    Vec3<Real> t = normalize(Vec3<Real>(rp[b + 1].xyz()) - Vec3<Real>(rp[b].xyz()));
+    Vec3<Real> y = orthoY(t, Vec3<Real>(1, 0, 0));
+    r.rootY[st] = y;
+    for (uint32_t i = b + 1; i + 1 < e; ++i) {
+      Vec3<Real> d = normalize(Vec3<Real>(rp[i + 1].xyz()) - Vec3<Real>(rp[i].xyz()));
+      Vec3<Real> z = cross(t, y);
+      r.localDir[i] = Vec3<Real>(dot(d, t), dot(d, y), dot(d, z));  // in the parent segment's frame
+      y = orthoY(d, transport(y, t, d));
+      t = d;
+    }
+  }
+  return r;
+}
+
+template <class Real>
+void solveAngular(const ShapeParams& p, const ShapeRest<Real>& r, const Mat4& head, const std::vector<Real>* stiffness,
+                  const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s) {
+  parallelFor(off.size() - 1, [&](size_t st) {
+    const uint32_t b = off[st], e = off[st + 1];
+    if (e - b < 3) return;
+    Vec3<Real> t = normalize(s.pos[b + 1].xyz() - s.pos[b].xyz());
+    Vec3<Real> y = orthoY(t, head.transformVector(r.rootY[st]));
+    for (uint32_t i = b + 1; i + 1 < e; ++i) {
+      Vec3<Real> z = cross(t, y);
+      const Vec3<Real>& ld = r.localDir[i];
+      Vec3<Real> target = s.pos[i].xyz() + ((t * ld.x + y * ld.y) + z * ld.z) * rest[i];
+      Real k = Real(p.stiffness) * (p.scaleByVertexStiffness && stiffness ? (*stiffness)[i] : Real(1));
+      if (isFree(float(s.pos[i + 1].w))) s.pos[i + 1].setXyz(s.pos[i + 1].xyz() + (target - s.pos[i + 1].xyz()) * k);
+      Vec3<Real> d = s.pos[i + 1].xyz() - s.pos[i].xyz();
+      Real l = length(d);
+      if (!(l > Real(1e-12))) continue;  // keep the frame through a zero-length segment
+      d = d / l;
+      y = orthoY(d, transport(y, t, d));
+      t = d;
+    }
+  });
+}
+
+template <class Real>
+void solveSdkSpringBatch(int batch, const ShapeParams& p, const ShapeRest<Real>& r, const std::vector<Real>* stiffness,
+                         const std::vector<uint32_t>& off, SimState<Real>& s) {
+  parallelFor(off.size() - 1, [&](size_t st) {
+    const uint32_t b = off[st], e = off[st + 1];
+    for (uint32_t g = b + uint32_t(2 * batch); g + 2 < e; g += 4) {
+      for (uint32_t i = g; i < g + 2 && i + 2 < e; ++i) {
+        Vec4<Real>& P = s.pos[i];
+        Vec4<Real>& Q = s.pos[i + 2];
+        Real k = Real(p.stiffness) * (p.scaleByVertexStiffness && stiffness ? (*stiffness)[i] : Real(1));
+        Vec4<Real> P2 = P, Q2 = Q;
+        distancePair(P2, Q2, r.springRest[i]);
+        P.setXyz(P.xyz() + (P2.xyz() - P.xyz()) * k);
+        Q.setXyz(Q.xyz() + (Q2.xyz() - Q.xyz()) * k);
       }
     }
   });
-  if (degenerate)
-    for (uint32_t v : degen) *degenerate += v;
+}
+
+template <class Real>
+void updateFrames(double blend, const std::vector<uint32_t>& off, const SimState<Real>& s, std::vector<Vec4<Real>>* frames) {
+  std::vector<Vec4<Real>>& F = *frames;
+  const bool init = F.size() != 3 * s.pos.size();
+  if (init) F.assign(3 * s.pos.size(), Vec4<Real>());
+  parallelFor(off.size() - 1, [&](size_t st) {
+    const uint32_t b = off[st], e = off[st + 1];
+    Vec3<Real> parentX, parentY;
+    for (uint32_t i = b; i < e; ++i) {
+      uint32_t j = i + 1 < e ? i + 1 : i;
+      uint32_t a = i + 1 < e ? i : i - 1;
+      Vec3<Real> seg = normalize(s.pos[j].xyz() - s.pos[a].xyz());
+      if (!(length(seg) > Real(0))) seg = i > b ? parentX : Vec3<Real>(0, -1, 0);
+      Vec3<Real> xOld = init ? seg : F[3 * i].xyz();
+      Vec3<Real> yOld = init ? orthoY(seg, Vec3<Real>(1, 0, 0)) : F[3 * i + 1].xyz();
+      Vec3<Real> xNew = normalize(xOld + (seg - xOld) * Real(blend));
+      Vec3<Real> yNew = i == b ? orthoY(xNew, transport(yOld, xOld, xNew)) : orthoY(xNew, transport(parentY, parentX, xNew));
+      F[3 * i] = Vec4<Real>(xNew, Real(0));
+      F[3 * i + 1] = Vec4<Real>(yNew, Real(0));
+      F[3 * i + 2] = Vec4<Real>(cross(xNew, yNew), Real(0));
+      parentX = xNew;
+      parentY = yNew;
+    }
+  });
+}
+
+double SdfField::sample(const Vec3d& p, Vec3d* grad) const {
+  double g[3];
+  int i0[3];
+  const int dims[3] = {nx, ny, nz};
+  for (int a = 0; a < 3; ++a) {
+    double x = (p[a] - origin[a]) / voxel;
+    x = std::clamp(x, 0.0, double(dims[a] - 1));
+    int i = std::min(int(std::floor(x)), std::max(0, dims[a] - 2));
+    i0[a] = i;
+    g[a] = x - i;
+  }
+  auto at = [&](int i, int j, int k) {
+    i = std::min(i, nx - 1); j = std::min(j, ny - 1); k = std::min(k, nz - 1);
+    return double(phi[(size_t(k) * ny + j) * nx + i]);
+  };
+  double c[2][2][2];
+  for (int dz = 0; dz < 2; ++dz)
+    for (int dy = 0; dy < 2; ++dy)
+      for (int dx = 0; dx < 2; ++dx) c[dz][dy][dx] = at(i0[0] + dx, i0[1] + dy, i0[2] + dz);
+  double fx = g[0], fy = g[1], fz = g[2];
+  auto lerp1 = [](double a, double b, double t) { return a + (b - a) * t; };
+  double c00 = lerp1(c[0][0][0], c[0][0][1], fx), c01 = lerp1(c[0][1][0], c[0][1][1], fx);
+  double c10 = lerp1(c[1][0][0], c[1][0][1], fx), c11 = lerp1(c[1][1][0], c[1][1][1], fx);
+  double c0 = lerp1(c00, c01, fy), c1 = lerp1(c10, c11, fy);
+  double v = lerp1(c0, c1, fz);
+  if (grad) {
+    double gx = lerp1(lerp1(c[0][0][1] - c[0][0][0], c[0][1][1] - c[0][1][0], fy),
+                      lerp1(c[1][0][1] - c[1][0][0], c[1][1][1] - c[1][1][0], fy), fz);
+    double gy = lerp1(c01 - c00, c11 - c10, fz);
+    double gz = c1 - c0;
+    *grad = Vec3d(gx, gy, gz) / voxel;
+  }
+  return v;
 }
 
 namespace {
@@ -115,27 +377,29 @@ struct Affine {
 template <class Real>
 struct ObstacleT {
   Obstacle::Kind kind;
+  Real halfLength;
   Affine<Real> toHair, toObject;
 };
 
 template <class Real>
 std::vector<ObstacleT<Real>> convert(const std::vector<Obstacle>& obs) {
   std::vector<ObstacleT<Real>> r;
-  for (auto& o : obs) r.push_back({o.kind, Affine<Real>(o.toHair), Affine<Real>(o.toObject)});
+  for (auto& o : obs)
+    if (!o.noMove()) r.push_back({o.kind, Real(o.capsuleHalfLength), Affine<Real>(o.toHair), Affine<Real>(o.toObject)});
   return r;
 }
 
 // Object-space displacement that takes q out of the unit implicit, or false if outside.
-// Sphere: a point at radius r < 1 moves by (1 - r) along the radius (the centre is pushed
-// along +y and counted as degenerate). Cylinder (axis y in [-0.5, 0.5], radius 1): the
-// shorter of the radial exit (1 - rho) and the axial exit (0.5 - |y|).
 template <class Real>
-bool exitDisplacement(Obstacle::Kind kind, const Vec3<Real>& q, Vec3<Real>* move, bool* degenerate) {
-  if (kind == Obstacle::Kind::kSphere) {
-    Real r2 = dot(q, q);
+bool exitDisplacement(Obstacle::Kind kind, Real halfLength, const Vec3<Real>& q, Vec3<Real>* move, bool* degenerate) {
+  if (kind == Obstacle::Kind::kSphere || kind == Obstacle::Kind::kCapsule) {
+    Vec3<Real> c(0, 0, 0);
+    if (kind == Obstacle::Kind::kCapsule) c.y = std::clamp(q.y, -halfLength, halfLength);
+    Vec3<Real> r3 = q - c;
+    Real r2 = dot(r3, r3);
     if (!(r2 < Real(1))) return false;
     Real r = std::sqrt(r2);
-    Vec3<Real> dir = r > Real(0) ? q / r : Vec3<Real>(0, 1, 0);
+    Vec3<Real> dir = r > Real(0) ? r3 / r : Vec3<Real>(0, 1, 0);
     *degenerate = !(r > Real(0));
     *move = dir * (Real(1) - r);
     return true;
@@ -157,9 +421,9 @@ bool exitDisplacement(Obstacle::Kind kind, const Vec3<Real>& q, Vec3<Real>* move
 }  // namespace
 
 template <class Real>
-void collideObstacles(const std::vector<Obstacle>& obsIn, const std::vector<uint32_t>& off, SimState<Real>& s,
-                      uint64_t* resolved, uint64_t* degenerate) {
-  const auto obs = convert<Real>(obsIn);
+void collideObstacles(const ObstacleSet& set, const std::vector<uint32_t>& off, SimState<Real>& s, uint64_t* resolved,
+                      uint64_t* degenerate) {
+  const auto obs = convert<Real>(set.implicits);
   std::vector<uint32_t> nres(off.size() - 1, 0), ndeg(off.size() - 1, 0);
   parallelFor(off.size() - 1, [&](size_t st) {
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
@@ -168,11 +432,26 @@ void collideObstacles(const std::vector<Obstacle>& obsIn, const std::vector<uint
       for (const auto& o : obs) {
         bool deg = false;
         Vec3<Real> move;
-        if (exitDisplacement(o.kind, o.toObject.point(p), &move, &deg)) {
+        if (exitDisplacement(o.kind, o.halfLength, o.toObject.point(p), &move, &deg)) {
           p += o.toHair.vector(move);  // mapped back without translation
           ++nres[st];
         }
         if (deg) ++ndeg[st];
+      }
+      if (set.sdf) {
+        // The SDF is sampled in double (a dense reference field, not a GPU buffer).
+        Vec3d q = set.hairToSdf.transformPoint(Vec3d(p));
+        Vec3d g;
+        double phi = set.sdf->sample(q, &g);
+        if (phi < 0) {
+          double gl = length(g);
+          if (gl > 0) {
+            p = Vec3<Real>(Vec3d(p) + set.sdfToHair.transformVector(g * (-phi / gl)));
+            ++nres[st];
+          } else {
+            ++ndeg[st];
+          }
+        }
       }
       s.pos[i].setXyz(p);
     }
@@ -184,68 +463,173 @@ void collideObstacles(const std::vector<Obstacle>& obsIn, const std::vector<uint
 }
 
 template <class Real>
-void solveConstraints(const DistanceParams& p, const std::vector<Real>& rest, const std::vector<Obstacle>* obs,
-                      const std::vector<uint32_t>& off, SimState<Real>& s, SimDiagnostics* d) {
-  for (int it = 0; it < p.iterations; ++it) {
-    solveDistanceBatch(0, rest, off, s, &d->degenerate);
-    solveDistanceBatch(1, rest, off, s, &d->degenerate);
-    if (obs) collideObstacles(*obs, off, s, &d->collisionsResolved, &d->degenerate);
-  }
+void applyNoMove(const std::vector<Obstacle>& obs, double pull, const std::vector<Vec4<Real>>& restWorld,
+                 const std::vector<uint32_t>& off, SimState<Real>& s) {
+  std::vector<const Obstacle*> nm;
+  for (auto& o : obs)
+    if (o.noMove()) nm.push_back(&o);
+  if (nm.empty()) return;
+  parallelFor(off.size() - 1, [&](size_t st) {
+    for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
+      if (!isFree(float(s.pos[i].w))) continue;
+      for (const Obstacle* o : nm) {
+        Vec3d q = o->toObject.transformPoint(Vec3d(s.pos[i].xyz()));
+        if (!(dot(q, q) < 1.0)) continue;
+        Vec3<Real> move = (restWorld[i].xyz() - s.pos[i].xyz()) * Real(pull);
+        Real l = length(move);
+        if (l > Real(1)) move = move / l;
+        s.pos[i].setXyz(s.pos[i].xyz() + move);
+      }
+    }
+  });
 }
 
 template <class Real>
-void measure(const std::vector<Real>& rest, const std::vector<Obstacle>* obs, const std::vector<uint32_t>& off,
-             const SimState<Real>& s, SimDiagnostics* d) {
-  // Sums in double, in vertex order (a serial, fixed-order reduction: rule N4).
-  double sumSq = 0, maxE = 0, maxPen = 0;
-  uint64_t segs = 0, pen = 0, bad = 0;
-  for (size_t st = 0; st + 1 < off.size(); ++st) {
+void solveConstraints(const DistanceParams& p, const std::vector<Real>& rest, const ConstraintInputs<Real>& in,
+                      const std::vector<uint32_t>& off, SimState<Real>& s, SimDiagnostics* d) {
+  std::vector<Vec3<Real>> scratch;
+  std::vector<Real> lambda;
+  if (p.order == DistanceOrder::kXpbd) lambda.assign(s.pos.size(), Real(0));
+  const bool toResidual = p.tolerance > 0;
+  const int maxIt = toResidual ? p.maxIterations : p.iterations;
+  const ShapeMethod shape = in.shape ? in.shape->method : ShapeMethod::kNone;
+  auto observe = [&](int it, const char* what) {
+    if (in.observe && *in.observe) (*in.observe)("iter" + std::to_string(it) + "." + what, s);
+  };
+  int it = 0;
+  for (; it < maxIt; ++it) {
+    switch (p.order) {
+      case DistanceOrder::kEvenOdd:
+        solveDistanceBatch(0, rest, off, s, &d->degenerate);
+        observe(it, "even");
+        solveDistanceBatch(1, rest, off, s, &d->degenerate);
+        observe(it, "odd");
+        break;
+      case DistanceOrder::kGaussSeidel:
+        solveDistanceGaussSeidel(rest, off, s, &d->degenerate);
+        observe(it, "distance");
+        break;
+      case DistanceOrder::kJacobi:
+        solveDistanceJacobi(p.jacobiRelax, rest, off, s, &scratch, &d->degenerate);
+        observe(it, "distance");
+        break;
+      case DistanceOrder::kXpbd:
+        solveDistanceXpbd(p.compliance, in.dt, rest, off, s, &lambda, &d->degenerate);
+        observe(it, "distance");
+        break;
+    }
+    if (shape == ShapeMethod::kAngular) {
+      solveAngular(*in.shape, *in.shapeRest, in.head, in.stiffness, rest, off, s);
+      observe(it, "shape");
+    } else if (shape == ShapeMethod::kSdk11Springs) {
+      solveSdkSpringBatch(0, *in.shape, *in.shapeRest, in.stiffness, off, s);
+      solveSdkSpringBatch(1, *in.shape, *in.shapeRest, in.stiffness, off, s);
+      observe(it, "shape");
+    }
+    if (in.obstacles) {
+      collideObstacles(*in.obstacles, off, s, &d->collisionsResolved, &d->degenerate);
+      observe(it, "collide");
+    }
+    if (toResidual) {
+      SimDiagnostics m;
+      measure(rest, static_cast<const ObstacleSet*>(nullptr), off, s, &m);
+      if (m.maxRelLengthError < p.tolerance) { ++it; break; }
+    }
+  }
+  d->iterationsUsed = it;
+}
+
+template <class Real>
+void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::vector<uint32_t>& off, const SimState<Real>& s,
+             SimDiagnostics* d, const std::vector<Vec4f>* restPos, double dt) {
+  // Per-strand partial results, then summed in strand order (a fixed-order reduction: N4).
+  const size_t ns = off.size() - 1;
+  struct Part { double sumSq = 0, maxE = 0, maxA = 0, maxPen = 0, ke = 0; uint64_t segs = 0, pen = 0, bad = 0; };
+  std::vector<Part> parts(ns);
+  parallelFor(ns, [&](size_t st) {
+    Part& pt = parts[st];
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
       Vec3d p(s.pos[i].xyz());
-      if (!isFinite(p)) { ++bad; continue; }
+      if (!isFinite(p)) { ++pt.bad; continue; }
+      if (isFree(float(s.pos[i].w))) {
+        Vec3d v = p - Vec3d(s.prev[i].xyz());
+        if (isFinite(v)) pt.ke += 0.5 * dot(v, v) / (dt * dt);
+      }
       if (i + 1 < off[st + 1] && rest[i] > Real(0)) {
         double e = std::abs(length(Vec3d(s.pos[i + 1].xyz()) - p) - double(rest[i])) / double(rest[i]);
-        if (std::isfinite(e)) { sumSq += e * e; maxE = std::max(maxE, e); }
-        ++segs;
+        if (std::isfinite(e)) { pt.sumSq += e * e; pt.maxE = std::max(pt.maxE, e); }
+        ++pt.segs;
+      }
+      if (restPos && i > off[st] && i + 1 < off[st + 1]) {
+        auto bend = [](const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+          Vec3d u = normalize(b - a), w = normalize(c - b);
+          return std::atan2(length(cross(u, w)), dot(u, w));
+        };
+        double now = bend(Vec3d(s.pos[i - 1].xyz()), p, Vec3d(s.pos[i + 1].xyz()));
+        double was = bend(Vec3d((*restPos)[i - 1].xyz()), Vec3d((*restPos)[i].xyz()), Vec3d((*restPos)[i + 1].xyz()));
+        if (std::isfinite(now)) pt.maxA = std::max(pt.maxA, std::abs(now - was));
       }
       if (obs && isFree(float(s.pos[i].w))) {
-        for (const Obstacle& o : *obs) {
+        for (const Obstacle& o : obs->implicits) {
+          if (o.noMove()) continue;
           bool deg = false;
           Vec3d move;
-          Vec3d q = o.toObject.transformPoint(p);
-          if (exitDisplacement(o.kind, q, &move, &deg)) {
+          if (exitDisplacement(o.kind, o.capsuleHalfLength, o.toObject.transformPoint(p), &move, &deg)) {
             double depth = length(o.toHair.transformVector(move));
-            if (depth > 1e-6) {
-              ++pen;
-              maxPen = std::max(maxPen, depth);
-            }
+            if (depth > 1e-6) { ++pt.pen; pt.maxPen = std::max(pt.maxPen, depth); }
           }
+        }
+        if (obs->sdf) {
+          double phi = obs->sdf->sample(obs->hairToSdf.transformPoint(p), nullptr);
+          if (phi < -1e-6) { ++pt.pen; pt.maxPen = std::max(pt.maxPen, -phi); }
         }
       }
     }
+  });
+  Part t;
+  for (auto& pt : parts) {
+    t.sumSq += pt.sumSq; t.maxE = std::max(t.maxE, pt.maxE); t.maxA = std::max(t.maxA, pt.maxA);
+    t.maxPen = std::max(t.maxPen, pt.maxPen); t.ke += pt.ke; t.segs += pt.segs; t.pen += pt.pen; t.bad += pt.bad;
   }
-  d->maxRelLengthError = maxE;
-  d->rmsRelLengthError = segs ? std::sqrt(sumSq / double(segs)) : 0.0;
-  d->maxPenetration = maxPen;
-  d->penetratingVertices = pen;
-  d->nonFinite = bad;
+  d->maxRelLengthError = t.maxE;
+  d->rmsRelLengthError = t.segs ? std::sqrt(t.sumSq / double(t.segs)) : 0.0;
+  d->maxAngleError = t.maxA;
+  d->maxPenetration = t.maxPen;
+  d->penetratingVertices = t.pen;
+  d->nonFinite = t.bad;
+  d->kineticEnergy = t.ke;
 }
 
-#define HAIRREF_INSTANTIATE(Real)                                                                                     \
-  template std::vector<Real> restLengths<Real>(const std::vector<Vec4f>&, const std::vector<uint32_t>&);              \
-  template SimState<Real> initialState<Real>(const std::vector<Vec4f>&);                                             \
-  template void applyHeadTransform<Real>(const Mat4&, const std::vector<Vec4f>&, const std::vector<uint32_t>&,       \
-                                         SimState<Real>&);                                                          \
-  template void applyVerlet<Real>(const IntegrateParams&, const std::vector<uint32_t>&, SimState<Real>&,            \
-                                  const std::vector<Vec3<Real>>*);                                                  \
+#define HAIRREF_INSTANTIATE(Real)                                                                                       \
+  template std::vector<Real> restLengths<Real>(const std::vector<Vec4f>&, const std::vector<uint32_t>&);                \
+  template SimState<Real> initialState<Real>(const std::vector<Vec4f>&);                                               \
+  template void applyHeadTransform<Real>(const Mat4&, const std::vector<Vec4f>&, const std::vector<uint32_t>&,         \
+                                         SimState<Real>&);                                                            \
+  template void applyVerlet<Real>(const IntegrateParams&, const std::vector<uint32_t>&, SimState<Real>&,              \
+                                  const VerletInputs<Real>&);                                                         \
   template void solveDistanceBatch<Real>(int, const std::vector<Real>&, const std::vector<uint32_t>&, SimState<Real>&, \
-                                         uint64_t*);                                                                 \
-  template void solveConstraints<Real>(const DistanceParams&, const std::vector<Real>&, const std::vector<Obstacle>*, \
-                                       const std::vector<uint32_t>&, SimState<Real>&, SimDiagnostics*);             \
-  template void collideObstacles<Real>(const std::vector<Obstacle>&, const std::vector<uint32_t>&, SimState<Real>&,  \
-                                       uint64_t*, uint64_t*);                                                        \
-  template void measure<Real>(const std::vector<Real>&, const std::vector<Obstacle>*, const std::vector<uint32_t>&,  \
-                              const SimState<Real>&, SimDiagnostics*);
+                                         uint64_t*);                                                                   \
+  template void solveDistanceGaussSeidel<Real>(const std::vector<Real>&, const std::vector<uint32_t>&, SimState<Real>&, \
+                                               uint64_t*);                                                             \
+  template void solveDistanceJacobi<Real>(double, const std::vector<Real>&, const std::vector<uint32_t>&,              \
+                                          SimState<Real>&, std::vector<Vec3<Real>>*, uint64_t*);                       \
+  template void solveDistanceXpbd<Real>(double, double, const std::vector<Real>&, const std::vector<uint32_t>&,        \
+                                        SimState<Real>&, std::vector<Real>*, uint64_t*);                               \
+  template ShapeRest<Real> shapeRest<Real>(const std::vector<Vec4f>&, const std::vector<uint32_t>&);                   \
+  template void solveAngular<Real>(const ShapeParams&, const ShapeRest<Real>&, const Mat4&, const std::vector<Real>*,  \
+                                   const std::vector<Real>&, const std::vector<uint32_t>&, SimState<Real>&);           \
+  template void solveSdkSpringBatch<Real>(int, const ShapeParams&, const ShapeRest<Real>&, const std::vector<Real>*,   \
+                                          const std::vector<uint32_t>&, SimState<Real>&);                              \
+  template void updateFrames<Real>(double, const std::vector<uint32_t>&, const SimState<Real>&,                        \
+                                   std::vector<Vec4<Real>>*);                                                          \
+  template void collideObstacles<Real>(const ObstacleSet&, const std::vector<uint32_t>&, SimState<Real>&, uint64_t*,   \
+                                       uint64_t*);                                                                     \
+  template void applyNoMove<Real>(const std::vector<Obstacle>&, double, const std::vector<Vec4<Real>>&,                \
+                                  const std::vector<uint32_t>&, SimState<Real>&);                                      \
+  template void solveConstraints<Real>(const DistanceParams&, const std::vector<Real>&, const ConstraintInputs<Real>&,  \
+                                       const std::vector<uint32_t>&, SimState<Real>&, SimDiagnostics*);               \
+  template void measure<Real>(const std::vector<Real>&, const ObstacleSet*, const std::vector<uint32_t>&,              \
+                              const SimState<Real>&, SimDiagnostics*, const std::vector<Vec4f>*, double);
 HAIRREF_INSTANTIATE(float)
 HAIRREF_INSTANTIATE(double)
 #undef HAIRREF_INSTANTIATE

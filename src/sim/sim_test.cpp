@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "sim/sim.h"
-#include "sim/wind.h"
+#include "sim/fluid.h"
 
 using namespace hairref;
 
@@ -177,15 +177,28 @@ TEST(Measure, ReportsLengthErrorPenetrationAndNonFinite) {
   EXPECT_EQ(d.nonFinite, 1u);
 }
 
-TEST(Wind, UniformGridSamplesUniformlyEverywhere) {
-  VelocityGrid g = VelocityGrid::uniform(8, {-1, -1, -1}, {1, 2, 3}, {0.5, -0.25, 2});
-  EXPECT_EQ(g.bytes(), 8u * 8 * 8 * 12);
-  for (Vec3d p : {Vec3d(0, 0, 0), Vec3d(-5, 9, 1), Vec3d(0.33, 1.7, 2.9)}) {
-    Vec3d v = g.sample(p);
-    EXPECT_NEAR(v.x, 0.5, 1e-7);
-    EXPECT_NEAR(v.y, -0.25, 1e-7);
-    EXPECT_NEAR(v.z, 2.0, 1e-7);
+TEST(Wind, UniformWindStaysUniformUnderAdvectionAndProjection) {
+  WindParams p;
+  p.grid = 12;
+  p.ambient = {0.5, -0.25, 1.0};
+  p.impulse = 0.0;
+  p.hairObstacles = false;
+  p.implicitObstacles = false;
+  WindFluid f(p, GridFrame::around(12, {-1, -1, -1}, {1, 2, 3}, 0.1));
+  for (int frame = 0; frame < 5; ++frame) {
+    WindDiagnostics d = f.step(uint64_t(frame), {0, 0, 0}, {}, nullptr);
+    EXPECT_EQ(d.maxDivergence, 0.0);
   }
+  for (const Vec3f& v : f.velocity()) {
+    // Trilinear weights of a constant field sum to one up to rounding in each lerp.
+    ASSERT_NEAR(v.x, 0.5f, 1e-6f);
+    ASSERT_NEAR(v.y, -0.25f, 1e-6f);
+    ASSERT_NEAR(v.z, 1.0f, 1e-6f);
+  }
+  std::vector<Vec4f> pos{{0, 0, 0, 0}, {0.3f, 1.7f, 2.9f, 1}};
+  std::vector<Vec3f> acc;
+  f.sample(pos, &acc);
+  EXPECT_NEAR(acc[1].z, 1.0f, 1e-6f);
 }
 
 TEST(HeadTransform, PinnedVerticesFollowFreeOnesDoNot) {

@@ -47,8 +47,8 @@ void BM_SimStep(benchmark::State& st) {
   SimState<float> s = initialState<float>(f.asset.positions);
   for (auto _ : st) {
     SimDiagnostics d;
-    applyVerlet(f.scene.integrate, f.asset.strandOffsets, s);
-    solveConstraints(f.scene.distance, f.rest, &f.asset.obstacles, f.asset.strandOffsets, s, &d);
+    applyVerlet(f.scene.sim.integrate, f.asset.strandOffsets, s);
+    solveConstraints(f.scene.sim.distance, f.rest, &f.asset.obstacles, f.asset.strandOffsets, s, &d);
     benchmark::DoNotOptimize(s.pos.data());
   }
   st.SetLabel(f.asset.name + " 20 it, collisions; threads=" + std::to_string(tl.threads()));

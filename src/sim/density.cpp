@@ -1,0 +1,143 @@
+#include "sim/density.h"
+
+#include <atomic>
+#include <cmath>
+#include <sstream>
+
+#include "core/parallel.h"
+
+namespace hairref {
+
+std::string DensityParams::str() const {
+  std::ostringstream os;
+  os << "grid=" << grid << "^3 blur=" << blurRadius << "/" << blurSigma << " threshold=" << threshold
+     << " strength=" << strength << " force="
+     << (force == DensityForce::kGradient ? "gradient" : force == DensityForce::kBertails ? "bertails" : "off (grid built, SDK 11)")
+     << (obstacles ? " +obstacles" : "");
+  return os.str();
+}
+
+std::vector<double> gaussianKernel(int r, double sigma) {
+  std::vector<double> k(size_t(2 * r + 1));
+  double sum = 0;
+  for (int i = -r; i <= r; ++i) sum += (k[size_t(i + r)] = std::exp(-double(i * i) / (2 * sigma * sigma)));
+  for (double& v : k) v /= sum;
+  return k;
+}
+
+template <class Real>
+void splatDensity(const std::vector<Vec4<Real>>& pos, DensityField* f) {
+  const GridFrame& g = f->frame;
+  f->fixedMass.assign(g.cells(), 0);
+  std::vector<uint8_t> clamped(pos.size(), 0);
+  int64_t* mass = f->fixedMass.data();
+  parallelFor(pos.size(), [&](size_t v) {
+    Vec3d p(pos[v].xyz());
+    if (!isFinite(p)) return;
+    int i0[3];
+    int64_t q[3];
+    for (int a = 0; a < 3; ++a) {
+      double x = (p[a] - (g.origin[a] + f->shift[a])) / g.cell - 0.5;
+      if (x < 0 || x > g.n - 1) clamped[v] = 1;
+      x = std::clamp(x, 0.0, double(g.n - 1));
+      int i = std::min(int(std::floor(x)), g.n - 2);
+      i0[a] = i;
+      q[a] = int64_t((x - i) * 1024.0);  // 10-bit fraction in [0, 1024]
+    }
+    for (int dz = 0; dz < 2; ++dz)
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx) {
+          int64_t w = (dx ? q[0] : 1024 - q[0]) * (dy ? q[1] : 1024 - q[1]) * (dz ? q[2] : 1024 - q[2]);
+          if (w) std::atomic_ref<int64_t>(mass[g.index(i0[0] + dx, i0[1] + dy, i0[2] + dz)]).fetch_add(w, std::memory_order_relaxed);
+        }
+  }, 256);
+  f->clamped = 0;
+  for (uint8_t c : clamped) f->clamped += c;
+}
+
+void finishDensity(const DensityParams& p, const std::vector<Obstacle>& obstacles, DensityField* f) {
+  const GridFrame& g = f->frame;
+  const int n = g.n;
+  std::vector<float> d(g.cells());
+  for (size_t c = 0; c < d.size(); ++c) d[c] = float(double(f->fixedMass[c]) / double(kSplatOne));
+  if (p.obstacles && !obstacles.empty()) {
+    parallelFor(size_t(n) * n, [&](size_t jk) {
+      int j = int(jk % n), k = int(jk / n);
+      for (int i = 0; i < n; ++i) {
+        Vec3d c = g.origin + f->shift + Vec3d(i + 0.5, j + 0.5, k + 0.5) * g.cell;
+        for (auto& o : obstacles) {
+          Vec3d q = o.toObject.transformPoint(c);
+          if (dot(q, q) < 1.0) { d[g.index(i, j, k)] += float(p.obstacleDensity); break; }
+        }
+      }
+    });
+  }
+  if (p.blurRadius > 0) {
+    const std::vector<double> ker = gaussianKernel(p.blurRadius, p.blurSigma);
+    const int r = p.blurRadius;
+    std::vector<float> tmp(d.size());
+    for (int axis = 0; axis < 3; ++axis) {
+      // Each line is independent: parallel over lines, taps summed in a fixed order.
+      parallelFor(size_t(n) * n, [&](size_t line) {
+        int a = int(line % n), b = int(line / n);
+        for (int t = 0; t < n; ++t) {
+          double acc = 0;
+          for (int o = -r; o <= r; ++o) {
+            int u = t + o;
+            if (u < 0 || u >= n) continue;
+            size_t idx = axis == 0 ? g.index(u, a, b) : axis == 1 ? g.index(a, u, b) : g.index(a, b, u);
+            acc += ker[size_t(o + r)] * d[idx];
+          }
+          size_t out = axis == 0 ? g.index(t, a, b) : axis == 1 ? g.index(a, t, b) : g.index(a, b, t);
+          tmp[out] = float(acc);
+        }
+      });
+      d.swap(tmp);
+    }
+  }
+  f->density = std::move(d);
+  f->gradient.resize(g.cells());
+  const float inv2h = float(0.5 / g.cell), invh = float(1.0 / g.cell);
+  parallelFor(size_t(n) * n, [&](size_t jk) {
+    int j = int(jk % n), k = int(jk / n);
+    for (int i = 0; i < n; ++i) {
+      int c[3] = {i, j, k};
+      Vec3f grad;
+      for (int a = 0; a < 3; ++a) {
+        int lo[3] = {i, j, k}, hi[3] = {i, j, k};
+        lo[a] = std::max(0, c[a] - 1);
+        hi[a] = std::min(n - 1, c[a] + 1);
+        float diff = f->density[g.index(hi[0], hi[1], hi[2])] - f->density[g.index(lo[0], lo[1], lo[2])];
+        grad[a] = diff * ((hi[a] - lo[a]) == 2 ? inv2h : invh);
+      }
+      f->gradient[g.index(i, j, k)] = grad;
+    }
+  });
+}
+
+template <class Real>
+void densityForce(const DensityParams& p, const DensityField& f, const std::vector<Vec4<Real>>& pos,
+                  std::vector<Vec3<Real>>* accel) {
+  accel->assign(pos.size(), Vec3<Real>(0, 0, 0));
+  if (p.force == DensityForce::kOff) return;
+  parallelFor(pos.size(), [&](size_t v) {
+    if (!isFree(float(pos[v].w)) || !isFinite(pos[v].xyz())) return;
+    Vec3<Real> c = f.frame.coords(pos[v].xyz(), f.shift);
+    Real dens = trilinear(f.density, f.frame.n, c);
+    if (!(dens > Real(p.threshold))) return;
+    Vec3<Real> g(trilinear(f.gradient, f.frame.n, c));
+    if (p.force == DensityForce::kGradient) {
+      (*accel)[v] = g * Real(-p.strength);
+    } else {
+      Real l = length(g);
+      if (l > Real(0)) (*accel)[v] = g * (Real(-p.strength) / l);
+    }
+  }, 256);
+}
+
+template void splatDensity<float>(const std::vector<Vec4f>&, DensityField*);
+template void splatDensity<double>(const std::vector<Vec4d>&, DensityField*);
+template void densityForce<float>(const DensityParams&, const DensityField&, const std::vector<Vec4f>&, std::vector<Vec3f>*);
+template void densityForce<double>(const DensityParams&, const DensityField&, const std::vector<Vec4d>&, std::vector<Vec3d>*);
+
+}  // namespace hairref

@@ -1,0 +1,88 @@
+#pragma once
+// Wind (PIPELINE.md section 2): a semi-Lagrangian fluid on a coarse grid, after the
+// GPU "smoke" solver (Stam 1999, "Stable Fluids"; GPU Gems 3 ch. 30). Per frame:
+//   1. impulse: inside a source sphere at the upwind face, u += d * impulse * (1 + var * noise(f)),
+//      noise = the mean of 2u - 1 over the last `smoothFrames` frames, u counter-based (rule N5)
+//   2. advection: u(x) <- u(x - dt u(x)), trilinear, semi-Lagrangian (unconditionally stable)
+//   3. obstacles: cells inside implicits, and cells where hair density exceeds a threshold,
+//      are solid (velocity 0)
+//   4. pressure: solve lap(p) = div(u) by N Jacobi sweeps from p = 0 (the GPU: 6), or to
+//      a stated residual (truth mode)
+//   5. projection: u <- u - grad(p)
+// Collocated, cell-centred, grid units (cells per time unit); dt is the internal time
+// step (SDK 11: 2.0). Central differences for div and grad with the 7-point Laplacian
+// leave an O(h^2) divergence even for an exact pressure, as on the GPU; the diagnostics
+// report both the pressure-equation residual and the remaining divergence.
+// Hair samples the velocity trilinearly; the force is velocity x strength (scaled per
+// vertex by the wind rule of IntegrateParams).
+// Determinism: bitwise; every pass is parallel over grid lines with fixed stencils.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/vec.h"
+#include "io/asset.h"
+#include "sim/grid.h"
+
+namespace hairref {
+
+struct WindParams {
+  int grid = 32;
+  double pad = 0.15;
+  Vec3d ambient{0, 0, 0};          // initial (and far-field) uniform velocity, cells per time unit
+  Vec3d direction{1, 0, 0};        // impulse direction (normalized)
+  double impulse = 0.08;           // SDK 11
+  double variation = 0.5;          // relative random variation of the impulse
+  int smoothFrames = 15;           // SDK 11: random variation smoothed over 15 frames
+  double sourceRadius = 4.0;       // cells
+  double timeStep = 2.0;           // internal fluid step (SDK 11)
+  int jacobiIterations = 6;        // SDK 11
+  double pressureTolerance = 0.0;  // > 0: truth mode, iterate until max |residual| < tolerance
+  int maxPressureIterations = 20000;
+  bool hairObstacles = true;
+  double hairObstacleDensity = 4.0;  // vertices per cell above which a cell is solid
+  bool implicitObstacles = true;
+  double strength = 1.0;           // force = velocity x strength (hair units)
+  uint64_t seed = 1;
+  std::string str() const;
+};
+
+struct WindDiagnostics {
+  int pressureIterations = 0;
+  double pressureResidual = 0;     // max |lap(p) - div| after the solve
+  double maxDivergence = 0;        // max |div(u)| after projection (fluid cells)
+  double rmsDivergence = 0;
+  uint64_t solidCells = 0;
+  double impulseScale = 1.0;       // 1 + variation * noise(frame)
+};
+
+class WindFluid {
+ public:
+  WindFluid(const WindParams& p, const GridFrame& frame);
+  // One fluid step for frame f; hairFixedMass (may be null) marks hair obstacles.
+  WindDiagnostics step(uint64_t frame, const Vec3d& shift, const std::vector<Obstacle>& obstacles,
+                       const std::vector<int64_t>* hairFixedMass);
+  template <class Real>
+  void sample(const std::vector<Vec4<Real>>& pos, std::vector<Vec3<Real>>* accel) const;
+  // Noise term of frame f in [-1, 1]: the mean over the last smoothFrames frames.
+  double noise(uint64_t frame) const;
+
+  const GridFrame& frame() const { return frame_; }
+  const std::vector<Vec3f>& velocity() const { return u_; }   // g_WindVelocity
+  const std::vector<float>& pressure() const { return p_; }   // g_WindPressure
+  const std::vector<uint8_t>& solid() const { return solid_; }
+  std::vector<Vec3f>& mutableVelocity() { return u_; }
+  uint64_t bytes() const { return (u_.size() + tmp_.size()) * sizeof(Vec3f) + (p_.size() + p2_.size() + div_.size()) * 4 + solid_.size(); }
+  // Divergence of the current velocity (central differences, solid neighbours = 0).
+  void divergence(std::vector<float>* out) const;
+
+ private:
+  WindParams p_params_;
+  GridFrame frame_;
+  Vec3d shift_{0, 0, 0};
+  std::vector<Vec3f> u_, tmp_;
+  std::vector<float> p_, p2_, div_;
+  std::vector<uint8_t> solid_;
+};
+
+}  // namespace hairref

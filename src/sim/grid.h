@@ -1,0 +1,56 @@
+#pragma once
+// A uniform cubic grid over a box of hair space: n^3 cells, values at cell centres.
+// Shared by the density grid (inter-hair forces) and the wind fluid.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "core/vec.h"
+
+namespace hairref {
+
+struct GridFrame {
+  int n = 0;
+  Vec3d origin{0, 0, 0};  // corner of cell (0,0,0)
+  double cell = 1.0;
+
+  // Cubic grid centred on the box (lo, hi), padded by `pad` of its largest extent.
+  static GridFrame around(int n, const Vec3d& lo, const Vec3d& hi, double pad);
+  size_t cells() const { return size_t(n) * n * n; }
+  size_t index(int i, int j, int k) const { return (size_t(k) * n + size_t(j)) * n + size_t(i); }
+  // Continuous cell coordinates of p (cell centres at integers), clamped to [0, n-1].
+  template <class Real> Vec3<Real> coords(const Vec3<Real>& p, const Vec3d& shift) const {
+    Vec3<Real> c;
+    for (int a = 0; a < 3; ++a) {
+      Real x = (p[a] - Real(origin[a] + shift[a])) / Real(cell) - Real(0.5);
+      c[a] = std::clamp(x, Real(0), Real(n - 1));
+    }
+    return c;
+  }
+};
+
+// Trilinear interpolation of a cell-centred field at continuous cell coordinates c.
+template <class T, class Real>
+T trilinear(const std::vector<T>& f, int n, const Vec3<Real>& c) {
+  int i0[3];
+  Real w[3];
+  for (int a = 0; a < 3; ++a) {
+    int i = std::min(int(std::floor(c[a])), std::max(0, n - 2));
+    i0[a] = i;
+    w[a] = c[a] - Real(i);
+  }
+  auto at = [&](int i, int j, int k) {
+    i = std::min(i, n - 1); j = std::min(j, n - 1); k = std::min(k, n - 1);
+    return f[(size_t(k) * n + size_t(j)) * n + size_t(i)];
+  };
+  // Nested lerps in a fixed order: x, then y, then z.
+  auto lx = [&](int j, int k) { T a = at(i0[0], j, k), b = at(i0[0] + 1, j, k); return a + (b - a) * w[0]; };
+  T y0 = lx(i0[1], i0[2]), y1 = lx(i0[1] + 1, i0[2]);
+  T z0 = y0 + (y1 - y0) * w[1];
+  T y2 = lx(i0[1], i0[2] + 1), y3 = lx(i0[1] + 1, i0[2] + 1);
+  T z1 = y2 + (y3 - y2) * w[1];
+  return z0 + (z1 - z0) * w[2];
+}
+
+}  // namespace hairref

@@ -1,0 +1,19 @@
+#pragma once
+// A triangle mesh as a collision obstacle: its signed distance field, built with
+// OpenVDB's meshToLevelSet (narrow band, sign by flood fill, so the mesh should be
+// closed) and copied into a dense grid the simulation samples (sim.h: SdfField).
+// OpenVDB is included by mesh_sdf_vdb.cpp only (compile time).
+#include "io/asset.h"
+#include "sim/sim.h"
+
+namespace hairref {
+
+struct MeshSdfParams {
+  double voxel = 0.0;     // 0: largest mesh extent / 64
+  double bandVoxels = 3;  // narrow-band half width
+  std::string str() const;
+};
+
+SdfField buildMeshSdf(const TriMesh& mesh, const MeshSdfParams& p);
+
+}  // namespace hairref

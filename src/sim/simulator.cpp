@@ -1,0 +1,210 @@
+#include "sim/simulator.h"
+
+#include <cmath>
+#include <cstring>
+
+#include "core/parallel.h"
+#include "core/timing.h"
+
+namespace hairref {
+
+namespace {
+void bounds(const std::vector<Vec4f>& p, Vec3d* lo, Vec3d* hi) {
+  *lo = Vec3d(1e30, 1e30, 1e30);
+  *hi = Vec3d(-1e30, -1e30, -1e30);
+  for (auto& v : p)
+    for (int a = 0; a < 3; ++a) { (*lo)[a] = std::min((*lo)[a], double(v.xyz()[a])); (*hi)[a] = std::max((*hi)[a], double(v.xyz()[a])); }
+}
+template <class T> uint64_t vb(const std::vector<T>& v) { return v.size() * sizeof(T); }
+template <class Real> bool sameBits(const std::vector<Vec4<Real>>& a, const std::vector<Vec4<Real>>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec4<Real>)) == 0;
+}
+}  // namespace
+
+template <class Real>
+Simulator<Real>::Simulator(const SimConfig& cfg, const HairAsset& asset, const std::vector<float>& rootStiffness)
+    : cfg_(cfg), asset_(asset), off_(asset.strandOffsets) {
+  const auto& rp = asset.positions;
+  state_ = initialState<Real>(rp);
+  rest_ = restLengths<Real>(rp, off_);
+  obstacles_ = asset.obstacles;
+  // Per-vertex stiffness: root value blended toward tipScale x root along the rest length.
+  stiffness_.assign(rp.size(), Real(0));
+  for (uint32_t s = 0; s + 1 < off_.size(); ++s) {
+    double kRoot = rootStiffness.empty() ? cfg.stiffness : double(rootStiffness[s]);
+    double total = 0;
+    for (uint32_t i = off_[s]; i + 1 < off_[s + 1]; ++i) total += double(rest_[i]);
+    double acc = 0;
+    for (uint32_t i = off_[s]; i < off_[s + 1]; ++i) {
+      double L = total > 0 ? acc / total : 0.0;
+      stiffness_[i] = Real(std::clamp(kRoot * ((1.0 - L) + cfg.tipStiffnessScale * L), 0.0, 1.0));
+      if (i + 1 < off_[s + 1]) acc += double(rest_[i]);
+    }
+  }
+  if (cfg.shape.method != ShapeMethod::kNone) shapeRest_ = hairref::shapeRest<Real>(rp, off_);
+  Vec3d lo, hi;
+  bounds(rp, &lo, &hi);
+  if (cfg.density) {
+    density_.emplace();
+    density_->frame = GridFrame::around(cfg.density->grid, lo, hi, cfg.density->pad);
+  }
+  if (cfg.wind) wind_ = std::make_unique<WindFluid>(*cfg.wind, GridFrame::around(cfg.wind->grid, lo, hi, cfg.wind->pad));
+  if (cfg.meshSdf && !asset.meshes.empty()) sdf_ = buildMeshSdf(asset.meshes[0], *cfg.meshSdf);
+  if (cfg.updateFrames) updateFrames(cfg.shape.frameBlend, off_, state_, &frames_);
+}
+
+template <class Real>
+uint64_t Simulator<Real>::heldBytes(const std::string& stage) const {
+  uint64_t integ = vb(state_.pos) + vb(state_.prev) + vb(stiffness_) + vb(restWorld_) + vb(before_.pos) + vb(before_.prev);
+  uint64_t cons = vb(rest_) + vb(shapeRest_.localDir) + vb(shapeRest_.rootY) + vb(shapeRest_.springRest) + vb(frames_) +
+                  (sdf_ ? vb(sdf_->phi) : 0);
+  uint64_t dens = density_ ? density_->bytes() + vb(hairAccel_) : 0;
+  uint64_t wind = wind_ ? wind_->bytes() + vb(windAccel_) : 0;
+  if (stage == "sim.integrate") return integ;
+  if (stage == "sim.constraints") return cons;
+  if (stage == "sim.density") return dens;
+  if (stage == "sim.wind") return wind;
+  if (stage.empty()) return integ + cons + dens + wind;
+  return 0;
+}
+
+template <class Real>
+void Simulator<Real>::restWorldUnder(const Mat4& head) {
+  restWorld_.resize(asset_.positions.size());
+  parallelFor(off_.size() - 1, [&](size_t s) {
+    for (uint32_t i = off_[s]; i < off_[s + 1]; ++i) {
+      const Vec4f& r = asset_.positions[i];
+      restWorld_[i] = Vec4<Real>(head.transformPoint(Vec3<Real>(r.xyz())), Real(r.w));
+    }
+  });
+}
+
+template <class Real>
+uint64_t Simulator<Real>::containNonFinite() {
+  std::vector<uint8_t> reset(off_.size() - 1, 0);
+  parallelFor(off_.size() - 1, [&](size_t s) {
+    bool bad = false;
+    for (uint32_t i = off_[s]; i < off_[s + 1] && !bad; ++i)
+      bad = !isFinite(state_.pos[i].xyz()) || !isFinite(state_.prev[i].xyz());
+    if (!bad) return;
+    for (uint32_t i = off_[s]; i < off_[s + 1]; ++i) state_.pos[i] = state_.prev[i] = restWorld_[i];
+    reset[s] = 1;
+  });
+  uint64_t n = 0;
+  for (uint8_t r : reset) n += r;
+  return n;
+}
+
+template <class Real>
+SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const SimObserver<Real>* observe,
+                                     const StageTimer* timer) {
+  auto time = [&](const char* stage, Stopwatch& sw) { if (timer && *timer) (*timer)(stage, sw.seconds()); };
+  // ---- static detection
+  if (cfg_.skipStatic && havePrevious_ && lastWasFixedPoint_ && !wind_ && head == lastHead_) {
+    ++skipped_;
+    SimDiagnostics d = lastDiag_;
+    d.skipped = true;
+    return d;
+  }
+  SimDiagnostics d;
+  if (cfg_.skipStatic) before_ = state_;
+  // ---- sim.head
+  {
+    Stopwatch sw;
+    restWorldUnder(head);
+    applyHeadTransform(head, asset_.positions, off_, state_);
+    for (size_t i = 0; i < obstacles_.size(); ++i) {
+      obstacles_[i].toHair = asset_.obstacles[i].toHair * head;
+      obstacles_[i].toObject = obstacles_[i].toHair.inverse();
+    }
+    d.strandsReset += containNonFinite();
+    time("sim.head", sw);
+  }
+  const Vec3d shift(head.m[3][0], head.m[3][1], head.m[3][2]);
+  // ---- sim.density
+  if (density_) {
+    Stopwatch sw;
+    density_->shift = shift;
+    splatDensity(state_.pos, &*density_);
+    finishDensity(*cfg_.density, obstacles_, &*density_);
+    densityForce(*cfg_.density, *density_, state_.pos, &hairAccel_);
+    time("sim.density", sw);
+  }
+  // ---- sim.wind
+  if (wind_) {
+    Stopwatch sw;
+    std::vector<int64_t> ownMass;
+    const std::vector<int64_t>* mass = nullptr;
+    if (cfg_.wind->hairObstacles) {
+      if (density_ && density_->frame.n == wind_->frame().n) {
+        mass = &density_->fixedMass;
+      } else {
+        DensityField tmp;
+        tmp.frame = wind_->frame();
+        tmp.shift = shift;
+        splatDensity(state_.pos, &tmp);
+        ownMass = std::move(tmp.fixedMass);
+        mass = &ownMass;
+      }
+    }
+    windDiag_ = wind_->step(frame, shift, cfg_.collisions ? obstacles_ : std::vector<Obstacle>{}, mass);
+    wind_->sample(state_.pos, &windAccel_);
+    time("sim.wind", sw);
+  }
+  // ---- substeps
+  ObstacleSet set;
+  set.implicits = obstacles_;
+  if (sdf_) {
+    set.sdf = &*sdf_;
+    set.sdfToHair = head;
+    set.hairToSdf = head.inverse();
+  }
+  IntegrateParams ip = cfg_.integrate;
+  ip.dt = cfg_.integrate.dt / std::max(1, cfg_.integrate.substeps);
+  VerletInputs<Real> vin;
+  vin.extraAccel = density_ ? &hairAccel_ : nullptr;
+  vin.windAccel = wind_ ? &windAccel_ : nullptr;
+  vin.stiffness = &stiffness_;
+  vin.restWorld = &restWorld_;
+  ConstraintInputs<Real> cin;
+  cin.obstacles = cfg_.collisions ? &set : nullptr;
+  cin.shape = &cfg_.shape;
+  cin.shapeRest = &shapeRest_;
+  cin.stiffness = &stiffness_;
+  cin.head = head;
+  cin.dt = ip.dt;
+  cin.observe = observe;
+  for (int sub = 0; sub < std::max(1, cfg_.integrate.substeps); ++sub) {
+    {
+      Stopwatch sw;
+      applyVerlet(ip, off_, state_, vin);
+      if (observe && *observe) (*observe)("integrate", state_);
+      time("sim.integrate", sw);
+    }
+    Stopwatch sw;
+    solveConstraints(cfg_.distance, rest_, cin, off_, state_, &d);
+    if (cfg_.collisions) applyNoMove(obstacles_, cfg_.noMovePull, restWorld_, off_, state_);
+    time("sim.constraints", sw);
+  }
+  // ---- frames, containment, diagnostics
+  {
+    Stopwatch sw;
+    if (cfg_.updateFrames) updateFrames(cfg_.shape.frameBlend, off_, state_, &frames_);
+    uint64_t reset = containNonFinite();
+    measure(rest_, cfg_.collisions ? &set : nullptr, off_, state_, &d, &asset_.positions, ip.dt);
+    d.strandsReset += reset;
+    time("sim.measure", sw);
+  }
+  if (cfg_.skipStatic) {
+    lastWasFixedPoint_ = sameBits(before_.pos, state_.pos) && sameBits(before_.prev, state_.prev);
+    lastHead_ = head;
+    havePrevious_ = true;
+    lastDiag_ = d;
+  }
+  return d;
+}
+
+template class Simulator<float>;
+template class Simulator<double>;
+
+}  // namespace hairref

@@ -1,0 +1,96 @@
+#pragma once
+// The simulation of one scene: owns the state, the rest data, the per-vertex stiffness,
+// and the grids of the effects the scene names (none other is constructed). One call to
+// step() advances one frame:
+//   head transform -> [density splat/blur/gradient] -> [wind fluid] -> substeps x
+//   {Verlet -> constraints (distance, shape, collisions) -> no-move} -> frames -> measure
+// NaN/Inf containment: a strand with a non-finite vertex at the start or end of a step is
+// restored to its rest pose under the head transform and counted (diagnostics and the
+// manifest report it), so it cannot spread through the grids to other strands.
+// Static detection: when the head has not moved, no time-varying force acts (no wind)
+// and the previous step left the state bitwise unchanged, the step is skipped; its
+// result would be identical (tested: Simulator.StaticStepSkipLeavesResultUnchanged).
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "io/asset.h"
+#include "sim/density.h"
+#include "sim/fluid.h"
+#include "sim/mesh_sdf.h"
+#include "sim/sim.h"
+
+namespace hairref {
+
+struct SimConfig {
+  IntegrateParams integrate;
+  DistanceParams distance;
+  ShapeParams shape;
+  bool collisions = true;
+  double noMovePull = 0.525;           // SDK 11
+  double stiffness = 0.0;              // constant root stiffness when no map is given
+  double tipStiffnessScale = 1.0;      // k(L) = k_root * lerp(1, tipScale, L)
+  bool updateFrames = false;           // maintain the SDK 11 per-vertex frames (dumpable)
+  std::optional<DensityParams> density;
+  std::optional<WindParams> wind;
+  std::optional<MeshSdfParams> meshSdf;  // collide with the asset's first mesh through an SDF
+  bool skipStatic = true;
+  uint64_t seed = 1;
+};
+
+using StageTimer = std::function<void(const char* stage, double seconds)>;
+
+template <class Real>
+class Simulator {
+ public:
+  // rootStiffness: per strand, in [0, 1] (from the stiffness map); empty = config.stiffness.
+  Simulator(const SimConfig& cfg, const HairAsset& asset, const std::vector<float>& rootStiffness = {});
+
+  SimDiagnostics step(const Mat4& head, uint64_t frame, const SimObserver<Real>* observe = nullptr,
+                      const StageTimer* timer = nullptr);
+
+  const SimState<Real>& state() const { return state_; }
+  SimState<Real>& state() { return state_; }
+  const std::vector<Real>& rest() const { return rest_; }
+  const std::vector<Real>& stiffness() const { return stiffness_; }
+  const std::vector<Vec4<Real>>& frames() const { return frames_; }
+  const ShapeRest<Real>& shapeRest() const { return shapeRest_; }
+  const DensityField* density() const { return density_ ? &*density_ : nullptr; }
+  const WindFluid* wind() const { return wind_.get(); }
+  const SdfField* sdf() const { return sdf_ ? &*sdf_ : nullptr; }
+  const std::vector<Vec3<Real>>& interHairAccel() const { return hairAccel_; }
+  const std::vector<Vec3<Real>>& windAccel() const { return windAccel_; }
+  const std::vector<Obstacle>& obstacles() const { return obstacles_; }
+  const WindDiagnostics& windDiagnostics() const { return windDiag_; }
+  uint64_t skippedSteps() const { return skipped_; }
+  // Bytes held per sub-stage ("sim.density", "sim.wind", ...) or all ("").
+  uint64_t heldBytes(const std::string& stage = "") const;
+
+ private:
+  void restWorldUnder(const Mat4& head);
+  uint64_t containNonFinite();
+
+  SimConfig cfg_;
+  const HairAsset& asset_;
+  const std::vector<uint32_t>& off_;
+  SimState<Real> state_;
+  std::vector<Real> rest_, stiffness_;
+  ShapeRest<Real> shapeRest_;
+  std::vector<Vec4<Real>> restWorld_, frames_;
+  std::vector<Obstacle> obstacles_;
+  std::optional<DensityField> density_;
+  std::unique_ptr<WindFluid> wind_;
+  std::optional<SdfField> sdf_;
+  std::vector<Vec3<Real>> hairAccel_, windAccel_;
+  WindDiagnostics windDiag_;
+  // Static detection.
+  bool havePrevious_ = false, lastWasFixedPoint_ = false;
+  Mat4 lastHead_;
+  SimState<Real> before_;
+  SimDiagnostics lastDiag_;
+  uint64_t skipped_ = 0;
+};
+
+}  // namespace hairref
