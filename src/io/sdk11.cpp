@@ -160,7 +160,7 @@ void loadSdk11Collisions(const std::string& path, HairAsset* asset) {
   asset->source += (asset->source.empty() ? "" : ", ") + path;
 }
 
-HeadAnimation loadRecordedTransforms(const std::string& path) {
+HeadAnimation loadRecordedTransforms(const std::string& path, bool accumulate) {
   LineReader r = LineReader::open(path);
   HeadAnimation a;
   a.source = path;
@@ -171,6 +171,10 @@ HeadAnimation loadRecordedTransforms(const std::string& path) {
     a.frames.push_back(Mat4::fromRowMajor(v.data()));
   }
   if (a.frames.empty()) fail(path, "", "no transforms found");
+  if (accumulate) {
+    for (size_t f = 1; f < a.frames.size(); ++f) a.frames[f] = a.frames[f - 1] * a.frames[f];
+    a.source += " (per-frame increments, accumulated)";
+  }
   return a;
 }
 

@@ -26,8 +26,12 @@ void loadSdk11Hair(const std::string& path, const Sdk11HairOptions& opt, HairAss
 // collision_objects.txt: appends obstacles, sets scalpToMesh and initialTotalTransform.
 void loadSdk11Collisions(const std::string& path, HairAsset* asset);
 
-// RecordedTransforms*.txt: one row-major 4x4 per non-empty line.
-HeadAnimation loadRecordedTransforms(const std::string& path);
+// RecordedTransforms*.txt: one row-major 4x4 per non-empty line. With accumulate (the
+// default for the SDK files: their rows are near-identity per-frame increments; as
+// absolute poses the head would move < 0.1 units and < 3 degrees, accumulated they give a
+// +-40 degree head turn), frame f is the product M_0 M_1 ... M_f (row vectors: each
+// increment applied after the previous pose).
+HeadAnimation loadRecordedTransforms(const std::string& path, bool accumulate = false);
 
 // Uncompressed 32-bit DDS (128-byte header then texels), returned as RGBA.
 Image8 loadDds(const std::string& path);

@@ -101,7 +101,7 @@ LoadedAssets loadSceneAssets(const Scene& sc) {
   } else {
     a.triangulationSource = "none: the asset has no root uv; give assets.triangulation for multi-strand interpolation";
   }
-  if (sc.animation.kind == "recorded") la.animation = loadRecordedTransforms(inDir(sc, sc.animation.file));
+  if (sc.animation.kind == "recorded") la.animation = loadRecordedTransforms(inDir(sc, sc.animation.file), sc.animation.accumulate);
   if (sc.animation.kind == "scripted") la.animation = scripted(sc.animation);
   if (!sc.stiffnessMap.empty()) {
     Image8 map = loadDds(inDir(sc, sc.stiffnessMap));

@@ -218,6 +218,9 @@ struct EngineT : Engine {
     {
       Stopwatch sw;
       std::vector<TriMesh> meshes = P.asset.meshes;
+      if (P.animation)  // render meshes move rigidly with the head, like the implicits
+        for (auto& m : meshes)
+          for (auto& v : m.positions) v = head.transformPoint(v);
       if (sc.render.drawObstacles)
         for (auto& o : sim.obstacles()) meshes.push_back(obstacleMesh(o));
       out.image = renderFrame(sc.render, ribbons, itan, iattr, meshes, &out.render);
@@ -263,7 +266,8 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   // Stage list: only what the scene calls for.
   const SimConfig& sim = s.sim;
   const uint64_t nv = I.asset.vertexCount(), ng = I.asset.strandCount();
-  if (I.animation) I.stages.push_back({"sim.head", cat(I.animation->frames.size(), " transforms, ", I.animation->source, " (loops)"), {}});
+  I.stages.push_back({"sim.head", I.animation ? cat(I.animation->frames.size(), " transforms, ", I.animation->source, " (loops)")
+                                              : std::string("identity (no animation): roots at rest"), {}});
   if (sim.density) I.stages.push_back({"sim.density", sim.density->str(), {"g_HairDensity", "g_HairDensityGradient", "g_InterHairForce"}});
   if (sim.wind) I.stages.push_back({"sim.wind", sim.wind->str(), {"g_WindVelocity", "g_WindPressure", "g_WindForce"}});
   I.stages.push_back({"sim.integrate", sim.integrate.str() + cat(" stiffness=", la.rootStiffness.empty() ? cat(sim.stiffness) : std::string("map"),

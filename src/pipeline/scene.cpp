@@ -239,6 +239,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     auto& a = sc.animation;
     a.kind = s.string("kind", "none", {"none", "recorded", "scripted"});
     a.file = s.string("file", "");
+    a.accumulate = s.string("mode", "delta", {"delta", "absolute"}) == "delta";
     a.amplitudeDeg = s.number("amplitude_deg", 20.0, -3600, 3600);
     a.translation = s.vec3("translation", {0, 0, 0});
     a.periodFrames = s.number("period_frames", 60.0, 0.0, 1e9, true);
@@ -295,6 +296,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     sc.stiffnessMap = s.string("stiffness_map", "");
     sim.noMovePull = s.number("no_move_pull", 0.525, 0.0, 1.0);
     sim.skipStatic = s.boolean("skip_static", true);
+    sim.initialProjection = int(s.integer("initial_projection", 0, 0, 1000000));
     sim.updateFrames = s.boolean("frames", false);
     sim.seed = sc.seed;
     s.finish();

@@ -44,6 +44,7 @@ struct ObstacleSpec {
 struct AnimationSpec {
   std::string kind = "none";  // none | recorded | scripted
   std::string file;           // recorded: relative to the asset folder
+  bool accumulate = true;     // recorded: rows are per-frame increments (SDK files)
   // scripted: rotation about y and translation, both sinusoidal with one period.
   double amplitudeDeg = 20.0;
   Vec3d translation{0, 0, 0};

@@ -50,6 +50,23 @@ Simulator<Real>::Simulator(const SimConfig& cfg, const HairAsset& asset, const s
   }
   if (cfg.wind) wind_ = std::make_unique<WindFluid>(*cfg.wind, GridFrame::around(cfg.wind->grid, lo, hi, cfg.wind->pad));
   if (cfg.meshSdf && !asset.meshes.empty()) sdf_ = buildMeshSdf(asset.meshes[0], *cfg.meshSdf);
+  if (cfg.initialProjection > 0 && cfg.collisions) {
+    ObstacleSet set;
+    set.implicits = obstacles_;
+    if (sdf_) {
+      set.sdf = &*sdf_;
+      set.hairToSdf = set.sdfToHair = Mat4::identity();
+    }
+    DistanceParams dp = cfg.distance;
+    dp.iterations = cfg.initialProjection;
+    dp.tolerance = 0;
+    ConstraintInputs<Real> cin;
+    cin.obstacles = &set;
+    cin.dt = cfg.integrate.dt;
+    SimDiagnostics d;
+    solveConstraints(dp, rest_, cin, off_, state_, &d);
+    state_.prev = state_.pos;
+  }
   if (cfg.updateFrames) updateFrames(cfg.shape.frameBlend, off_, state_, &frames_);
 }
 

@@ -37,6 +37,10 @@ struct SimConfig {
   std::optional<WindParams> wind;
   std::optional<MeshSdfParams> meshSdf;  // collide with the asset's first mesh through an SDF
   bool skipStatic = true;
+  // Before the first step, project the rest pose out of the obstacles with this many
+  // constraint iterations and zero the velocity (assets whose rest pose intersects their
+  // obstacles, like the SDK 11 long hair, otherwise start with a collision "pop").
+  int initialProjection = 0;
   uint64_t seed = 1;
 };
 
