@@ -50,7 +50,7 @@ template <class Real>
 std::vector<Real> restLengths(const std::vector<Vec4f>& rp, const std::vector<uint32_t>& off) {
   std::vector<Real> r(rp.size(), Real(0));
   for (size_t s = 0; s + 1 < off.size(); ++s)
-    for (uint32_t i = off[s]; i + 1 < off[s + 1]; ++i) r[i] = Real(length(Vec3d(rp[i + 1].xyz()) - Vec3d(rp[i].xyz())));
+    for (uint32_t i = off[s]; i + 1 < off[s + 1]; ++i) r[i] = length(Vec3<Real>(rp[i + 1].xyz()) - Vec3<Real>(rp[i].xyz()));
   return r;
 }
 

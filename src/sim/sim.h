@@ -94,7 +94,8 @@ template <class Real>
 using SimObserver = std::function<void(const std::string& tag, const SimState<Real>& s)>;
 
 // Rest lengths |p[i+1] - p[i]| of the rest pose, per vertex i (the segment to i+1); the
-// last vertex of each strand gets 0. Computed in double then rounded to Real.
+// last vertex of each strand gets 0. Computed in Real exactly as the constraint computes
+// |Q - P|, so the rest pose is a bitwise fixed point of the distance constraints.
 template <class Real>
 std::vector<Real> restLengths(const std::vector<Vec4f>& restPos, const std::vector<uint32_t>& offsets);
 

@@ -53,14 +53,11 @@ TEST(Distance, RestPoseIsABitwiseFixedPoint) {
   auto off = offsetsFor({straightStrand(7, normalize(Vec3f(1, 2, 3)), 0.37f), straightStrand(4)}, &all);
   auto rest = restLengths<float>(all, off);
   SimState<float> s = initialState<float>(all);
-  // Rounded rest lengths are not exactly the float distances, so one sweep may move a
-  // vertex by rounding; the fixed point is reached after it and holds bitwise.
+  // Rest lengths are computed exactly as the constraint computes |Q - P|, so the rest
+  // pose does not move by a single bit.
   SimDiagnostics d;
-  solveConstraints(DistanceParams{2}, rest, nullptr, off, s, &d);
-  SimState<float> before = s;
-  solveConstraints(DistanceParams{20}, rest, nullptr, off, s, &d);
-  for (size_t i = 0; i < all.size(); ++i) EXPECT_EQ(s.pos[i], before.pos[i]) << i;
-  for (size_t i = 0; i < all.size(); ++i) EXPECT_NEAR(s.pos[i].x, all[i].x, 2e-6f);
+  solveConstraints(DistanceParams{20}, rest, static_cast<const std::vector<Obstacle>*>(nullptr), off, s, &d);
+  for (size_t i = 0; i < all.size(); ++i) EXPECT_EQ(s.pos[i], Vec4f(all[i])) << i;
 }
 
 TEST(Distance, FreePinnedMovesFreeByFullDeltaFreeFreeSplitsHalf) {

@@ -47,6 +47,9 @@ Simulator<Real>::Simulator(const SimConfig& cfg, const HairAsset& asset, const s
   if (cfg.density) {
     density_.emplace();
     density_->frame = GridFrame::around(cfg.density->grid, lo, hi, cfg.density->pad);
+    density_->fixedMass.assign(density_->frame.cells(), 0);
+    density_->density.assign(density_->frame.cells(), 0.0f);
+    density_->gradient.assign(density_->frame.cells(), Vec3f(0, 0, 0));
   }
   if (cfg.wind) wind_ = std::make_unique<WindFluid>(*cfg.wind, GridFrame::around(cfg.wind->grid, lo, hi, cfg.wind->pad));
   if (cfg.meshSdf && !asset.meshes.empty()) sdf_ = buildMeshSdf(asset.meshes[0], *cfg.meshSdf);

@@ -1,0 +1,305 @@
+// Constraint orders, shape constraints, frames and obstacles: analytic answers and the
+// properties each order claims.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "core/parallel.h"
+#include "sim/mesh_sdf.h"
+#include "sim/sim.h"
+
+using namespace hairref;
+
+namespace {
+// A bent strand: a quarter circle of n vertices in the xy plane, first two pinned.
+std::vector<Vec4f> bentStrand(int n, float radius = 3.0f) {
+  std::vector<Vec4f> s;
+  for (int i = 0; i < n; ++i) {
+    double a = 1.5707963267948966 * i / (n - 1);
+    s.push_back(Vec4f(float(radius * std::sin(a)), float(-radius * (1 - std::cos(a))) - float(i) * 0.05f, 0.0f, 0.0f));
+  }
+  setSdkPinFlags(s);
+  return s;
+}
+std::vector<uint32_t> one(size_t n) { return {0, uint32_t(n)}; }
+template <class Real> void stretch(SimState<Real>& s, double f) {
+  for (auto& p : s.pos)
+    if (p.w >= 0) { p.x = Real(p.x * f); p.y = Real(p.y * f); }
+}
+template <class Real> double maxRelError(const std::vector<Real>& rest, const std::vector<uint32_t>& off, const SimState<Real>& s) {
+  SimDiagnostics d;
+  measure(rest, static_cast<const ObstacleSet*>(nullptr), off, s, &d);
+  return d.maxRelLengthError;
+}
+}  // namespace
+
+TEST(DistanceOrders, EvenOddDiffersFromGaussSeidelByMoreThanRounding) {
+  auto rest = bentStrand(16);
+  auto off = one(rest.size());
+  auto rl = restLengths<float>(rest, off);
+  SimState<float> a = initialState<float>(rest), b = a;
+  stretch(a, 1.3);
+  stretch(b, 1.3);
+  solveDistanceBatch(0, rl, off, a);
+  solveDistanceBatch(1, rl, off, a);
+  solveDistanceGaussSeidel(rl, off, b);
+  double maxDiff = 0;
+  for (size_t i = 0; i < rest.size(); ++i) maxDiff = std::max(maxDiff, double(length(a.pos[i].xyz() - b.pos[i].xyz())));
+  // Rounding is ~1e-7 of the strand size (3 units); the orders differ by far more.
+  EXPECT_GT(maxDiff, 1e-3) << "even/odd and Gauss-Seidel gave the same result";
+}
+
+TEST(DistanceOrders, EvenOddIsBitIdenticalFor1And2Threads) {
+  std::vector<Vec4f> all;
+  std::vector<uint32_t> off{0};
+  for (int s = 0; s < 300; ++s) {
+    auto st = bentStrand(8 + s % 13, 1.0f + 0.01f * s);
+    for (auto& p : st) p.z = float(s) * 0.1f;
+    all.insert(all.end(), st.begin(), st.end());
+    off.push_back(uint32_t(all.size()));
+  }
+  auto rl = restLengths<float>(all, off);
+  auto run = [&](int threads) {
+    ThreadLimit tl(threads);
+    SimState<float> s = initialState<float>(all);
+    stretch(s, 1.2);
+    SimDiagnostics d;
+    solveConstraints(DistanceParams{20}, rl, static_cast<const std::vector<Obstacle>*>(nullptr), off, s, &d);
+    return s.pos;
+  };
+  auto p1 = run(1), p2 = run(2);
+  ASSERT_EQ(p1.size(), p2.size());
+  EXPECT_EQ(std::memcmp(p1.data(), p2.data(), p1.size() * sizeof(Vec4f)), 0);
+}
+
+TEST(DistanceOrders, EveryOrderConvergesToTheRestLengths) {
+  auto rest = bentStrand(12);
+  auto off = one(rest.size());
+  auto rl = restLengths<double>(rest, off);
+  for (DistanceOrder o : {DistanceOrder::kEvenOdd, DistanceOrder::kGaussSeidel, DistanceOrder::kJacobi, DistanceOrder::kXpbd}) {
+    SimState<double> s = initialState<double>(rest);
+    stretch(s, 1.25);
+    DistanceParams p;
+    p.order = o;
+    p.iterations = 3000;
+    SimDiagnostics d;
+    solveConstraints(p, rl, ConstraintInputs<double>{}, off, s, &d);
+    EXPECT_LT(maxRelError(rl, off, s), 1e-9) << distanceOrderName(o);
+  }
+}
+
+TEST(DistanceOrders, JacobiConvergesSlowerThanGaussSeidel) {
+  auto rest = bentStrand(20);
+  auto off = one(rest.size());
+  auto rl = restLengths<double>(rest, off);
+  auto after = [&](DistanceOrder o, int its) {
+    SimState<double> s = initialState<double>(rest);
+    stretch(s, 1.2);
+    DistanceParams p;
+    p.order = o;
+    p.iterations = its;
+    SimDiagnostics d;
+    solveConstraints(p, rl, ConstraintInputs<double>{}, off, s, &d);
+    return maxRelError(rl, off, s);
+  };
+  EXPECT_GT(after(DistanceOrder::kJacobi, 10), after(DistanceOrder::kGaussSeidel, 10));
+  EXPECT_LT(after(DistanceOrder::kJacobi, 40), after(DistanceOrder::kJacobi, 10));  // monotone
+}
+
+TEST(DistanceOrders, ToResidualModeStopsBelowTheStatedTolerance) {
+  auto rest = bentStrand(30);
+  auto off = one(rest.size());
+  auto rl = restLengths<double>(rest, off);
+  SimState<double> s = initialState<double>(rest);
+  stretch(s, 1.5);
+  DistanceParams p;
+  p.tolerance = 1e-8;
+  SimDiagnostics d;
+  solveConstraints(p, rl, ConstraintInputs<double>{}, off, s, &d);
+  EXPECT_LT(maxRelError(rl, off, s), 1e-8);
+  EXPECT_GT(d.iterationsUsed, 1);
+  EXPECT_LT(d.iterationsUsed, p.maxIterations);
+}
+
+TEST(DistanceOrders, XpbdStretchIsIndependentOfIterationCount) {
+  // A chain hanging under gravity: with compliance, the converged stretch is a material
+  // property (XPBD); plain PBD's stretch shrinks with more iterations.
+  std::vector<Vec4f> rest;
+  for (int i = 0; i < 10; ++i) rest.push_back(Vec4f(0, -float(i), 0, 0));
+  setSdkPinFlags(rest);
+  auto off = one(rest.size());
+  auto rl = restLengths<double>(rest, off);
+  auto tipAfter = [&](DistanceOrder o, int its, double compliance) {
+    SimState<double> s = initialState<double>(rest);
+    IntegrateParams ip;
+    ip.damping = 0.2;
+    DistanceParams p;
+    p.order = o;
+    p.iterations = its;
+    p.compliance = compliance;
+    ConstraintInputs<double> in;
+    in.dt = ip.dt;
+    SimDiagnostics d;
+    for (int step = 0; step < 400; ++step) {
+      applyVerlet(ip, off, s);
+      solveConstraints(p, rl, in, off, s, &d);
+    }
+    return -s.pos.back().y - 9.0;  // stretch of the whole chain
+  };
+  double x50 = tipAfter(DistanceOrder::kXpbd, 50, 1e-3), x400 = tipAfter(DistanceOrder::kXpbd, 400, 1e-3);
+  EXPECT_GT(x50, 1e-3);
+  EXPECT_NEAR(x50, x400, 0.05 * x400);
+  double p5 = tipAfter(DistanceOrder::kGaussSeidel, 5, 0), p50 = tipAfter(DistanceOrder::kGaussSeidel, 50, 0);
+  EXPECT_GT(p5, 2 * p50);
+}
+
+TEST(Shape, AngularAndSpringRestPosesAreFixedPoints) {
+  auto rest = bentStrand(14);
+  auto off = one(rest.size());
+  auto rl = restLengths<double>(rest, off);
+  ShapeRest<double> sr = shapeRest<double>(rest, off);
+  for (ShapeMethod m : {ShapeMethod::kAngular, ShapeMethod::kSdk11Springs}) {
+    SimState<double> s = initialState<double>(rest);
+    ShapeParams sp;
+    sp.method = m;
+    sp.stiffness = 1.0;
+    if (m == ShapeMethod::kAngular) solveAngular<double>(sp, sr, Mat4::identity(), nullptr, rl, off, s);
+    else { solveSdkSpringBatch<double>(0, sp, sr, nullptr, off, s); solveSdkSpringBatch<double>(1, sp, sr, nullptr, off, s); }
+    for (size_t i = 0; i < rest.size(); ++i) EXPECT_NEAR(length(s.pos[i].xyz() - Vec3d(rest[i].xyz())), 0.0, 1e-12) << i;
+  }
+}
+
+TEST(Shape, AngularConstraintsRestoreTheRestShapeUnderRotationOfTheHead) {
+  // Rotate the whole rest strand with the head: the rotated pose is a fixed point too
+  // (the root frame turns with the head; angles are relative).
+  auto rest = bentStrand(10);
+  auto off = one(rest.size());
+  auto rl = restLengths<double>(rest, off);
+  ShapeRest<double> sr = shapeRest<double>(rest, off);
+  Mat4 head = Mat4::rotationY(0.7) * Mat4::rotationX(-0.3);
+  SimState<double> s = initialState<double>(rest);
+  for (auto& p : s.pos) p.setXyz(head.transformPoint(p.xyz()));
+  SimState<double> before = s;
+  ShapeParams sp;
+  sp.method = ShapeMethod::kAngular;
+  sp.stiffness = 1.0;
+  solveAngular<double>(sp, sr, head, nullptr, rl, off, s);
+  for (size_t i = 0; i < rest.size(); ++i) EXPECT_NEAR(length(s.pos[i].xyz() - before.pos[i].xyz()), 0.0, 1e-10);
+  // A bent-away tip is pulled back toward the rest direction.
+  s.pos.back().y += 0.5;
+  double err0 = length(s.pos.back().xyz() - before.pos.back().xyz());
+  solveAngular<double>(sp, sr, head, nullptr, rl, off, s);
+  EXPECT_LT(length(s.pos.back().xyz() - before.pos.back().xyz()), 0.01 * err0);
+}
+
+TEST(Shape, SdkSpringBatchesTouchEachVertexOnce) {
+  // Springs (i, i+2) of one batch are disjoint: a batch moves each vertex in at most one
+  // spring, so with stiffness 1 every spring of the batch reaches its rest length.
+  std::vector<Vec4f> rest;
+  for (int i = 0; i < 11; ++i) rest.push_back(Vec4f(float(i), 0, 0, 0));
+  setSdkPinFlags(rest, 0);
+  auto off = one(rest.size());
+  ShapeRest<double> sr = shapeRest<double>(rest, off);
+  for (int batch = 0; batch < 2; ++batch) {
+    SimState<double> s = initialState<double>(rest);
+    for (size_t i = 0; i < rest.size(); ++i) s.pos[i].x = 1.5 * double(i);  // every spring stretched
+    ShapeParams sp;
+    sp.method = ShapeMethod::kSdk11Springs;
+    sp.stiffness = 1.0;
+    solveSdkSpringBatch<double>(batch, sp, sr, nullptr, off, s);
+    for (uint32_t g = uint32_t(2 * batch); g + 2 < 11; g += 4)
+      for (uint32_t i = g; i < g + 2 && i + 2 < 11; ++i) EXPECT_NEAR(s.pos[i + 2].x - s.pos[i].x, 2.0, 1e-12) << batch << " " << i;
+  }
+}
+
+TEST(Frames, SdkFramesAreOrthonormalAndFollowTheStrand) {
+  auto rest = bentStrand(12);
+  auto off = one(rest.size());
+  SimState<double> s = initialState<double>(rest);
+  std::vector<Vec4d> f;
+  updateFrames(0.1, off, s, &f);
+  for (int k = 0; k < 200; ++k) updateFrames(0.1, off, s, &f);  // x converges to the segment
+  for (size_t i = 0; i < rest.size(); ++i) {
+    Vec3d x = f[3 * i].xyz(), y = f[3 * i + 1].xyz(), z = f[3 * i + 2].xyz();
+    EXPECT_NEAR(length(x), 1, 1e-12);
+    EXPECT_NEAR(dot(x, y), 0, 1e-12);
+    EXPECT_NEAR(length(cross(x, y) - z), 0, 1e-12);
+    size_t a = i + 1 < rest.size() ? i : i - 1;
+    Vec3d seg = normalize(Vec3d(rest[a + 1].xyz()) - Vec3d(rest[a].xyz()));
+    EXPECT_NEAR(dot(x, seg), 1.0, 1e-9);
+  }
+}
+
+TEST(Collide, CapsulePushesAlongTheNormalOfTheNearestAxisPoint) {
+  Obstacle c;
+  c.kind = Obstacle::Kind::kCapsule;
+  c.capsuleHalfLength = 2.0;
+  c.toHair = Mat4::scale(0.5, 0.5, 0.5) * Mat4::translation(1, 0, 0);
+  c.toObject = c.toHair.inverse();
+  std::vector<Vec4f> rest{{0, 0, 0, -1}, {0, 0, 0, -1}, {1.2f, 0.3f, 0.0f, 0}, {1.0f, 1.1f, 0.0f, 1}};
+  auto off = one(rest.size());
+  SimState<double> s = initialState<double>(rest);
+  uint64_t r = 0, d = 0;
+  collideObstacles(std::vector<Obstacle>{c}, off, s, &r, &d);
+  EXPECT_NEAR(s.pos[2].x, 1.5, 1e-7);  // radial from the axis point (1, 0.3, 0), radius 0.5
+  EXPECT_NEAR(s.pos[2].y, 0.3, 1e-7);
+  EXPECT_NEAR(s.pos[3].y, 1.5, 1e-7);  // beyond the end cap: pushed along +y from (1, 1, 0)
+}
+
+TEST(Collide, NoMoveSpheresPullTowardRestClampedToUnitLength) {
+  Obstacle face;
+  face.labels = {"no-move"};
+  face.toHair = Mat4::scale(10, 10, 10);
+  face.toObject = face.toHair.inverse();
+  std::vector<Vec4f> rest{{0, 0, 0, -1}, {0, 0, 0, -1}, {0, 0, 0, 0}, {0, 0, 0, 1}};
+  auto off = one(rest.size());
+  SimState<double> s = initialState<double>(rest);
+  s.pos[2].x = 1.0;  // 1 away from rest: moves by 0.525
+  s.pos[3].x = 4.0;  // 4 away: 2.1, clamped to 1
+  std::vector<Vec4d> restWorld;
+  for (auto& r : rest) restWorld.push_back(Vec4d(r));
+  applyNoMove({face}, 0.525, restWorld, off, s);
+  EXPECT_NEAR(s.pos[2].x, 1.0 - 0.525, 1e-15);
+  EXPECT_NEAR(s.pos[3].x, 3.0, 1e-15);
+  // A no-move sphere does not push vertices out like an ordinary obstacle.
+  uint64_t res = 0, deg = 0;
+  collideObstacles(std::vector<Obstacle>{face}, off, s, &res, &deg);
+  EXPECT_EQ(res, 0u);
+}
+
+TEST(Collide, MeshSdfPushesAPointInsideASphereMeshToItsSurface) {
+  // An octahedron-refined sphere of radius 2 (closed mesh).
+  TriMesh m;
+  m.name = "ball";
+  const int st = 24, sl = 48;
+  const double pi = 3.14159265358979323846;
+  for (int i = 0; i <= st; ++i)
+    for (int j = 0; j < sl; ++j) {
+      double th = pi * i / st, ph = 2 * pi * j / sl;
+      m.positions.push_back(Vec3f(Vec3d(std::sin(th) * std::cos(ph), std::cos(th), std::sin(th) * std::sin(ph)) * 2.0));
+    }
+  for (int i = 0; i < st; ++i)
+    for (int j = 0; j < sl; ++j) {
+      uint32_t a = uint32_t(i * sl + j), b = uint32_t(i * sl + (j + 1) % sl), c = a + sl, d = b + sl;
+      m.triangles.push_back({a, c, b});
+      m.triangles.push_back({b, c, d});
+    }
+  MeshSdfParams mp;
+  mp.voxel = 0.05;
+  mp.bandVoxels = 8;
+  SdfField f = buildMeshSdf(m, mp);
+  ASSERT_FALSE(f.empty());
+  EXPECT_NEAR(f.sample(Vec3d(0, 1.8, 0), nullptr), -0.2, 0.03);
+  EXPECT_NEAR(f.sample(Vec3d(2.2, 0, 0), nullptr), 0.2, 0.03);
+  ObstacleSet set;
+  set.sdf = &f;
+  std::vector<Vec4f> rest{{0, 0, 0, -1}, {0, 0, 0, -1}, {0.2f, 1.75f, 0.1f, 1}};
+  auto off = one(rest.size());
+  SimState<double> s = initialState<double>(rest);
+  uint64_t r = 0, d = 0;
+  collideObstacles(set, off, s, &r, &d);
+  // The discretized surface sits within a voxel of radius 2 (faceted mesh, trilinear SDF).
+  EXPECT_NEAR(length(s.pos[2].xyz()), 2.0, 0.05);
+  EXPECT_EQ(r, 1u);
+}

@@ -1,0 +1,158 @@
+// The Simulator: stiffness rules, static-step skip, NaN containment, effects on demand.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "io/procedural.h"
+#include "sim/simulator.h"
+
+using namespace hairref;
+
+namespace {
+HairAsset smallAsset(uint32_t guides = 20) {
+  ProceduralParams p;
+  p.guides = guides;
+  p.verticesMin = 8;
+  p.verticesMax = 12;
+  return makeProceduralAsset(p, 3);
+}
+template <class Real> bool sameBits(const SimState<Real>& a, const SimState<Real>& b) {
+  return std::memcmp(a.pos.data(), b.pos.data(), a.pos.size() * sizeof(a.pos[0])) == 0 &&
+         std::memcmp(a.prev.data(), b.prev.data(), a.prev.size() * sizeof(a.prev[0])) == 0;
+}
+}  // namespace
+
+TEST(Simulator, StaticStepSkipLeavesResultUnchanged) {
+  HairAsset a = smallAsset();
+  SimConfig c;
+  c.integrate.gravity = {0, 0, 0};
+  c.collisions = false;  // the procedural roots sit just outside the head; keep it exact
+  SimConfig noskip = c;
+  noskip.skipStatic = false;
+  Simulator<float> s(c, a), r(noskip, a);
+  for (int f = 0; f < 5; ++f) {
+    SimDiagnostics ds = s.step(Mat4::identity(), uint64_t(f));
+    r.step(Mat4::identity(), uint64_t(f));
+    EXPECT_EQ(ds.skipped, f >= 1) << f;  // the rest pose is a fixed point after one step
+    EXPECT_TRUE(sameBits(s.state(), r.state())) << f;
+  }
+  EXPECT_EQ(s.skippedSteps(), 4u);
+  // Moving the head ends the static run.
+  SimDiagnostics moved = s.step(Mat4::translation(0.1, 0, 0), 5);
+  EXPECT_FALSE(moved.skipped);
+}
+
+TEST(Simulator, NanInOneVertexIsReportedAndContainedToItsStrand) {
+  HairAsset a = smallAsset();
+  SimConfig c;
+  c.density = DensityParams{};
+  c.density->threshold = 0.5;
+  c.density->strength = 0.5;
+  c.density->grid = 16;
+  Simulator<float> clean(c, a), dirty(c, a);
+  clean.step(Mat4::identity(), 0);
+  dirty.step(Mat4::identity(), 0);
+  // Inject NaN into strand 7, vertex 5.
+  const uint32_t bad = a.strandOffsets[7] + 5;
+  dirty.state().pos[bad].x = std::numeric_limits<float>::quiet_NaN();
+  SimDiagnostics d = dirty.step(Mat4::identity(), 1);
+  clean.step(Mat4::identity(), 1);
+  EXPECT_EQ(d.strandsReset, 1u);
+  EXPECT_EQ(d.nonFinite, 0u);
+  for (auto& p : dirty.state().pos) ASSERT_TRUE(isFinite(p.xyz()));
+  // Strands far from strand 7 are unaffected bit for bit except through the density
+  // grid, which now sees strand 7 at rest: check a strand's distance stays tiny.
+  double maxDiff = 0;
+  for (uint32_t s = 0; s < a.strandCount(); ++s) {
+    if (s == 7) continue;
+    for (uint32_t i = a.strandOffsets[s]; i < a.strandOffsets[s + 1]; ++i)
+      maxDiff = std::max(maxDiff, double(length(dirty.state().pos[i].xyz() - clean.state().pos[i].xyz())));
+  }
+  EXPECT_LT(maxDiff, 0.05);
+}
+
+TEST(Simulator, EffectsNotNamedAreNotConstructed) {
+  HairAsset a = smallAsset();
+  SimConfig c;
+  Simulator<float> s(c, a);
+  EXPECT_EQ(s.density(), nullptr);
+  EXPECT_EQ(s.wind(), nullptr);
+  EXPECT_EQ(s.heldBytes("sim.density"), 0u);
+  EXPECT_EQ(s.heldBytes("sim.wind"), 0u);
+  c.wind = WindParams{};
+  c.density = DensityParams{};
+  Simulator<float> w(c, a);
+  EXPECT_NE(w.wind(), nullptr);
+  EXPECT_GE(w.heldBytes("sim.wind"), 32u * 32 * 32 * 12);
+  EXPECT_GE(w.heldBytes("sim.density"), 32u * 32 * 32 * 8);
+}
+
+TEST(Simulator, StiffnessBlendsRootToTipAndSdkRulesApply) {
+  HairAsset a = smallAsset(2);
+  SimConfig c;
+  c.stiffness = 0.8;
+  c.tipStiffnessScale = 0.25;
+  Simulator<double> s(c, a);
+  const auto& k = s.stiffness();
+  EXPECT_DOUBLE_EQ(k[a.strandOffsets[0]], 0.8);
+  EXPECT_NEAR(k[a.strandOffsets[1] - 1], 0.2, 1e-12);  // tip: 0.8 * 0.25
+  // Rules on one free vertex at rest: gravity scale 0.07 + 1.13 (1 - k) with k raised
+  // x5 (clamped) because it is slow.
+  std::vector<Vec4f> rest{{0, 0, 0, -1}, {0, 0, 0, -1}, {0, 0, 0, 1}};
+  std::vector<uint32_t> off{0, 3};
+  SimState<double> st = initialState<double>(rest);
+  IntegrateParams ip;
+  ip.gravity = {0, -10, 0};
+  ip.gravityBase = 0.07;
+  ip.gravityPerSoftness = 1.13;
+  ip.slowSpeed = 0.01;
+  ip.slowStiffnessScale = 5;
+  std::vector<double> kv{0, 0, 0.1};
+  VerletInputs<double> in;
+  in.stiffness = &kv;
+  applyVerlet(ip, off, st, in);
+  double kEff = 0.5;  // 0.1 x 5
+  EXPECT_NEAR(st.pos[2].y, -10 * (0.07 + 1.13 * (1 - kEff)) * 0.01, 1e-15);
+  // Fast vertices get half the force.
+  SimState<double> fast = initialState<double>(rest);
+  fast.prev[2].x = -1.0;  // speed 1 > 0.5
+  ip.fastSpeed = 0.5;
+  ip.fastForceScale = 0.5;
+  ip.damping = 0;
+  applyVerlet(ip, off, fast, in);
+  EXPECT_NEAR(fast.pos[2].y, -10 * (0.07 + 1.13 * 0.9) * 0.01 * 0.5, 1e-15);
+  EXPECT_NEAR(fast.pos[2].x, 1.0, 1e-15);
+  // Rest pull: within range, moves by restPull k of the difference.
+  SimState<double> pulled = initialState<double>(rest);
+  pulled.pos[2].x = pulled.prev[2].x = 1.0;
+  std::vector<Vec4d> restWorld{Vec4d(0, 0, 0, -1), Vec4d(0, 0, 0, -1), Vec4d(0, 0, 0, 1)};
+  IntegrateParams rp;
+  rp.gravity = {0, 0, 0};
+  rp.restPull = 0.0475;
+  rp.restPullRange = 1.6;
+  std::vector<double> k1{0, 0, 1.0};
+  VerletInputs<double> rin;
+  rin.stiffness = &k1;
+  rin.restWorld = &restWorld;
+  applyVerlet(rp, off, pulled, rin);
+  EXPECT_NEAR(pulled.pos[2].x, 1.0 - 0.0475, 1e-15);
+}
+
+TEST(Simulator, SubstepsAndDoublePrecisionAgreeWithFloatToRounding) {
+  HairAsset a = smallAsset();
+  SimConfig c;
+  c.integrate.substeps = 4;
+  Simulator<float> f(c, a);
+  Simulator<double> d(c, a);
+  for (int fr = 0; fr < 3; ++fr) {
+    f.step(Mat4::identity(), uint64_t(fr));
+    d.step(Mat4::identity(), uint64_t(fr));
+  }
+  double maxDiff = 0;
+  for (size_t i = 0; i < a.positions.size(); ++i)
+    maxDiff = std::max(maxDiff, length(Vec3d(f.state().pos[i].xyz()) - d.state().pos[i].xyz()));
+  EXPECT_LT(maxDiff, 1e-4);  // ~ float epsilon x strand length x steps
+  EXPECT_GT(maxDiff, 0.0);   // and they are genuinely different computations
+}
