@@ -261,7 +261,16 @@ void solveAngular(const ShapeParams& p, const ShapeRest<Real>& r, const Mat4& he
       const Vec3<Real>& ld = r.localDir[i];
       Vec3<Real> target = s.pos[i].xyz() + ((t * ld.x + y * ld.y) + z * ld.z) * rest[i];
       Real k = Real(p.stiffness) * (p.scaleByVertexStiffness && stiffness ? (*stiffness)[i] : Real(1));
-      if (isFree(float(s.pos[i + 1].w))) s.pos[i + 1].setXyz(s.pos[i + 1].xyz() + (target - s.pos[i + 1].xyz()) * k);
+      // Equal and opposite when both are free (momentum preserving, as TressFX's local
+      // shape constraints); a pinned parent leaves all of the move to the child.
+      Vec3<Real> corr = (target - s.pos[i + 1].xyz()) * k;
+      const bool childFree = isFree(float(s.pos[i + 1].w)), parentFree = isFree(float(s.pos[i].w));
+      if (childFree && parentFree) {
+        s.pos[i + 1].setXyz(s.pos[i + 1].xyz() + corr * Real(0.5));
+        s.pos[i].setXyz(s.pos[i].xyz() - corr * Real(0.5));
+      } else if (childFree) {
+        s.pos[i + 1].setXyz(s.pos[i + 1].xyz() + corr);
+      }
       Vec3<Real> d = s.pos[i + 1].xyz() - s.pos[i].xyz();
       Real l = length(d);
       if (!(l > Real(1e-12))) continue;  // keep the frame through a zero-length segment
@@ -575,8 +584,8 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
           bool deg = false;
           Vec3d move;
           if (exitDisplacement(o.kind, o.capsuleHalfLength, o.toObject.transformPoint(p), &move, &deg)) {
-            double depth = length(o.toHair.transformVector(move));
-            if (depth > 1e-6) { ++pt.pen; pt.maxPen = std::max(pt.maxPen, depth); }
+            // Counted beyond rounding: deeper than 1e-5 of the implicit's own size.
+            if (length(move) > 1e-5) { ++pt.pen; pt.maxPen = std::max(pt.maxPen, length(o.toHair.transformVector(move))); }
           }
         }
         if (obs->sdf) {
