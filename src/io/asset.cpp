@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Dense>
+
 #include "core/error.h"
 
 namespace hairref {
@@ -29,6 +31,16 @@ void HairAsset::validate(const std::string& where) const {
     if (!isFinite(positions[i].xyz()) || !std::isfinite(positions[i].w))
       fail(where, cat("vertex ", i), "position is NaN or Inf");
   if (!rootUv.empty() && rootUv.size() != strandCount()) fail(where, "", "root uv count differs from strand count");
+}
+
+double Obstacle::boundRadius() const {
+  // Spectral norm of the linear part: the largest eigenvalue of M^T M (row vectors).
+  Eigen::Matrix3d m;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) m(i, j) = toHair.m[i][j];
+  double s = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m * m.transpose()).eigenvalues().maxCoeff());
+  double extent = kind == Kind::kSphere ? 1.0 : kind == Kind::kCylinder ? std::sqrt(1.25) : 1.0 + capsuleHalfLength;
+  return s * extent * (1.0 + 1e-4) + 1e-6;
 }
 
 float Image8::sample(float u, float v, int c) const {

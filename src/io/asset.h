@@ -31,6 +31,11 @@ struct Obstacle {
   double capsuleHalfLength = 0.5;   // capsule: unit radius around the y axis segment [-h, h]
   bool isHead() const { return labels.count("head") > 0; }
   bool noMove() const { return labels.count("no-move") > 0 || labels.count("noMove") > 0; }
+  // A sphere in hair space that contains the implicit (conservative: Frobenius norm of
+  // the linear part times the object-space extent, plus a relative margin). Used to
+  // reject far points before the exact test; never changes a result.
+  Vec3d boundCentre() const { return toHair.transformPoint(Vec3d(0, 0, 0)); }
+  double boundRadius() const;
   bool interpolationObstacle() const { return labels.count("barycentricObstacle") > 0; }
 };
 

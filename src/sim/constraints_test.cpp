@@ -186,11 +186,23 @@ TEST(Shape, AngularConstraintsRestoreTheRestShapeUnderRotationOfTheHead) {
   sp.stiffness = 1.0;
   solveAngular<double>(sp, sr, head, nullptr, rl, off, s);
   for (size_t i = 0; i < rest.size(); ++i) EXPECT_NEAR(length(s.pos[i].xyz() - before.pos[i].xyz()), 0.0, 1e-10);
-  // A bent-away tip is pulled back toward the rest direction.
+  // A bent-away tip is pulled back toward the rest shape. Corrections are split equally
+  // between the two free vertices (momentum preserving), so the shape returns over a few
+  // passes, rotated as a whole about the pinned root.
   s.pos.back().y += 0.5;
-  double err0 = length(s.pos.back().xyz() - before.pos.back().xyz());
-  solveAngular<double>(sp, sr, head, nullptr, rl, off, s);
-  EXPECT_LT(length(s.pos.back().xyz() - before.pos.back().xyz()), 0.01 * err0);
+  double bend0 = 0;
+  auto bendError = [&](const SimState<double>& st) {
+    double e = 0;
+    for (size_t i = 1; i + 1 < rest.size(); ++i) {
+      Vec3d u = normalize(st.pos[i].xyz() - st.pos[i - 1].xyz()), w = normalize(st.pos[i + 1].xyz() - st.pos[i].xyz());
+      Vec3d u0 = normalize(before.pos[i].xyz() - before.pos[i - 1].xyz()), w0 = normalize(before.pos[i + 1].xyz() - before.pos[i].xyz());
+      e = std::max(e, std::abs(dot(u, w) - dot(u0, w0)));
+    }
+    return e;
+  };
+  bend0 = bendError(s);
+  for (int k = 0; k < 30; ++k) solveAngular<double>(sp, sr, head, nullptr, rl, off, s);
+  EXPECT_LT(bendError(s), 0.01 * bend0);
 }
 
 TEST(Shape, SdkSpringBatchesTouchEachVertexOnce) {

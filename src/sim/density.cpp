@@ -61,12 +61,16 @@ void finishDensity(const DensityParams& p, const std::vector<Obstacle>& obstacle
   std::vector<float> d(g.cells());
   for (size_t c = 0; c < d.size(); ++c) d[c] = float(double(f->fixedMass[c]) / double(kSplatOne));
   if (p.obstacles && !obstacles.empty()) {
+    std::vector<std::pair<Vec3d, double>> bound;
+    for (auto& o : obstacles) bound.push_back({o.boundCentre(), o.boundRadius() * o.boundRadius()});
     parallelFor(size_t(n) * n, [&](size_t jk) {
       int j = int(jk % n), k = int(jk / n);
       for (int i = 0; i < n; ++i) {
         Vec3d c = g.origin + f->shift + Vec3d(i + 0.5, j + 0.5, k + 0.5) * g.cell;
-        for (auto& o : obstacles) {
-          Vec3d q = o.toObject.transformPoint(c);
+        for (size_t oi = 0; oi < obstacles.size(); ++oi) {
+          Vec3d dc = c - bound[oi].first;
+          if (dot(dc, dc) > bound[oi].second) continue;
+          Vec3d q = obstacles[oi].toObject.transformPoint(c);
           if (dot(q, q) < 1.0) { d[g.index(i, j, k)] += float(p.obstacleDensity); break; }
         }
       }
@@ -80,6 +84,13 @@ void finishDensity(const DensityParams& p, const std::vector<Obstacle>& obstacle
       // Each line is independent: parallel over lines, taps summed in a fixed order.
       parallelFor(size_t(n) * n, [&](size_t line) {
         int a = int(line % n), b = int(line / n);
+        auto at = [&](int u) { return axis == 0 ? g.index(u, a, b) : axis == 1 ? g.index(a, u, b) : g.index(a, b, u); };
+        bool empty = true;
+        for (int u = 0; u < n && empty; ++u) empty = d[at(u)] == 0.0f;
+        if (empty) {  // most lines of a hair grid are empty: their blur is exactly zero
+          for (int u = 0; u < n; ++u) tmp[at(u)] = 0.0f;
+          return;
+        }
         for (int t = 0; t < n; ++t) {
           double acc = 0;
           for (int o = -r; o <= r; ++o) {

@@ -39,22 +39,22 @@ double WindFluid::noise(uint64_t f) const {
 }
 
 void WindFluid::divergence(std::vector<float>* out) const {
+  // Central differences; a wall neighbour repeats the cell's own velocity (open
+  // boundary), a solid neighbour contributes zero velocity. Uses the neighbour table.
   const int n = frame_.n;
   out->resize(frame_.cells());
   parallelFor(size_t(n) * n, [&](size_t jk) {
-    int j = int(jk % n), k = int(jk / n);
-    for (int i = 0; i < n; ++i) {
-      int c[3] = {i, j, k};
+    const size_t base = jk * size_t(n);
+    for (size_t c = base; c < base + size_t(n); ++c) {
+      if (solid_[c]) { (*out)[c] = 0.0f; continue; }
+      const uint32_t* q = &nbr_[6 * c];
       float dv = 0;
       for (int a = 0; a < 3; ++a) {
-        int lo[3] = {i, j, k}, hi[3] = {i, j, k};
-        lo[a] = std::max(0, c[a] - 1);
-        hi[a] = std::min(n - 1, c[a] + 1);
-        size_t il = frame_.index(lo[0], lo[1], lo[2]), ih = frame_.index(hi[0], hi[1], hi[2]);
-        float ul = solid_[il] ? 0.0f : u_[il][a], uh = solid_[ih] ? 0.0f : u_[ih][a];
+        uint32_t lo = q[2 * a], hi = q[2 * a + 1];
+        float ul = (lo & kSolidBit) ? 0.0f : u_[lo & kIndexMask][a], uh = (hi & kSolidBit) ? 0.0f : u_[hi & kIndexMask][a];
         dv += 0.5f * (uh - ul);
       }
-      (*out)[frame_.index(i, j, k)] = solid_[frame_.index(i, j, k)] ? 0.0f : dv;
+      (*out)[c] = dv;
     }
   });
 }
@@ -90,6 +90,8 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
   });
   u_.swap(tmp_);
   // ---- 3. obstacles
+  std::vector<std::pair<Vec3d, double>> bound;
+  for (auto& o : obstacles) bound.push_back({o.boundCentre(), o.boundRadius() * o.boundRadius()});
   parallelFor(size_t(n) * n, [&](size_t jk) {
     int j = int(jk % n), k = int(jk / n);
     for (int i = 0; i < n; ++i) {
@@ -98,8 +100,10 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
       if (hairMass && P.hairObstacles && double((*hairMass)[c]) > P.hairObstacleDensity * double(kSplatOne)) s = 1;
       if (!s && P.implicitObstacles) {
         Vec3d w = frame_.origin + shift_ + Vec3d(i + 0.5, j + 0.5, k + 0.5) * frame_.cell;
-        for (auto& o : obstacles) {
-          Vec3d q = o.toObject.transformPoint(w);
+        for (size_t oi = 0; oi < obstacles.size(); ++oi) {
+          Vec3d dc = w - bound[oi].first;
+          if (dot(dc, dc) > bound[oi].second) continue;
+          Vec3d q = obstacles[oi].toObject.transformPoint(w);
           if (dot(q, q) < 1.0) { s = 1; break; }
         }
       }
@@ -109,35 +113,43 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
   });
   for (uint8_t s : solid_) d.solidCells += s;
   // ---- 4. pressure: lap(p) = div, Neumann at walls and solids (neighbour := self).
+  // Each fluid cell's six neighbour indices, with "self" standing in for walls and
+  // solids, are built once per frame so the sweeps are branch-free.
+  nbr_.resize(frame_.cells() * 6);
+  parallelFor(size_t(n) * n, [&](size_t jk) {
+    int j = int(jk % n), k = int(jk / n);
+    for (int i = 0; i < n; ++i) {
+      size_t c = frame_.index(i, j, k);
+      const int di[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
+      for (int q = 0; q < 6; ++q) {
+        int a = i + di[q][0], b = j + di[q][1], e = k + di[q][2];
+        uint32_t idx = uint32_t(c);
+        if (a >= 0 && b >= 0 && e >= 0 && a < n && b < n && e < n) {
+          size_t o = frame_.index(a, b, e);
+          idx = solid_[o] ? (uint32_t(c) | kSolidBit) : uint32_t(o);
+        }
+        nbr_[6 * c + size_t(q)] = idx;
+      }
+    }
+  });
   divergence(&div_);
-  auto nb = [&](const std::vector<float>& p, int i, int j, int k, size_t self) {
-    if (i < 0 || j < 0 || k < 0 || i >= n || j >= n || k >= n) return p[self];
-    size_t c = frame_.index(i, j, k);
-    return solid_[c] ? p[self] : p[c];
+  auto nbsum = [&](const std::vector<float>& p, size_t c) {
+    const uint32_t* q = &nbr_[6 * c];
+    return ((p[q[0] & kIndexMask] + p[q[1] & kIndexMask]) + (p[q[2] & kIndexMask] + p[q[3] & kIndexMask])) +
+           (p[q[4] & kIndexMask] + p[q[5] & kIndexMask]);
   };
   auto sweep = [&](const std::vector<float>& in, std::vector<float>& out) {
     parallelFor(size_t(n) * n, [&](size_t jk) {
-      int j = int(jk % n), k = int(jk / n);
-      for (int i = 0; i < n; ++i) {
-        size_t c = frame_.index(i, j, k);
-        if (solid_[c]) { out[c] = 0; continue; }
-        float s = ((nb(in, i - 1, j, k, c) + nb(in, i + 1, j, k, c)) + (nb(in, i, j - 1, k, c) + nb(in, i, j + 1, k, c))) +
-                  (nb(in, i, j, k - 1, c) + nb(in, i, j, k + 1, c));
-        out[c] = (s - div_[c]) * (1.0f / 6.0f);
-      }
+      const size_t base = jk * size_t(n);
+      for (size_t c = base; c < base + size_t(n); ++c) out[c] = solid_[c] ? 0.0f : (nbsum(in, c) - div_[c]) * (1.0f / 6.0f);
     });
   };
   auto residual = [&](const std::vector<float>& p) {
     std::vector<float> rowMax(size_t(n) * n, 0.0f);
     parallelFor(size_t(n) * n, [&](size_t jk) {
-      int j = int(jk % n), k = int(jk / n);
-      for (int i = 0; i < n; ++i) {
-        size_t c = frame_.index(i, j, k);
-        if (solid_[c]) continue;
-        float s = ((nb(p, i - 1, j, k, c) + nb(p, i + 1, j, k, c)) + (nb(p, i, j - 1, k, c) + nb(p, i, j + 1, k, c))) +
-                  (nb(p, i, j, k - 1, c) + nb(p, i, j, k + 1, c));
-        rowMax[jk] = std::max(rowMax[jk], std::abs((s - 6.0f * p[c]) - div_[c]));
-      }
+      const size_t base = jk * size_t(n);
+      for (size_t c = base; c < base + size_t(n); ++c)
+        if (!solid_[c]) rowMax[jk] = std::max(rowMax[jk], std::abs((nbsum(p, c) - 6.0f * p[c]) - div_[c]));
     });
     float m = 0;
     for (float v : rowMax) m = std::max(m, v);
@@ -166,12 +178,13 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
     for (int i = 0; i < n; ++i) {
       size_t c = frame_.index(i, j, k);
       if (solid_[c]) continue;
-      Vec3f g(0.5f * (nb(p_, i + 1, j, k, c) - nb(p_, i - 1, j, k, c)), 0.5f * (nb(p_, i, j + 1, k, c) - nb(p_, i, j - 1, k, c)),
-              0.5f * (nb(p_, i, j, k + 1, c) - nb(p_, i, j, k - 1, c)));
+      const uint32_t* q = &nbr_[6 * c];
+      Vec3f g(0.5f * (p_[q[1] & kIndexMask] - p_[q[0] & kIndexMask]), 0.5f * (p_[q[3] & kIndexMask] - p_[q[2] & kIndexMask]),
+              0.5f * (p_[q[5] & kIndexMask] - p_[q[4] & kIndexMask]));
       u_[c] -= g;
     }
   });
-  std::vector<float> div;
+  std::vector<float>& div = p2_;  // scratch: the pressure solve is done with it
   divergence(&div);
   double sum = 0, mx = 0;
   uint64_t fluid = 0;

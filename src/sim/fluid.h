@@ -72,7 +72,7 @@ class WindFluid {
   const std::vector<float>& pressure() const { return p_; }   // g_WindPressure
   const std::vector<uint8_t>& solid() const { return solid_; }
   std::vector<Vec3f>& mutableVelocity() { return u_; }
-  uint64_t bytes() const { return (u_.size() + tmp_.size()) * sizeof(Vec3f) + (p_.size() + p2_.size() + div_.size()) * 4 + solid_.size(); }
+  uint64_t bytes() const { return (u_.size() + tmp_.size()) * sizeof(Vec3f) + (p_.size() + p2_.size() + div_.size()) * 4 + solid_.size() + nbr_.size() * 4; }
   // Divergence of the current velocity (central differences, solid neighbours = 0).
   void divergence(std::vector<float>* out) const;
 
@@ -83,6 +83,8 @@ class WindFluid {
   std::vector<Vec3f> u_, tmp_;
   std::vector<float> p_, p2_, div_;
   std::vector<uint8_t> solid_;
+  std::vector<uint32_t> nbr_;  // 6 neighbour indices per cell (self for walls, self | kSolidBit for solids)
+  static constexpr uint32_t kSolidBit = 0x80000000u, kIndexMask = 0x7FFFFFFFu;
 };
 
 }  // namespace hairref

@@ -388,13 +388,19 @@ struct ObstacleT {
   Obstacle::Kind kind;
   Real halfLength;
   Affine<Real> toHair, toObject;
+  Vec3<Real> centre;  // bounding sphere (quick reject, exact test unchanged)
+  Real radius2;
 };
 
 template <class Real>
-std::vector<ObstacleT<Real>> convert(const std::vector<Obstacle>& obs) {
+std::vector<ObstacleT<Real>> convert(const ObstacleSet& set) {
   std::vector<ObstacleT<Real>> r;
-  for (auto& o : obs)
-    if (!o.noMove()) r.push_back({o.kind, Real(o.capsuleHalfLength), Affine<Real>(o.toHair), Affine<Real>(o.toObject)});
+  for (size_t i = 0; i < set.implicits.size(); ++i) {
+    const Obstacle& o = set.implicits[i];
+    if (o.noMove()) continue;
+    std::pair<Vec3d, double> b = i < set.bounds.size() ? set.bounds[i] : std::make_pair(o.boundCentre(), o.boundRadius() * o.boundRadius());
+    r.push_back({o.kind, Real(o.capsuleHalfLength), Affine<Real>(o.toHair), Affine<Real>(o.toObject), Vec3<Real>(b.first), Real(b.second)});
+  }
   return r;
 }
 
@@ -432,13 +438,15 @@ bool exitDisplacement(Obstacle::Kind kind, Real halfLength, const Vec3<Real>& q,
 template <class Real>
 void collideObstacles(const ObstacleSet& set, const std::vector<uint32_t>& off, SimState<Real>& s, uint64_t* resolved,
                       uint64_t* degenerate) {
-  const auto obs = convert<Real>(set.implicits);
+  const auto obs = convert<Real>(set);
   std::vector<uint32_t> nres(off.size() - 1, 0), ndeg(off.size() - 1, 0);
   parallelFor(off.size() - 1, [&](size_t st) {
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
       if (!isFree(float(s.pos[i].w))) continue;
       Vec3<Real> p = s.pos[i].xyz();
       for (const auto& o : obs) {
+        Vec3<Real> dc = p - o.centre;
+        if (dot(dc, dc) > o.radius2) continue;
         bool deg = false;
         Vec3<Real> move;
         if (exitDisplacement(o.kind, o.halfLength, o.toObject.point(p), &move, &deg)) {
@@ -555,6 +563,14 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
   const size_t ns = off.size() - 1;
   struct Part { double sumSq = 0, maxE = 0, maxA = 0, maxPen = 0, ke = 0; uint64_t segs = 0, pen = 0, bad = 0; };
   std::vector<Part> parts(ns);
+  std::vector<const Obstacle*> solidObs;
+  std::vector<std::pair<Vec3d, double>> solidBound;
+  if (obs)
+    for (const Obstacle& o : obs->implicits)
+      if (!o.noMove()) {
+        solidObs.push_back(&o);
+        solidBound.push_back({o.boundCentre(), o.boundRadius() * o.boundRadius()});
+      }
   parallelFor(ns, [&](size_t st) {
     Part& pt = parts[st];
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
@@ -579,8 +595,10 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
         if (std::isfinite(now)) pt.maxA = std::max(pt.maxA, std::abs(now - was));
       }
       if (obs && isFree(float(s.pos[i].w))) {
-        for (const Obstacle& o : obs->implicits) {
-          if (o.noMove()) continue;
+        for (size_t oi = 0; oi < solidObs.size(); ++oi) {
+          const Obstacle& o = *solidObs[oi];
+          Vec3d dc = p - solidBound[oi].first;
+          if (dot(dc, dc) > solidBound[oi].second) continue;
           bool deg = false;
           Vec3d move;
           if (exitDisplacement(o.kind, o.capsuleHalfLength, o.toObject.transformPoint(p), &move, &deg)) {

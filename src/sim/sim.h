@@ -188,6 +188,11 @@ struct SdfField {
 
 struct ObstacleSet {
   std::vector<Obstacle> implicits;       // at the current head pose
+  std::vector<std::pair<Vec3d, double>> bounds;  // bounding sphere (centre, r^2) per implicit; see prepare()
+  void prepare() {
+    bounds.clear();
+    for (auto& o : implicits) bounds.push_back({o.boundCentre(), o.boundRadius() * o.boundRadius()});
+  }
   const SdfField* sdf = nullptr;         // in mesh space; moves with the head
   Mat4 sdfToHair, hairToSdf;             // head transform and its inverse
 };

@@ -127,7 +127,8 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
     return d;
   }
   SimDiagnostics d;
-  if (cfg_.skipStatic) before_ = state_;
+  const bool track = cfg_.skipStatic && !wind_;  // wind varies every frame: never static
+  if (track) before_ = state_;
   // ---- sim.head
   {
     Stopwatch sw;
@@ -174,6 +175,7 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
   // ---- substeps
   ObstacleSet set;
   set.implicits = obstacles_;
+  set.prepare();
   if (sdf_) {
     set.sdf = &*sdf_;
     set.sdfToHair = head;
@@ -215,7 +217,7 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
     d.strandsReset += reset;
     time("sim.measure", sw);
   }
-  if (cfg_.skipStatic) {
+  if (track) {
     lastWasFixedPoint_ = sameBits(before_.pos, state_.pos) && sameBits(before_.prev, state_.prev);
     lastHead_ = head;
     havePrevious_ = true;

@@ -41,19 +41,44 @@ struct Fixture {
 Fixture& longhair() { static Fixture f("nvidia-longhair"); return f; }
 Fixture& ponytail() { static Fixture f("tressfx-ponytail"); return f; }
 
+// One full simulation step of the SDK 11 profile on nvidia-longhair. range(0) = threads,
+// range(1) = effects bitmask: 1 density forces (gradient, on), 2 wind (32^3 fluid),
+// 4 shape (SDK springs), 8 collisions. 15 = everything, the target (3 ms).
 void BM_SimStep(benchmark::State& st) {
   ThreadLimit tl(int(st.range(0)));
-  Fixture& f = longhair();
-  SimState<float> s = initialState<float>(f.asset.positions);
-  for (auto _ : st) {
-    SimDiagnostics d;
-    applyVerlet(f.scene.sim.integrate, f.asset.strandOffsets, s);
-    solveConstraints(f.scene.sim.distance, f.rest, &f.asset.obstacles, f.asset.strandOffsets, s, &d);
-    benchmark::DoNotOptimize(s.pos.data());
+  const int fx = int(st.range(1));
+  static Scene sc = [] {
+    std::string dir = dataDir("nvidia-longhair");
+    SceneOverrides ov;
+    ov.assetsDir = dir;
+    return loadScene(std::string(HAIRREF_SOURCE_DIR) + "/data/scenes/" + (dir.empty() ? "default" : "nvidia-longhair-sdk11") + ".toml", ov);
+  }();
+  static LoadedAssets la = loadSceneAssets(sc);
+  SimConfig c = sc.sim;
+  if (fx & 1) {
+    if (!c.density) c.density = DensityParams{};
+    c.density->force = DensityForce::kGradient;
+  } else {
+    c.density.reset();
   }
-  st.SetLabel(f.asset.name + " 20 it, collisions; threads=" + std::to_string(tl.threads()));
+  if (fx & 2) { if (!c.wind) c.wind = WindParams{}; } else { c.wind.reset(); }
+  if (!(fx & 4)) c.shape.method = ShapeMethod::kNone;
+  c.collisions = (fx & 8) != 0;
+  c.skipStatic = false;
+  Simulator<float> sim(c, la.hair, la.rootStiffness);
+  uint64_t f = 0;
+  for (auto _ : st) {
+    SimDiagnostics d = sim.step(la.animation ? la.animation->at(f) : Mat4::identity(), f);
+    ++f;
+    benchmark::DoNotOptimize(d);
+  }
+  st.counters["sim_MB"] = double(sim.heldBytes()) / (1024.0 * 1024.0);
+  st.SetLabel(std::string(fx & 1 ? "+density" : "") + (fx & 2 ? "+wind" : "") + (fx & 4 ? "+shape" : "") +
+              (fx & 8 ? "+collide" : "") + " threads=" + std::to_string(tl.threads()));
 }
-BENCHMARK(BM_SimStep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SimStep)
+    ->Args({2, 0})->Args({2, 8})->Args({2, 12})->Args({2, 13})->Args({2, 14})->Args({2, 15})->Args({1, 15})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_DistanceEvenOddPonytail(benchmark::State& st) {
   ThreadLimit tl(int(st.range(0)));
