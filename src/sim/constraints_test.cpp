@@ -315,3 +315,47 @@ TEST(Collide, MeshSdfPushesAPointInsideASphereMeshToItsSurface) {
   EXPECT_NEAR(length(s.pos[2].xyz()), 2.0, 0.05);
   EXPECT_EQ(r, 1u);
 }
+
+TEST(DistanceOrders, FusedPerStrandLoopIsBitIdenticalToBatchByBatch) {
+  // solveConstraints runs all iterations of a strand in one task unless an observer wants
+  // the state between batches; both paths must give the same bits for every order.
+  std::vector<Vec4f> all;
+  std::vector<uint32_t> off{0};
+  for (int s = 0; s < 40; ++s) {
+    auto st = bentStrand(6 + s % 9, 1.0f + 0.05f * s);
+    all.insert(all.end(), st.begin(), st.end());
+    off.push_back(uint32_t(all.size()));
+  }
+  auto rl = restLengths<float>(all, off);
+  ShapeRest<float> sr = shapeRest<float>(all, off);
+  Obstacle ball;
+  ball.toHair = Mat4::scale(1.5, 1.5, 1.5) * Mat4::translation(1, -2, 0);
+  ball.toObject = ball.toHair.inverse();
+  ObstacleSet set;
+  set.implicits = {ball};
+  set.prepare();
+  for (DistanceOrder o : {DistanceOrder::kEvenOdd, DistanceOrder::kGaussSeidel, DistanceOrder::kJacobi, DistanceOrder::kXpbd}) {
+    for (ShapeMethod m : {ShapeMethod::kNone, ShapeMethod::kAngular, ShapeMethod::kSdk11Springs}) {
+      DistanceParams p;
+      p.order = o;
+      p.iterations = 7;
+      p.compliance = 1e-4;
+      ShapeParams sp;
+      sp.method = m;
+      ConstraintInputs<float> in;
+      in.obstacles = &set;
+      in.shape = &sp;
+      in.shapeRest = &sr;
+      SimState<float> a = initialState<float>(all), b = a;
+      stretch(a, 1.3);
+      stretch(b, 1.3);
+      SimDiagnostics da, db;
+      solveConstraints(p, rl, in, off, a, &da);
+      SimObserver<float> noop = [](const std::string&, const SimState<float>&) {};
+      in.observe = &noop;
+      solveConstraints(p, rl, in, off, b, &db);
+      EXPECT_EQ(std::memcmp(a.pos.data(), b.pos.data(), a.pos.size() * sizeof(Vec4f)), 0) << distanceOrderName(o) << " shape " << int(m);
+      EXPECT_EQ(da.collisionsResolved, db.collisionsResolved);
+    }
+  }
+}

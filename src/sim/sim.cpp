@@ -132,74 +132,92 @@ void perStrandCount(size_t nStrands, uint64_t* total, F&& f) {
 }
 }  // namespace
 
+// Per-strand kernels: each public sub-stage is parallelFor over strands of its kernel;
+// solveConstraints also runs all iterations of one strand inside one task (the same
+// operations in the same order, so the same bits, with far fewer parallel regions).
+template <class Real>
+uint32_t distanceBatchStrand(size_t st, int parity, const std::vector<Real>& rest, const std::vector<uint32_t>& off,
+                             SimState<Real>& s) {
+  uint32_t n = 0;
+  for (uint32_t i = off[st] + uint32_t(parity); i + 1 < off[st + 1]; i += 2) n += distancePair(s.pos[i], s.pos[i + 1], rest[i]);
+  return n;
+}
+
+template <class Real>
+uint32_t gaussSeidelStrand(size_t st, const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s) {
+  uint32_t n = 0;
+  for (uint32_t i = off[st]; i + 1 < off[st + 1]; ++i) n += distancePair(s.pos[i], s.pos[i + 1], rest[i]);
+  return n;
+}
+
+template <class Real>
+uint32_t jacobiStrand(size_t st, double relax, const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s,
+                      std::vector<Vec3<Real>>& scratch) {
+  uint32_t n = 0;
+  const uint32_t b = off[st], e = off[st + 1];
+  for (uint32_t i = b; i < e; ++i) scratch[i] = Vec3<Real>(0, 0, 0);
+  for (uint32_t i = b; i + 1 < e; ++i) {
+    Vec4<Real> P = s.pos[i], Q = s.pos[i + 1];
+    n += distancePair(P, Q, rest[i]);  // on copies: every correction from the same state
+    scratch[i] += P.xyz() - s.pos[i].xyz();
+    scratch[i + 1] += Q.xyz() - s.pos[i + 1].xyz();
+  }
+  // End vertices are in one constraint, interior vertices in two.
+  for (uint32_t i = b; i < e; ++i) {
+    const Real count = (i == b || i + 1 == e) ? Real(1) : Real(2);
+    if (isFree(float(s.pos[i].w))) s.pos[i].setXyz(s.pos[i].xyz() + scratch[i] * (Real(relax) / count));
+  }
+  return n;
+}
+
+template <class Real>
+uint32_t xpbdStrand(size_t st, Real alphaTilde, const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s,
+                    std::vector<Real>& lambda) {
+  uint32_t n = 0;
+  for (uint32_t i = off[st]; i + 1 < off[st + 1]; ++i) {
+    Vec4<Real>& P = s.pos[i];
+    Vec4<Real>& Q = s.pos[i + 1];
+    Real wp = isFree(float(P.w)) ? Real(1) : Real(0), wq = isFree(float(Q.w)) ? Real(1) : Real(0);
+    if (wp + wq == Real(0)) continue;
+    Vec3<Real> d = Q.xyz() - P.xyz();
+    Real len = length(d);
+    if (!(len > Real(1e-7))) { ++n; continue; }
+    Vec3<Real> nrm = d / len;
+    Real C = len - rest[i];
+    Real& lam = lambda[i];
+    Real dl = (-C - alphaTilde * lam) / (wp + wq + alphaTilde);
+    lam += dl;
+    // grad_P C = -nrm, grad_Q C = +nrm
+    P.setXyz(P.xyz() - nrm * (wp * dl));
+    Q.setXyz(Q.xyz() + nrm * (wq * dl));
+  }
+  return n;
+}
+
 template <class Real>
 void solveDistanceBatch(int parity, const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s,
                         uint64_t* degenerate) {
-  perStrandCount(off.size() - 1, degenerate, [&](size_t st) {
-    uint32_t n = 0;
-    for (uint32_t i = off[st] + uint32_t(parity); i + 1 < off[st + 1]; i += 2) n += distancePair(s.pos[i], s.pos[i + 1], rest[i]);
-    return n;
-  });
+  perStrandCount(off.size() - 1, degenerate, [&](size_t st) { return distanceBatchStrand(st, parity, rest, off, s); });
 }
 
 template <class Real>
 void solveDistanceGaussSeidel(const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s,
                               uint64_t* degenerate) {
-  perStrandCount(off.size() - 1, degenerate, [&](size_t st) {
-    uint32_t n = 0;
-    for (uint32_t i = off[st]; i + 1 < off[st + 1]; ++i) n += distancePair(s.pos[i], s.pos[i + 1], rest[i]);
-    return n;
-  });
+  perStrandCount(off.size() - 1, degenerate, [&](size_t st) { return gaussSeidelStrand(st, rest, off, s); });
 }
 
 template <class Real>
 void solveDistanceJacobi(double relax, const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s,
                          std::vector<Vec3<Real>>* scratch, uint64_t* degenerate) {
   scratch->resize(s.pos.size());
-  perStrandCount(off.size() - 1, degenerate, [&](size_t st) {
-    uint32_t n = 0;
-    const uint32_t b = off[st], e = off[st + 1];
-    for (uint32_t i = b; i < e; ++i) (*scratch)[i] = Vec3<Real>(0, 0, 0);
-    for (uint32_t i = b; i + 1 < e; ++i) {
-      Vec4<Real> P = s.pos[i], Q = s.pos[i + 1];
-      n += distancePair(P, Q, rest[i]);  // on copies: every correction from the same state
-      (*scratch)[i] += P.xyz() - s.pos[i].xyz();
-      (*scratch)[i + 1] += Q.xyz() - s.pos[i + 1].xyz();
-    }
-    // End vertices are in one constraint, interior vertices in two.
-    for (uint32_t i = b; i < e; ++i) {
-      const Real count = (i == b || i + 1 == e) ? Real(1) : Real(2);
-      if (isFree(float(s.pos[i].w))) s.pos[i].setXyz(s.pos[i].xyz() + (*scratch)[i] * (Real(relax) / count));
-    }
-    return n;
-  });
+  perStrandCount(off.size() - 1, degenerate, [&](size_t st) { return jacobiStrand(st, relax, rest, off, s, *scratch); });
 }
 
 template <class Real>
 void solveDistanceXpbd(double compliance, double dt, const std::vector<Real>& rest, const std::vector<uint32_t>& off,
                        SimState<Real>& s, std::vector<Real>* lambda, uint64_t* degenerate) {
   const Real alphaTilde = Real(compliance) / (Real(dt) * Real(dt));
-  perStrandCount(off.size() - 1, degenerate, [&](size_t st) {
-    uint32_t n = 0;
-    for (uint32_t i = off[st]; i + 1 < off[st + 1]; ++i) {
-      Vec4<Real>& P = s.pos[i];
-      Vec4<Real>& Q = s.pos[i + 1];
-      Real wp = isFree(float(P.w)) ? Real(1) : Real(0), wq = isFree(float(Q.w)) ? Real(1) : Real(0);
-      if (wp + wq == Real(0)) continue;
-      Vec3<Real> d = Q.xyz() - P.xyz();
-      Real len = length(d);
-      if (!(len > Real(1e-7))) { ++n; continue; }
-      Vec3<Real> nrm = d / len;
-      Real C = len - rest[i];
-      Real& lam = (*lambda)[i];
-      Real dl = (-C - alphaTilde * lam) / (wp + wq + alphaTilde);
-      lam += dl;
-      // grad_P C = -nrm, grad_Q C = +nrm
-      P.setXyz(P.xyz() - nrm * (wp * dl));
-      Q.setXyz(Q.xyz() + nrm * (wq * dl));
-    }
-    return n;
-  });
+  perStrandCount(off.size() - 1, degenerate, [&](size_t st) { return xpbdStrand(st, alphaTilde, rest, off, s, *lambda); });
 }
 
 namespace {
@@ -249,9 +267,9 @@ ShapeRest<Real> shapeRest(const std::vector<Vec4f>& rp, const std::vector<uint32
 }
 
 template <class Real>
-void solveAngular(const ShapeParams& p, const ShapeRest<Real>& r, const Mat4& head, const std::vector<Real>* stiffness,
-                  const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s) {
-  parallelFor(off.size() - 1, [&](size_t st) {
+void angularStrand(size_t st, const ShapeParams& p, const ShapeRest<Real>& r, const Mat4& head, const std::vector<Real>* stiffness,
+                   const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s) {
+  {
     const uint32_t b = off[st], e = off[st + 1];
     if (e - b < 3) return;
     Vec3<Real> t = normalize(s.pos[b + 1].xyz() - s.pos[b].xyz());
@@ -278,13 +296,19 @@ void solveAngular(const ShapeParams& p, const ShapeRest<Real>& r, const Mat4& he
       y = orthoY(d, transport(y, t, d));
       t = d;
     }
-  });
+  }
 }
 
 template <class Real>
-void solveSdkSpringBatch(int batch, const ShapeParams& p, const ShapeRest<Real>& r, const std::vector<Real>* stiffness,
-                         const std::vector<uint32_t>& off, SimState<Real>& s) {
-  parallelFor(off.size() - 1, [&](size_t st) {
+void solveAngular(const ShapeParams& p, const ShapeRest<Real>& r, const Mat4& head, const std::vector<Real>* stiffness,
+                  const std::vector<Real>& rest, const std::vector<uint32_t>& off, SimState<Real>& s) {
+  parallelFor(off.size() - 1, [&](size_t st) { angularStrand(st, p, r, head, stiffness, rest, off, s); });
+}
+
+template <class Real>
+void springBatchStrand(size_t st, int batch, const ShapeParams& p, const ShapeRest<Real>& r, const std::vector<Real>* stiffness,
+                       const std::vector<uint32_t>& off, SimState<Real>& s) {
+  {
     const uint32_t b = off[st], e = off[st + 1];
     for (uint32_t g = b + uint32_t(2 * batch); g + 2 < e; g += 4) {
       for (uint32_t i = g; i < g + 2 && i + 2 < e; ++i) {
@@ -297,7 +321,13 @@ void solveSdkSpringBatch(int batch, const ShapeParams& p, const ShapeRest<Real>&
         Q.setXyz(Q.xyz() + (Q2.xyz() - Q.xyz()) * k);
       }
     }
-  });
+  }
+}
+
+template <class Real>
+void solveSdkSpringBatch(int batch, const ShapeParams& p, const ShapeRest<Real>& r, const std::vector<Real>* stiffness,
+                         const std::vector<uint32_t>& off, SimState<Real>& s) {
+  parallelFor(off.size() - 1, [&](size_t st) { springBatchStrand(st, batch, p, r, stiffness, off, s); });
 }
 
 template <class Real>
@@ -436,24 +466,44 @@ bool exitDisplacement(Obstacle::Kind kind, Real halfLength, const Vec3<Real>& q,
 }  // namespace
 
 template <class Real>
-void collideObstacles(const ObstacleSet& set, const std::vector<uint32_t>& off, SimState<Real>& s, uint64_t* resolved,
-                      uint64_t* degenerate) {
-  const auto obs = convert<Real>(set);
-  std::vector<uint32_t> nres(off.size() - 1, 0), ndeg(off.size() - 1, 0);
-  parallelFor(off.size() - 1, [&](size_t st) {
+void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const ObstacleSet& set, const std::vector<uint32_t>& off,
+                   SimState<Real>& s, uint32_t* nresOut, uint32_t* ndegOut) {
+  uint32_t& nres = *nresOut;
+  uint32_t& ndeg = *ndegOut;
+  {
+    // Strand-level cull: obstacles whose bounding sphere misses the strand's box are
+    // skipped for every vertex of the strand (a pure speed-up: results are unchanged).
+    Vec3<Real> lo = s.pos[off[st]].xyz(), hi = lo;
+    for (uint32_t i = off[st] + 1; i < off[st + 1]; ++i)
+      for (int a = 0; a < 3; ++a) { lo[a] = std::min(lo[a], s.pos[i].xyz()[a]); hi[a] = std::max(hi[a], s.pos[i].xyz()[a]); }
+    uint32_t near[64];
+    uint32_t nNear = 0;
+    for (uint32_t oi = 0; oi < obs.size(); ++oi) {
+      Real d2 = 0;
+      for (int a = 0; a < 3; ++a) {
+        Real c = obs[oi].centre[a], e = c < lo[a] ? lo[a] - c : (c > hi[a] ? c - hi[a] : Real(0));
+        d2 += e * e;
+      }
+      if (!(d2 > obs[oi].radius2) || !std::isfinite(d2)) {
+        if (nNear < 64) near[nNear++] = oi;
+        else { nNear = 65; break; }
+      }
+    }
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
       if (!isFree(float(s.pos[i].w))) continue;
       Vec3<Real> p = s.pos[i].xyz();
-      for (const auto& o : obs) {
+      const uint32_t count = nNear > 64 ? uint32_t(obs.size()) : nNear;
+      for (uint32_t q = 0; q < count; ++q) {
+        const auto& o = obs[nNear > 64 ? q : near[q]];
         Vec3<Real> dc = p - o.centre;
         if (dot(dc, dc) > o.radius2) continue;
         bool deg = false;
         Vec3<Real> move;
         if (exitDisplacement(o.kind, o.halfLength, o.toObject.point(p), &move, &deg)) {
           p += o.toHair.vector(move);  // mapped back without translation
-          ++nres[st];
+          ++nres;
         }
-        if (deg) ++ndeg[st];
+        if (deg) ++ndeg;
       }
       if (set.sdf) {
         // The SDF is sampled in double (a dense reference field, not a GPU buffer).
@@ -464,15 +514,23 @@ void collideObstacles(const ObstacleSet& set, const std::vector<uint32_t>& off, 
           double gl = length(g);
           if (gl > 0) {
             p = Vec3<Real>(Vec3d(p) + set.sdfToHair.transformVector(g * (-phi / gl)));
-            ++nres[st];
+            ++nres;
           } else {
-            ++ndeg[st];
+            ++ndeg;
           }
         }
       }
       s.pos[i].setXyz(p);
     }
-  });
+  }
+}
+
+template <class Real>
+void collideObstacles(const ObstacleSet& set, const std::vector<uint32_t>& off, SimState<Real>& s, uint64_t* resolved,
+                      uint64_t* degenerate) {
+  const auto obs = convert<Real>(set);
+  std::vector<uint32_t> nres(off.size() - 1, 0), ndeg(off.size() - 1, 0);
+  parallelFor(off.size() - 1, [&](size_t st) { collideStrand(st, obs, set, off, s, &nres[st], &ndeg[st]); });
   for (size_t st = 0; st < nres.size(); ++st) {
     if (resolved) *resolved += nres[st];
     if (degenerate) *degenerate += ndeg[st];
@@ -510,8 +568,44 @@ void solveConstraints(const DistanceParams& p, const std::vector<Real>& rest, co
   const bool toResidual = p.tolerance > 0;
   const int maxIt = toResidual ? p.maxIterations : p.iterations;
   const ShapeMethod shape = in.shape ? in.shape->method : ShapeMethod::kNone;
+  const bool observing = in.observe && *in.observe;
+  if (!toResidual && !observing) {
+    // Fused: every iteration of one strand in one task (strands are independent).
+    if (p.order == DistanceOrder::kJacobi) scratch.resize(s.pos.size());
+    const Real alphaTilde = Real(p.compliance) / (Real(in.dt) * Real(in.dt));
+    std::vector<ObstacleT<Real>> obs;
+    if (in.obstacles) obs = convert<Real>(*in.obstacles);
+    const size_t ns = off.size() - 1;
+    std::vector<uint32_t> degen(ns, 0), nres(ns, 0), ndeg(ns, 0);
+    parallelFor(ns, [&](size_t st) {
+      for (int k = 0; k < p.iterations; ++k) {
+        switch (p.order) {
+          case DistanceOrder::kEvenOdd:
+            degen[st] += distanceBatchStrand(st, 0, rest, off, s);
+            degen[st] += distanceBatchStrand(st, 1, rest, off, s);
+            break;
+          case DistanceOrder::kGaussSeidel: degen[st] += gaussSeidelStrand(st, rest, off, s); break;
+          case DistanceOrder::kJacobi: degen[st] += jacobiStrand(st, p.jacobiRelax, rest, off, s, scratch); break;
+          case DistanceOrder::kXpbd: degen[st] += xpbdStrand(st, alphaTilde, rest, off, s, lambda); break;
+        }
+        if (shape == ShapeMethod::kAngular) {
+          angularStrand(st, *in.shape, *in.shapeRest, in.head, in.stiffness, rest, off, s);
+        } else if (shape == ShapeMethod::kSdk11Springs) {
+          springBatchStrand(st, 0, *in.shape, *in.shapeRest, in.stiffness, off, s);
+          springBatchStrand(st, 1, *in.shape, *in.shapeRest, in.stiffness, off, s);
+        }
+        if (in.obstacles) collideStrand(st, obs, *in.obstacles, off, s, &nres[st], &ndeg[st]);
+      }
+    }, 4);
+    for (size_t st = 0; st < ns; ++st) {
+      d->degenerate += degen[st] + ndeg[st];
+      d->collisionsResolved += nres[st];
+    }
+    d->iterationsUsed = p.iterations;
+    return;
+  }
   auto observe = [&](int it, const char* what) {
-    if (in.observe && *in.observe) (*in.observe)("iter" + std::to_string(it) + "." + what, s);
+    if (observing) (*in.observe)("iter" + std::to_string(it) + "." + what, s);
   };
   int it = 0;
   for (; it < maxIt; ++it) {
