@@ -57,7 +57,7 @@ int cmdInfo(const std::string& scenePath, const std::string& assets) {
 }
 
 int cmdRun(const std::string& scenePath, const std::string& assets, int frames, const std::string& out, int threads,
-           const std::string& dump, bool quiet) {
+           const std::string& dump, bool quiet, bool simOnly) {
   SceneOverrides ov;
   ov.assetsDir = assets;
   if (frames > 0) ov.frames = uint32_t(frames);
@@ -67,6 +67,7 @@ int cmdRun(const std::string& scenePath, const std::string& assets, int frames, 
   opt.threads = threads;
   opt.dump = splitComma(dump);
   opt.quiet = quiet;
+  opt.simOnly = simOnly;
   opt.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
   RunResult r = runScene(sc, opt);
   std::printf("hairref run: %s, %u frame(s) in %.3f s\n", sc.name.c_str(), sc.frames, r.seconds);
@@ -75,7 +76,7 @@ int cmdRun(const std::string& scenePath, const std::string& assets, int frames, 
     std::printf("  %-18s %12.3f %8d %12.3f\n", t.stage.c_str(), t.seconds * 1000, t.calls, t.seconds * 1000 / std::max(1, t.calls));
   std::printf("  peak memory %s\n", mib(r.peakRssBytes).c_str());
   std::printf("frames and buffers written to %s/ (image.png, *.npy, manifest.json per frame)\n", r.outDir.c_str());
-  if (!r.frameDirs.empty()) std::printf("last frame: %s/image.png\n", r.frameDirs.back().c_str());
+  if (!r.frameDirs.empty()) std::printf("last frame: %s/%s\n", r.frameDirs.back().c_str(), simOnly ? "manifest.json" : "image.png");
   return 0;
 }
 
@@ -90,7 +91,7 @@ int main(int argc, char** argv) {
 
   std::string scene, assets, out = "out", dump;
   int frames = 0, threads = 0;
-  bool quiet = false;
+  bool quiet = false, simOnly = false;
 
   CLI::App* run = app.add_subcommand("run", "Run a scene: simulate, tessellate, interpolate and render each frame,\n"
                                             "writing OUT/<scene>/frame_NNNN/{image.png,*.npy,manifest.json}.");
@@ -104,6 +105,7 @@ int main(int argc, char** argv) {
                                   "'hairref info SCENE' lists them.");
   run->add_option("--assets", assets, "Folder with the scene's asset files (overrides HAIRREF_ASSETS and assets.dir)");
   run->add_flag("--quiet", quiet, "No progress output");
+  run->add_flag("--sim-only", simOnly, "Simulation stages only: no geometry, no image (soaks, simulation studies)");
 
   CLI::App* info = app.add_subcommand("info", "Print a scene's assets (strand and vertex counts), the stages that will run,\n"
                                               "their parameters, and every buffer with its layout and size.");
@@ -116,7 +118,7 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   try {
-    if (*run) return cmdRun(scene, assets, frames, out, threads, dump, quiet);
+    if (*run) return cmdRun(scene, assets, frames, out, threads, dump, quiet, simOnly);
     if (*info) return cmdInfo(scene, assets);
   } catch (const Error& e) {
     std::fprintf(stderr, "hairref: error: %s\n", e.what());

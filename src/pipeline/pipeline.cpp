@@ -80,7 +80,7 @@ bool isIterationSnapshot(const std::string& n, const Scene& sc) {
 // The engine is the precision-specific body (rule N1: one code path, Real = float or double).
 struct Engine {
   virtual ~Engine() = default;
-  virtual FrameOutput runFrame(uint32_t frame, const std::set<std::string>& want) = 0;
+  virtual FrameOutput runFrame(uint32_t frame, const std::set<std::string>& want, bool simOnly) = 0;
   virtual uint64_t heldBytes(const std::string& stage) const = 0;
   virtual std::vector<DenseGridView> grids() const = 0;
 };
@@ -132,7 +132,7 @@ struct EngineT : Engine {
     return s;
   }
 
-  FrameOutput runFrame(uint32_t frame, const std::set<std::string>& want) override {
+  FrameOutput runFrame(uint32_t frame, const std::set<std::string>& want, bool simOnly) override {
     FrameOutput out;
     out.frame = frame;
     auto dump = [&](const std::string& name) { return want.count(name) > 0; };
@@ -176,6 +176,7 @@ struct EngineT : Engine {
       if (dump("g_WindForce")) out.buffers.push_back(buf("g_WindForce", "sim.wind", Format::R32G32B32_FLOAT, asFloat3(sim.windAccel()), "wind acceleration per vertex (before the per-vertex wind rule)", ix));
     }
     out.wind = sim.wind() ? sim.windDiagnostics() : WindDiagnostics{};
+    if (simOnly) return out;
 
     // ---- geom.tessellate
     {
@@ -365,7 +366,7 @@ void Pipeline::selectDumps(const std::vector<std::string>& names) {
   }
 }
 
-FrameOutput Pipeline::runFrame(uint32_t frame) { return impl_->engine->runFrame(frame, impl_->want); }
+FrameOutput Pipeline::runFrame(uint32_t frame, bool simOnly) { return impl_->engine->runFrame(frame, impl_->want, simOnly); }
 std::vector<DenseGridView> Pipeline::grids() const { return impl_->engine->grids(); }
 
 RunResult runScene(const Scene& sc, const RunOptions& opt) {
@@ -382,7 +383,7 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
   double lastReport = 0;
   for (uint32_t f = 0; f < sc.frames; ++f) {
     Stopwatch fw;
-    FrameOutput fo = p.runFrame(f);
+    FrameOutput fo = p.runFrame(f, opt.simOnly);
     double frameSeconds = fw.seconds();
     if (fo.sim.nonFinite) log(cat("warning: frame ", f, ": ", fo.sim.nonFinite, " guide vertices are NaN or Inf after the simulation"));
     if (opt.writeFiles) {
@@ -406,10 +407,12 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
         }
       }
       const ImageF& im = fo.image;
-      writePngLinear((dir / "image.png").string(), im.width, im.height, im.rgb);
-      writeNpyFloat((dir / "image.npy").string(), im.rgb, {size_t(im.height), size_t(im.width), 3});
-      writeNpyFloat((dir / "depth.npy").string(), im.depth, {size_t(im.height), size_t(im.width)});
-      writeNpyFloat((dir / "coverage.npy").string(), im.coverage, {size_t(im.height), size_t(im.width)});
+      if (!opt.simOnly) {
+        writePngLinear((dir / "image.png").string(), im.width, im.height, im.rgb);
+        writeNpyFloat((dir / "image.npy").string(), im.rgb, {size_t(im.height), size_t(im.width), 3});
+        writeNpyFloat((dir / "depth.npy").string(), im.depth, {size_t(im.height), size_t(im.width)});
+        writeNpyFloat((dir / "coverage.npy").string(), im.coverage, {size_t(im.height), size_t(im.width)});
+      }
       std::ofstream(dir / "manifest.json") << manifestJson(p, fo, files, limit.threads(), frameSeconds);
       res.frameDirs.push_back(dir.string());
     } else {

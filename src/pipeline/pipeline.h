@@ -69,7 +69,8 @@ class Pipeline {
   // Which buffers to hand back: empty = the default set (every stage output).
   // Throws naming the unknown buffer.
   void selectDumps(const std::vector<std::string>& names);
-  FrameOutput runFrame(uint32_t frame);
+  // simOnly: simulation stages only (no geometry, no image): soaks and sim studies.
+  FrameOutput runFrame(uint32_t frame, bool simOnly = false);
   // The grids of the last frame (density, wind velocity) for .vdb export.
   std::vector<DenseGridView> grids() const;
 
@@ -85,6 +86,7 @@ struct RunOptions {
   std::vector<std::string> dump;   // overrides the scene's [dump] when non-empty
   bool writeFiles = true;
   bool quiet = false;
+  bool simOnly = false;            // simulation only: no geometry, no image
   std::function<void(const std::string&)> log;  // progress and summary lines (stderr in the CLI)
 };
 

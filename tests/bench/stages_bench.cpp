@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
+#include <map>
 
 #include "core/parallel.h"
 #include "geom/geom.h"
@@ -67,12 +68,15 @@ void BM_SimStep(benchmark::State& st) {
   c.skipStatic = false;
   Simulator<float> sim(c, la.hair, la.rootStiffness);
   uint64_t f = 0;
+  std::map<std::string, double> stageSeconds;
+  StageTimer timer = [&](const char* name, double sec) { stageSeconds[name] += sec; };
   for (auto _ : st) {
-    SimDiagnostics d = sim.step(la.animation ? la.animation->at(f) : Mat4::identity(), f);
+    SimDiagnostics d = sim.step(la.animation ? la.animation->at(f) : Mat4::identity(), f, nullptr, &timer);
     ++f;
     benchmark::DoNotOptimize(d);
   }
   st.counters["sim_MB"] = double(sim.heldBytes()) / (1024.0 * 1024.0);
+  for (auto& [name, sec] : stageSeconds) st.counters[name.substr(4) + "_ms"] = sec * 1000.0 / double(st.iterations());
   st.SetLabel(std::string(fx & 1 ? "+density" : "") + (fx & 2 ? "+wind" : "") + (fx & 4 ? "+shape" : "") +
               (fx & 8 ? "+collide" : "") + " threads=" + std::to_string(tl.threads()));
 }
