@@ -1,13 +1,17 @@
 #pragma once
-// Geometry stages (PIPELINE.md section 3), skeleton forms:
-//   tessellate   guides -> smooth curves: uniform Catmull-Rom with phantom end points
-//                P(-1) = 2P0 - P1, P(n) = 2P(n-1) - P(n-2); `segments` sub-segments per
-//                guide segment; analytic tangent; rotation-minimizing frames by double
-//                reflection (Wang et al. 2008, "Computation of rotation minimizing
+// Geometry stages (PIPELINE.md section 3):
+//   tessellate   guides -> smooth curves, `segments` sub-segments per guide segment:
+//                - Catmull-Rom (default) with uniform, centripetal or chordal knots
+//                  (alpha = 0, 0.5, 1; Barry-Goldman pyramid), phantom end points
+//                  P(-1) = 2P0 - P1, P(n) = 2P(n-1) - P(n-2); passes through every vertex;
+//                - the SDK 11 uniform cubic B-spline with the end control points duplicated
+//                  once (approximating: starts at (5 P0 + P1) / 6); the SDK uses 2 segments;
+//                - linear (the polyline itself).
+//                Analytic tangent from the basis derivative; rotation-minimizing frames by
+//                double reflection (Wang et al. 2008, "Computation of rotation minimizing
 //                frames"); length to root as the running chord length.
-//   interpolateClump  clump-based strands: P = G + r(L) (cx Y + cy Z), r = w (0.7 (1-L)
-//                + 0.05 L), (cx, cy) Gaussian with sigma 0.25 rejected outside the unit
-//                disc (SDK 11), drawn from the counter-based RNG keyed by strand id.
+//   evaluateCurve  the exact curve at any parameter (double), for error measurement.
+// Interpolation into final strands: geom/interpolate.h.
 // Accuracy: Catmull-Rom interpolates the control points exactly; its error against the
 // underlying smooth curve is O(h^4) in position at the knots' spacing h (uniform).
 // Determinism: bitwise; parallel over guides (tessellation) or strands (interpolation).
@@ -20,11 +24,17 @@
 
 namespace hairref {
 
+enum class CurveBasis { kCatmullRom, kBSpline, kLinear };
 struct TessellateParams {
-  std::string method = "catmull_rom";  // the only basis of the skeleton
-  int segments = 2;                    // sub-segments per guide segment
+  CurveBasis basis = CurveBasis::kCatmullRom;
+  double alpha = 0.0;   // Catmull-Rom knot exponent: 0 uniform, 0.5 centripetal, 1 chordal
+  int segments = 2;     // sub-segments per guide segment
   std::string str() const;
 };
+
+// The exact curve of one guide (control points p[0..n-1]) at parameter u in [0, n-1]
+// (segment floor(u), local t = u - floor(u)): position and derivative d/du.
+void evaluateCurve(const TessellateParams& p, const std::vector<Vec3d>& ctrl, double u, Vec3d* pos, Vec3d* deriv);
 
 template <class Real>
 struct TessellatedGuides {
@@ -56,37 +66,6 @@ TessellatedGuides<Real> tessellate(const TessellateParams& p, const std::vector<
   TessellatedGuides<Real> t;
   tessellate(p, guidePos, guideOffsets, &t, d);
   return t;
-}
-
-struct InterpolateParams {
-  std::string method = "clump";
-  int strandsPerGuide = 16;
-  double clumpWidth = 0.5;    // the SDK's clumpWidth (world units)
-  double width = 0.02;        // strand width at the root, world units
-  double tipWidth = 0.3;      // width at the tip as a fraction of the root width (taper)
-  double widthJitter = 0.25;  // per-strand random width scale in [1 - j, 1 + j]
-  uint64_t seed = 1;
-  std::string str() const;
-};
-
-template <class Real>
-struct InterpolatedStrands {
-  std::vector<uint32_t> offsets;     // per strand
-  std::vector<Vec4<Real>> pos;       // g_InterpolatedPositionAndWidth: xyz, w = width
-  std::vector<Vec4<Real>> tangent;   // g_InterpolatedTangent: xyz, w = 0
-  std::vector<Vec4<Real>> attr;      // g_InterpolatedIdAlphaTex: (strand id, alpha, L, guide)
-};
-
-// Clump offsets of one strand (a pure function of seed and strand id).
-Vec2f clumpOffset(uint64_t seed, uint32_t strand);
-
-template <class Real>
-void interpolateClump(const InterpolateParams& p, const TessellatedGuides<Real>& g, InterpolatedStrands<Real>* out);
-template <class Real>
-InterpolatedStrands<Real> interpolateClump(const InterpolateParams& p, const TessellatedGuides<Real>& g) {
-  InterpolatedStrands<Real> s;
-  interpolateClump(p, g, &s);
-  return s;
 }
 
 // Delaunay triangulation (Bowyer-Watson, double precision) of 2D points, used to build

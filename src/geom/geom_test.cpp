@@ -6,6 +6,7 @@
 
 #include "core/rng.h"
 #include "geom/geom.h"
+#include "geom/interpolate.h"
 
 using namespace hairref;
 

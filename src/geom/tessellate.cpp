@@ -7,7 +7,96 @@
 
 namespace hairref {
 
-std::string TessellateParams::str() const { return "method=" + method + " segments=" + std::to_string(segments); }
+std::string TessellateParams::str() const {
+  std::ostringstream os;
+  os << "basis=" << (basis == CurveBasis::kCatmullRom ? "catmull_rom" : basis == CurveBasis::kBSpline ? "bspline" : "linear");
+  if (basis == CurveBasis::kCatmullRom) os << " alpha=" << alpha << (alpha == 0 ? " (uniform)" : alpha == 0.5 ? " (centripetal)" : alpha == 1 ? " (chordal)" : "");
+  os << " segments=" << segments;
+  return os.str();
+}
+
+namespace {
+
+// Catmull-Rom with knot exponent alpha on (p1, p2) at local t in [0, 1] (Barry-Goldman).
+// Returns false when a knot interval degenerates (coincident points with alpha > 0).
+template <class Real>
+bool catmullRomAlpha(const Vec3<Real>& p0, const Vec3<Real>& p1, const Vec3<Real>& p2, const Vec3<Real>& p3, Real alpha, Real t,
+                     Vec3<Real>* pos, Vec3<Real>* deriv) {
+  auto knot = [&](const Vec3<Real>& a, const Vec3<Real>& b) {
+    Real d = length(b - a);
+    return std::max(std::pow(d, alpha), Real(1e-12));
+  };
+  const Real t0 = 0, t1 = t0 + knot(p0, p1), t2 = t1 + knot(p1, p2), t3 = t2 + knot(p2, p3);
+  const Real u = t1 + (t2 - t1) * t;
+  const Vec3<Real> A1 = p0 * ((t1 - u) / (t1 - t0)) + p1 * ((u - t0) / (t1 - t0));
+  const Vec3<Real> A2 = p1 * ((t2 - u) / (t2 - t1)) + p2 * ((u - t1) / (t2 - t1));
+  const Vec3<Real> A3 = p2 * ((t3 - u) / (t3 - t2)) + p3 * ((u - t2) / (t3 - t2));
+  const Vec3<Real> B1 = A1 * ((t2 - u) / (t2 - t0)) + A2 * ((u - t0) / (t2 - t0));
+  const Vec3<Real> B2 = A2 * ((t3 - u) / (t3 - t1)) + A3 * ((u - t1) / (t3 - t1));
+  if (pos) *pos = B1 * ((t2 - u) / (t2 - t1)) + B2 * ((u - t1) / (t2 - t1));
+  if (deriv) {
+    const Vec3<Real> dA1 = (p1 - p0) / (t1 - t0), dA2 = (p2 - p1) / (t2 - t1), dA3 = (p3 - p2) / (t3 - t2);
+    const Vec3<Real> dB1 = (A2 - A1) / (t2 - t0) + dA1 * ((t2 - u) / (t2 - t0)) + dA2 * ((u - t0) / (t2 - t0));
+    const Vec3<Real> dB2 = (A3 - A2) / (t3 - t1) + dA2 * ((t3 - u) / (t3 - t1)) + dA3 * ((u - t1) / (t3 - t1));
+    const Vec3<Real> dC = (B2 - B1) / (t2 - t1) + dB1 * ((t2 - u) / (t2 - t1)) + dB2 * ((u - t1) / (t2 - t1));
+    *deriv = dC * (t2 - t1);  // d/dt of the local parameter
+  }
+  return (t1 - t0) > Real(1e-12) && (t2 - t1) > Real(1e-12) && (t3 - t2) > Real(1e-12);
+}
+
+// Uniform cubic B-spline segment over control points q0..q3 at t in [0, 1].
+template <class Real>
+void bspline(const Vec3<Real>& q0, const Vec3<Real>& q1, const Vec3<Real>& q2, const Vec3<Real>& q3, Real t, Vec3<Real>* pos,
+             Vec3<Real>* deriv) {
+  const Real s = Real(1) - t, t2 = t * t, t3 = t2 * t;
+  const Real sixth = Real(1) / Real(6);
+  if (pos)
+    *pos = (((q0 * (s * s * s) + q1 * ((Real(3) * t3 - Real(6) * t2) + Real(4))) + q2 * (((Real(-3) * t3 + Real(3) * t2) + Real(3) * t) + Real(1))) +
+            q3 * t3) * sixth;
+  if (deriv)
+    *deriv = (((q0 * (Real(-3) * s * s) + q1 * (Real(9) * t2 - Real(12) * t)) + q2 * ((Real(-9) * t2 + Real(6) * t) + Real(3))) +
+              q3 * (Real(3) * t2)) * sixth;
+}
+
+// One curve point of a guide with n control points at segment k, local t.
+template <class Real, class CP>
+bool curvePoint(const TessellateParams& p, CP&& cp, int n, int k, Real t, Vec3<Real>* x, Vec3<Real>* dx) {
+  switch (p.basis) {
+    case CurveBasis::kLinear:
+      *x = cp(k) + (cp(k + 1) - cp(k)) * t;
+      *dx = cp(k + 1) - cp(k);
+      return true;
+    case CurveBasis::kBSpline: {
+      // Control polygon with each end duplicated once: Q = P0, P0, P1, ..., P(n-1), P(n-1).
+      auto q = [&](int i) { return cp(std::clamp(i - 1, 0, n - 1)); };
+      bspline(q(k), q(k + 1), q(k + 2), q(k + 3), t, x, dx);
+      return true;
+    }
+    case CurveBasis::kCatmullRom:
+    default:
+      if (p.alpha == 0.0) {
+        catmullRom(cp(k - 1), cp(k), cp(k + 1), cp(k + 2), t, x, dx);
+        return true;
+      }
+      return catmullRomAlpha(cp(k - 1), cp(k), cp(k + 1), cp(k + 2), Real(p.alpha), t, x, dx);
+  }
+}
+
+}  // namespace
+
+void evaluateCurve(const TessellateParams& p, const std::vector<Vec3d>& ctrl, double u, Vec3d* pos, Vec3d* deriv) {
+  const int n = int(ctrl.size());
+  auto cp = [&](int i) -> Vec3d {
+    if (i < 0) return ctrl[0] * 2.0 - ctrl[1];
+    if (i >= n) return ctrl[size_t(n - 1)] * 2.0 - ctrl[size_t(n - 2)];
+    return ctrl[size_t(i)];
+  };
+  int k = std::clamp(int(std::floor(u)), 0, n - 2);
+  Vec3d x, dx;
+  curvePoint(p, cp, n, k, u - k, &x, &dx);
+  if (pos) *pos = x;
+  if (deriv) *deriv = dx;
+}
 
 template <class Real>
 void catmullRom(const Vec3<Real>& p0, const Vec3<Real>& p1, const Vec3<Real>& p2, const Vec3<Real>& p3, Real t,
@@ -46,14 +135,14 @@ void tessellate(const TessellateParams& p, const std::vector<Vec4<Real>>& gp, co
       return gp[b + uint32_t(i)].xyz();
     };
     uint32_t o = out.offsets[g];
+    const bool interpolating = p.basis != CurveBasis::kBSpline;
     for (uint32_t k = 0; k + 1 < cnt; ++k) {
-      Vec3<Real> p0 = cp(int(k) - 1), p1 = cp(int(k)), p2 = cp(int(k) + 1), p3 = cp(int(k) + 2);
       int last = (k + 2 == cnt) ? S : S - 1;  // the last guide segment also emits its end point
       for (int j = 0; j <= last; ++j) {
         Vec3<Real> x, dx;
-        catmullRom(p0, p1, p2, p3, Real(j) / Real(S), &x, &dx);
-        if (j == 0) x = p1;  // knots exactly (the formula gives p1 up to rounding)
-        if (j == S) x = p2;
+        if (!curvePoint(p, cp, int(cnt), int(k), Real(j) / Real(S), &x, &dx)) ++degen[g];
+        if (interpolating && j == 0) x = cp(int(k));  // knots exactly (the formula gives them up to rounding)
+        if (interpolating && j == S) x = cp(int(k) + 1);
         Real l = length(dx);
         Vec3<Real> t = l > Real(0) ? dx / l : Vec3<Real>(0, -1, 0);
         if (!(l > Real(0))) ++degen[g];

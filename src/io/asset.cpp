@@ -43,6 +43,19 @@ double Obstacle::boundRadius() const {
   return s * extent * (1.0 + 1e-4) + 1e-6;
 }
 
+bool Obstacle::contains(const Vec3d& p) const {
+  Vec3d q = toObject.transformPoint(p);
+  switch (kind) {
+    case Kind::kSphere: return dot(q, q) < 1.0;
+    case Kind::kCylinder: return q.x * q.x + q.z * q.z < 1.0 && std::abs(q.y) < 0.5;
+    case Kind::kCapsule: {
+      Vec3d c(0, std::clamp(q.y, -capsuleHalfLength, capsuleHalfLength), 0);
+      return dot(q - c, q - c) < 1.0;
+    }
+  }
+  return false;
+}
+
 float Image8::sample(float u, float v, int c) const {
   if (width <= 0 || height <= 0 || c >= channels) return 0.0f;
   auto clampf = [](float x, float lo, float hi) { return std::min(std::max(x, lo), hi); };

@@ -36,6 +36,8 @@ struct Obstacle {
   // reject far points before the exact test; never changes a result.
   Vec3d boundCentre() const { return toHair.transformPoint(Vec3d(0, 0, 0)); }
   double boundRadius() const;
+  // Whether a hair-space point lies strictly inside the implicit.
+  bool contains(const Vec3d& p) const;
   bool interpolationObstacle() const { return labels.count("barycentricObstacle") > 0; }
 };
 

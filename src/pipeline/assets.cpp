@@ -103,6 +103,18 @@ LoadedAssets loadSceneAssets(const Scene& sc) {
   }
   if (sc.animation.kind == "recorded") la.animation = loadRecordedTransforms(inDir(sc, sc.animation.file), sc.animation.accumulate);
   if (sc.animation.kind == "scripted") la.animation = scripted(sc.animation);
+  auto loadMap = [&](const std::string& f) {
+    std::string path = inDir(sc, f);
+    if (fs::path(path).extension() == ".raw") {
+      auto bytes = fs::exists(path) ? fs::file_size(path) : 0;
+      int side = int(std::lround(std::sqrt(double(bytes))));
+      if (uintmax_t(side) * uintmax_t(side) != bytes) fail(path, "", cat("a .raw map must be square 8-bit; ", bytes, " bytes is not"));
+      return loadRaw8(path, side, side);
+    }
+    return loadDds(path);
+  };
+  if (!sc.densityMap.empty()) la.densityMap = loadMap(sc.densityMap);
+  if (!sc.thicknessMap.empty()) la.thicknessMap = loadMap(sc.thicknessMap);
   if (!sc.stiffnessMap.empty()) {
     Image8 map = loadDds(inDir(sc, sc.stiffnessMap));
     if (a.rootUv.empty()) fail(sc.path, "sim.stiffness_map", "the asset has no root uv to sample the stiffness map at");

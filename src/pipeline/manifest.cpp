@@ -52,6 +52,10 @@ std::string manifestJson(const Pipeline& p, const FrameOutput& f, const std::vec
                                 {"max_divergence", f.wind.maxDivergence}, {"rms_divergence", f.wind.rmsDivergence},
                                 {"solid_cells", f.wind.solidCells}, {"impulse_scale", f.wind.impulseScale}}},
                       {"tessellate", {{"degenerate_tangents", f.tess.degenerateTangents}}},
+                      {"interpolate", {{"clump_strands", f.interp.clumpStrands}, {"multi_strands", f.interp.multiStrands},
+                                       {"dropped", f.interp.dropped}, {"multi_vertices", f.interp.multiVertices},
+                                       {"penetrating_before", f.interp.penetratingBefore},
+                                       {"penetrating_after", f.interp.penetratingAfter}, {"lod_factor", f.interp.lodFactor}}},
                       {"render", {{"rays", f.render.rays}, {"hair_hits", f.render.hairHits}, {"mesh_hits", f.render.meshHits},
                                   {"ribbon_degenerate", f.ribbonDegenerate}}}};
   json times = json::object();

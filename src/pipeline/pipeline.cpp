@@ -13,6 +13,7 @@
 #include "core/parallel.h"
 #include "core/sha256.h"
 #include "geom/geom.h"
+#include "geom/interpolate.h"
 #include "io/image_io.h"
 #include "io/npy.h"
 #include "io/vdb.h"
@@ -89,6 +90,9 @@ struct Pipeline::Impl {
   Scene scene;
   HairAsset asset;
   std::optional<HeadAnimation> animation;
+  std::optional<Image8> densityMap, thicknessMap;
+  InterpolateParams interpParams;  // the scene's, with maps and eye bound
+  AttributeTables tables;
   std::vector<StageInfo> stages;
   std::vector<BufferInfo> catalog;
   std::set<std::string> want;
@@ -124,7 +128,8 @@ struct EngineT : Engine {
     for (const char* st : {"sim.integrate", "sim.constraints", "sim.density", "sim.wind"}) b[st] = sim.heldBytes(st);
     b["geom.tessellate"] = vbytes(tess.pos) + vbytes(tess.tangent) + vbytes(tess.frameY) + vbytes(tess.frameZ) +
                            vbytes(tess.lengthToRoot) + vbytes(tess.offsets);
-    b["geom.interpolate"] = vbytes(interp.pos) + vbytes(interp.tangent) + vbytes(interp.attr) + vbytes(interp.offsets);
+    b["geom.interpolate"] = vbytes(interp.pos) + vbytes(interp.tangent) + vbytes(interp.attr) + vbytes(interp.offsets) +
+                            vbytes(interp.info) + vbytes(interp.weights) + vbytes(interp.firstCollision);
     b["render.ribbons"] = vbytes(ribbons.vertices) + vbytes(ribbons.triangles) + vbytes(ribbons.segmentVertex);
     if (!stage.empty()) return b.count(stage) ? b[stage] : 0;
     uint64_t s = 0;
@@ -194,13 +199,24 @@ struct EngineT : Engine {
     // ---- geom.interpolate
     {
       Stopwatch sw;
-      interpolateClump(sc.interpolate, tess, &interp);
+      const std::vector<Obstacle>& obs = sim.obstacles();
+      interpolate(P.interpParams, P.tables, tess, P.asset.rootUv, P.asset.guideTriangles, obs, &interp, &out.interp);
       P.timeOf("geom.interpolate") += sw.seconds();
       const std::string st = "geom.interpolate", sx = "g_InterpolatedStrandOffsets";
       if (dump(sx)) out.buffers.push_back(buf(sx, st, Format::R32_UINT, interp.offsets, "first vertex of each interpolated strand"));
       if (dump("g_InterpolatedPositionAndWidth")) out.buffers.push_back(buf("g_InterpolatedPositionAndWidth", st, kF4<Real>, interp.pos, "xyz, w = width", sx));
       if (dump("g_InterpolatedTangent")) out.buffers.push_back(buf("g_InterpolatedTangent", st, kF4<Real>, interp.tangent, "unit tangent", sx));
       if (dump("g_InterpolatedIdAlphaTex")) out.buffers.push_back(buf("g_InterpolatedIdAlphaTex", st, kF4<Real>, interp.attr, "(strand id, alpha, L, guide index)", sx));
+      if (dump("g_InterpolatedStrandInfo")) out.buffers.push_back(buf("g_InterpolatedStrandInfo", st, Format::R32G32B32A32_FLOAT, interp.info, "per strand: (kind 0 clump / 1 multi, guide0, guide1, guide2)"));
+      if (dump("g_InterpolatedStrandWeights")) out.buffers.push_back(buf("g_InterpolatedStrandWeights", st, Format::R32G32B32A32_FLOAT, interp.weights, "per strand: (w0, w1, w2, width scale)"));
+      if (dump("g_FirstCollidingVertex")) out.buffers.push_back(buf("g_FirstCollidingVertex", st, Format::R32_UINT, interp.firstCollision, "per strand: first vertex inside an interpolation obstacle (0xFFFFFFFF none)"));
+      const AttributeTables& T = P.tables;
+      if (dump("g_AttrClumpOffsets")) out.buffers.push_back(buf("g_AttrClumpOffsets", st, Format::R32G32_FLOAT, T.clumpOffset, "table: clump offsets (cx, cy)"));
+      if (dump("g_AttrBarycentric")) out.buffers.push_back(buf("g_AttrBarycentric", st, Format::R32G32_FLOAT, T.barycentric, "table: barycentric (u, v)"));
+      if (dump("g_AttrWidthScale")) out.buffers.push_back(buf("g_AttrWidthScale", st, Format::R32_FLOAT, T.widthScale, "table: width scale"));
+      if (dump("g_AttrDeviationSigma")) out.buffers.push_back(buf("g_AttrDeviationSigma", st, Format::R32_FLOAT, T.deviationSigma, "table: deviation sigma (0 none)"));
+      if (dump("g_AttrDeviationPoints")) out.buffers.push_back(buf("g_AttrDeviationPoints", st, Format::R32G32_FLOAT, T.deviationPoints, "table: 7 B-spline control points per entry"));
+      if (dump("g_AttrCurlPhase")) out.buffers.push_back(buf("g_AttrCurlPhase", st, Format::R32_FLOAT, T.curlPhase, "table: curl phase (radians)"));
     }
     // ---- render.ribbons (float32, as the GPU's geometry stage)
     const std::vector<Vec4f>& ipos = asFloat(interp.pos, &scratchPos);
@@ -252,6 +268,8 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   I.scene = sc;
   I.asset = std::move(la.hair);
   I.animation = std::move(la.animation);
+  I.densityMap = std::move(la.densityMap);
+  I.thicknessMap = std::move(la.thicknessMap);
   Scene& s = I.scene;
   if (s.cameraAuto) {
     Vec3d lo(1e30, 1e30, 1e30), hi(-1e30, -1e30, -1e30);
@@ -264,6 +282,24 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
     s.render.camera.target = c;
     s.render.camera.eye = c + dir * dist;
   }
+  I.interpParams = s.interpolate;
+  I.interpParams.densityMap = I.densityMap ? &*I.densityMap : nullptr;
+  I.interpParams.thicknessMap = I.thicknessMap ? &*I.thicknessMap : nullptr;
+  I.interpParams.eye = s.render.camera.eye;
+  I.tables = buildAttributeTables(I.interpParams);
+  if (s.interpolate.method != InterpMethod::kClump && I.asset.guideTriangles.empty())
+    throw Error(cat(s.path, ": interpolate.method needs multi-strand triangles, but ", I.asset.triangulationSource));
+  // Interpolated sizes depend on maps and LOD: plan them once on the rest pose.
+  uint64_t interpStrands = 0, interpVerts = 0;
+  {
+    std::vector<Vec4f> rest = I.asset.positions;
+    TessellatedGuides<float> t = tessellate(s.tessellate, rest, I.asset.strandOffsets, nullptr);
+    InterpolatedStrands<float> st;
+    interpolate(I.interpParams, I.tables, t, I.asset.rootUv, I.asset.guideTriangles, {}, &st, nullptr);
+    interpStrands = st.offsets.size() - 1;
+    interpVerts = st.pos.size();
+  }
+
   // Stage list: only what the scene calls for.
   const SimConfig& sim = s.sim;
   const uint64_t nv = I.asset.vertexCount(), ng = I.asset.strandCount();
@@ -291,7 +327,6 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   const Format f1 = s.precision == "double" ? Format::X_R64_FLOAT : Format::R32_FLOAT;
   uint64_t nt = 0;
   for (uint32_t g = 0; g < ng; ++g) nt += uint64_t(I.asset.strandSize(g) - 1) * uint64_t(s.tessellate.segments) + 1;
-  const uint64_t K = uint64_t(s.interpolate.strandsPerGuide);
   auto add = [&](const std::string& n, const std::string& st, Format f, uint64_t count) {
     I.catalog.push_back({n, st, "", Layout::single("value", f), count});
   };
@@ -319,9 +354,19 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   for (auto* n : {"g_TessellatedMasterStrand", "g_TessellatedTangents", "g_TessellatedCoordFrameY", "g_TessellatedCoordFrameZ"})
     add(n, "geom.tessellate", f4, nt);
   add("g_TessellatedLengthsToRoots", "geom.tessellate", f1, nt);
-  add("g_InterpolatedStrandOffsets", "geom.interpolate", Format::R32_UINT, ng * K + 1);
-  for (auto* n : {"g_InterpolatedPositionAndWidth", "g_InterpolatedTangent", "g_InterpolatedIdAlphaTex"}) add(n, "geom.interpolate", f4, nt * K);
-  add("g_RibbonVertices", "render.ribbons", Format::R32G32B32A32_FLOAT, nt * K * 2);
+  add("g_InterpolatedStrandOffsets", "geom.interpolate", Format::R32_UINT, interpStrands + 1);
+  for (auto* n : {"g_InterpolatedPositionAndWidth", "g_InterpolatedTangent", "g_InterpolatedIdAlphaTex"}) add(n, "geom.interpolate", f4, interpVerts);
+  add("g_InterpolatedStrandInfo", "geom.interpolate", Format::R32G32B32A32_FLOAT, interpStrands);
+  add("g_InterpolatedStrandWeights", "geom.interpolate", Format::R32G32B32A32_FLOAT, interpStrands);
+  add("g_FirstCollidingVertex", "geom.interpolate", Format::R32_UINT, interpStrands);
+  const uint64_t tn = uint64_t(I.tables.clumpOffset.size());
+  add("g_AttrClumpOffsets", "geom.interpolate", Format::R32G32_FLOAT, tn);
+  add("g_AttrBarycentric", "geom.interpolate", Format::R32G32_FLOAT, tn);
+  add("g_AttrWidthScale", "geom.interpolate", Format::R32_FLOAT, tn);
+  add("g_AttrDeviationSigma", "geom.interpolate", Format::R32_FLOAT, tn);
+  add("g_AttrDeviationPoints", "geom.interpolate", Format::R32G32_FLOAT, tn * 7);
+  add("g_AttrCurlPhase", "geom.interpolate", Format::R32_FLOAT, tn);
+  add("g_RibbonVertices", "render.ribbons", Format::R32G32B32A32_FLOAT, interpVerts * 2);
 
   selectDumps({});
   if (s.precision == "double") I.engine = std::make_unique<EngineT<double>>(I, la.rootStiffness);

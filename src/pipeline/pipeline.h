@@ -24,6 +24,7 @@ struct LoadedAssets {
   HairAsset hair;
   std::optional<HeadAnimation> animation;
   std::vector<float> rootStiffness;  // per strand, from the stiffness map (empty: constant)
+  std::optional<Image8> densityMap, thicknessMap;  // interpolation maps
 };
 LoadedAssets loadSceneAssets(const Scene& sc);
 
@@ -46,6 +47,7 @@ struct FrameOutput {
   SimDiagnostics sim;
   WindDiagnostics wind;
   TessellateDiagnostics tess;
+  InterpolateDiagnostics interp;
   RenderDiagnostics render;
   uint64_t ribbonDegenerate = 0;
 };

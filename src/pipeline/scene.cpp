@@ -248,7 +248,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
   }
 
   // [effects]
-  bool windOn = false, interhairOn = false;
+  bool windOn = false, interhairOn = false, curlsEffect = false;
   SimConfig& sim = sc.sim;
   {
     Section s = top.sub("effects");
@@ -256,8 +256,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     sim.collisions = s.boolean("collisions", true);
     windOn = s.boolean("wind", false);
     interhairOn = s.boolean("interhair", false);
-    if (s.has("curls") && s.boolean("curls", false))
-      s.failAt(s.node("curls"), "curls", "curls are not implemented yet in this build (the geometry issue); set it to false");
+    curlsEffect = s.boolean("curls", false);
     s.finish();
   }
 
@@ -384,22 +383,66 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
   // [tessellate]
   {
     Section s = top.sub("tessellate");
-    sc.tessellate.method = s.string("method", "catmull_rom", {"catmull_rom"});
-    sc.tessellate.segments = int(s.integer("segments", 2, 1, 64));
+    std::string m = s.string("method", "catmull_rom", {"catmull_rom", "bspline", "linear"});
+    sc.tessellate.basis = m == "catmull_rom" ? CurveBasis::kCatmullRom : m == "bspline" ? CurveBasis::kBSpline : CurveBasis::kLinear;
+    std::string par = s.string("parameterization", "uniform", {"uniform", "centripetal", "chordal"});
+    sc.tessellate.alpha = par == "uniform" ? 0.0 : par == "centripetal" ? 0.5 : 1.0;
+    sc.tessellate.segments = int(s.integer("segments", 2, 1, 256));
     s.finish();
   }
 
   // [interpolate]
+  bool curlsOn = false;
   {
     Section s = top.sub("interpolate");
     auto& p = sc.interpolate;
-    p.method = s.string("method", "clump", {"clump"});
-    p.strandsPerGuide = int(s.integer("strands_per_guide", 16, 1, 4096));
+    std::string m = s.string("method", "clump", {"clump", "multi", "both"});
+    p.method = m == "clump" ? InterpMethod::kClump : m == "multi" ? InterpMethod::kMulti : InterpMethod::kBoth;
+    p.strandsPerGuide = int(s.integer("strands_per_guide", 16, 0, 4096));
+    p.strandsPerTriangle = int(s.integer("strands_per_triangle", 16, 0, 4096));
     p.clumpWidth = s.number("clump_width", 0.5, 0.0, 1e6);
+    p.clumpRoot = s.number("clump_root", 0.7, 0.0, 100.0);
+    p.clumpTip = s.number("clump_tip", 0.05, 0.0, 100.0);
     p.width = s.number("width", 0.02, 0.0, 1e6, true);
     p.tipWidth = s.number("tip_width", 0.3, 0.0, 10.0);
     p.widthJitter = s.number("width_jitter", 0.25, 0.0, 0.99);
+    p.deviations = s.boolean("deviations", false);
+    p.deviationScale = s.number("deviation_scale", 0.1, 0.0, 1e6);
+    sc.densityMap = s.string("density_map", "");
+    sc.thicknessMap = s.string("thickness_map", "");
+    p.densityChannel = int(s.integer("density_channel", 0, 0, 3));
+    p.thicknessChannel = int(s.integer("thickness_channel", 1, 0, 3));
+    p.lod = s.boolean("lod", false);
+    p.lodDistance = s.number("lod_distance", 20.0, 0.0, 1e9, true);
+    p.collisionFix = s.boolean("collision_fix", false);
+    p.blendVertices = int(s.integer("blend_vertices", 60, 1, 100000));
+    p.tableSize = int(s.integer("table_size", 1024, 1, 1 << 24));
     p.seed = sc.seed;
+    s.finish();
+    curlsOn = curlsEffect;
+  }
+  // [curls]
+  {
+    Section s = top.sub("curls");
+    if (s.present() && !curlsOn)
+      s.failAt(nullptr, "", "a [curls] table is given but effects.curls is false: enable the effect or remove the table");
+    auto& p = sc.interpolate;
+    p.curls = curlsOn;
+    p.curlTable = s.string("mode", "helix", {"helix", "table"}) == "table";
+    p.curlRadius = s.number("radius", 0.1, 0.0, 1e6);
+    p.curlTurns = s.number("turns", 6.0, 0.0, 1e6);
+    if (const toml::node* n = s.node("points")) {
+      const toml::array* a = n->as_array();
+      if (!a) s.failAt(n, "points", "expected an array of [x, y] pairs");
+      for (auto& e : *a) {
+        const toml::array* xy = e.as_array();
+        if (!xy || xy->size() != 2 || !xy->get(0)->is_number() || !xy->get(1)->is_number())
+          s.failAt(&e, "points", "each curl control point is [x, y]");
+        p.curlPoints.push_back({float(xy->get(0)->value<double>().value()), float(xy->get(1)->value<double>().value())});
+      }
+    }
+    if (p.curls && p.curlTable && p.curlPoints.size() < 4)
+      s.failAt(s.node("mode"), "mode", "curls.mode = \"table\" needs curls.points with at least 4 control points (SDK 11: 13)");
     s.finish();
   }
 

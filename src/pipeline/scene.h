@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "geom/geom.h"
+#include "geom/interpolate.h"
 #include "io/procedural.h"
 #include "render/render.h"
 #include "sim/simulator.h"
@@ -73,6 +74,7 @@ struct Scene {
   bool gravity = true;
   SimConfig sim;               // gravity zeroed when the effect is off
   std::string stiffnessMap;    // DDS in the asset folder, channel R at the root uv
+  std::string densityMap, thicknessMap;  // interpolation maps (DDS, or .raw 8-bit square)
   TessellateParams tessellate;
   InterpolateParams interpolate;
   RenderParams render;

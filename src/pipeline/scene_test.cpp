@@ -71,8 +71,10 @@ TEST(Scene, EffectTablesNeedTheirEffect) {
   EXPECT_EQ(s.sim.wind->grid, 16);
   e = errorOf("[interhair]\ngrid = 16\n");
   EXPECT_NE(e.find("effects.interhair is false"), std::string::npos) << e;
-  e = errorOf("[effects]\ncurls = true\n");
-  EXPECT_NE(e.find("not implemented"), std::string::npos) << e;
+  e = errorOf("[curls]\nradius = 0.2\n");
+  EXPECT_NE(e.find("effects.curls is false"), std::string::npos) << e;
+  e = errorOf("[effects]\ncurls = true\n[curls]\nmode = \"table\"\n");
+  EXPECT_NE(e.find("at least 4 control points"), std::string::npos) << e;
 }
 
 TEST(Scene, AssetFilesNeedAFolder) {

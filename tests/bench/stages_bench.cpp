@@ -8,6 +8,7 @@
 
 #include "core/parallel.h"
 #include "geom/geom.h"
+#include "geom/interpolate.h"
 #include "pipeline/pipeline.h"
 #include "render/render.h"
 #include "sim/sim.h"
