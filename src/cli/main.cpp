@@ -29,9 +29,12 @@ std::string mib(uint64_t b) {
   return buf;
 }
 
+std::vector<std::string> gSet;  // --set KEY=VALUE, for run and info
+
 int cmdInfo(const std::string& scenePath, const std::string& assets) {
   SceneOverrides ov;
   ov.assetsDir = assets;
+  ov.set = gSet;
   Scene sc = loadScene(scenePath, ov);
   Pipeline p(sc, loadSceneAssets(sc));
   const HairAsset& a = p.asset();
@@ -60,6 +63,7 @@ int cmdRun(const std::string& scenePath, const std::string& assets, int frames, 
            const std::string& dump, bool quiet, bool simOnly) {
   SceneOverrides ov;
   ov.assetsDir = assets;
+  ov.set = gSet;
   if (frames > 0) ov.frames = uint32_t(frames);
   Scene sc = loadScene(scenePath, ov);
   RunOptions opt;
@@ -104,6 +108,8 @@ int main(int argc, char** argv) {
                                   "sub-stage buffers such as g_HairVertexPositions.after_integrate on request).\n"
                                   "'hairref info SCENE' lists them.");
   run->add_option("--assets", assets, "Folder with the scene's asset files (overrides HAIRREF_ASSETS and assets.dir)");
+  run->add_option("--set", gSet, "Override a scene key: --set sim.iterations=40 --set interpolate.method=\"multi\"\n"
+                                 "(dotted key, TOML value; validated like the file; recorded in the manifest's scene hash)");
   run->add_flag("--quiet", quiet, "No progress output");
   run->add_flag("--sim-only", simOnly, "Simulation stages only: no geometry, no image (soaks, simulation studies)");
 
@@ -111,6 +117,7 @@ int main(int argc, char** argv) {
                                               "their parameters, and every buffer with its layout and size.");
   info->add_option("scene", scene, "Scene file (TOML)")->required();
   info->add_option("--assets", assets, "Folder with the scene's asset files");
+  info->add_option("--set", gSet, "Override a scene key (as for run)");
 
   try {
     app.parse(argc, argv);

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -94,8 +95,23 @@ LoadedAssets loadSceneAssets(const Scene& sc) {
     a.triangulationSource = "file " + inDir(sc, as.triangulation);
   } else if (!a.rootUv.empty()) {
     TriangulationResult t = delaunay2d(a.rootUv);
-    a.guideTriangles = t.triangles;
-    a.triangulationSource = cat("built by hairref: Delaunay over the roots' scalp uv (", t.triangles.size(), " triangles",
+    // uv Delaunay can join roots far apart on the head (across a parting or the uv
+    // boundary): drop triangles whose longest root-to-root edge exceeds 4x the median.
+    auto rootOf = [&](uint32_t g) { return Vec3d(a.positions[a.strandOffsets[g]].xyz()); };
+    std::vector<double> edges;
+    for (auto& tri : t.triangles)
+      for (int e = 0; e < 3; ++e) edges.push_back(length(rootOf(tri[size_t(e)]) - rootOf(tri[size_t((e + 1) % 3)])));
+    std::vector<double> sorted = edges;
+    std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+    const double limit = sorted.empty() ? 0.0 : 4.0 * sorted[sorted.size() / 2];
+    size_t dropped = 0;
+    for (size_t i = 0; i < t.triangles.size(); ++i) {
+      double longest = std::max({edges[3 * i], edges[3 * i + 1], edges[3 * i + 2]});
+      if (longest > limit) { ++dropped; continue; }
+      a.guideTriangles.push_back(t.triangles[i]);
+    }
+    a.triangulationSource = cat("built by hairref: Delaunay over the roots' scalp uv (", a.guideTriangles.size(), " triangles; ",
+                                dropped, " with a root edge over 4x the median dropped",
                                 t.duplicatesSkipped ? cat(", ", t.duplicatesSkipped, " duplicate uv skipped") : "",
                                 "); the asset has no triangulation file");
   } else {

@@ -157,9 +157,34 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
   } catch (const toml::parse_error& e) {
     fail(path, cat(e.source().begin.line, ":", e.source().begin.column), cat("TOML syntax: ", e.description()));
   }
+  // --set overrides: KEY=VALUE with a dotted key and a TOML value.
+  std::string applied;
+  for (const std::string& kv : ov.set) {
+    size_t eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) fail("--set", kv, "expected KEY=VALUE, e.g. sim.iterations=40 or interpolate.method=\"multi\"");
+    std::string key(trim(kv.substr(0, eq))), value(trim(kv.substr(eq + 1)));
+    toml::table parsed;
+    try {
+      const std::string doc = "v = " + value;
+      parsed = toml::parse(std::string_view(doc), std::string_view("--set"));
+    } catch (const toml::parse_error& e) {
+      fail("--set", key, cat("value '", value, "' is not TOML (strings need quotes: key=\"text\"): ", e.description()));
+    }
+    toml::table* t = &root;
+    size_t start = 0;
+    for (size_t dot; (dot = key.find('.', start)) != std::string::npos; start = dot + 1) {
+      std::string part = key.substr(start, dot - start);
+      if (!t->contains(part)) t->insert(part, toml::table{});
+      toml::node* n = t->get(part);
+      if (!n->is_table()) fail("--set", key, "'" + part + "' is not a table");
+      t = n->as_table();
+    }
+    t->insert_or_assign(key.substr(start), *parsed.get("v"));
+    applied += (applied.empty() ? "" : " ") + kv;
+  }
   Scene sc;
   sc.path = path;
-  sc.text = text;
+  sc.text = applied.empty() ? text : text + "\n# --set " + applied + "\n";
   Section top(path, &root, "");
 
   // [scene]

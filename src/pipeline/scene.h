@@ -85,6 +85,9 @@ struct Scene {
 struct SceneOverrides {
   std::string assetsDir;  // --assets
   std::optional<uint32_t> frames;
+  // --set KEY=VALUE: dotted key, TOML value (e.g. interpolate.method="multi", sim.iterations=40).
+  // Applied to the file's table before validation, so the same rules and errors apply.
+  std::vector<std::string> set;
 };
 
 // Parses and validates a scene. assetsDir resolution order: --assets, HAIRREF_ASSETS,
