@@ -98,17 +98,25 @@ struct GuideSample {
   Real L;
 };
 
-// A guide at fractional vertex position s in [0, 1] of its tessellated vertices (exact
-// vertices when s (M - 1) is an integer).
+// Vertex v of M along a guide: the guide's own vertex v when it has M vertices, else the
+// point at the same fraction v / (M - 1) of its vertices, interpolated linearly.
 template <class Real>
-GuideSample<Real> sampleGuide(const TessellatedGuides<Real>& g, uint32_t gi, Real s) {
+GuideSample<Real> sampleGuide(const TessellatedGuides<Real>& g, uint32_t gi, uint32_t v, uint32_t M) {
   const uint32_t b = g.offsets[gi], m = g.offsets[gi + 1] - b;
-  Real x = s * Real(m - 1);
-  uint32_t i = std::min(uint32_t(std::max(Real(0), std::floor(x))), m - 2);
-  Real t = x - Real(i);
+  uint32_t i;
+  Real t;
+  if (m == M) {
+    i = std::min(v, m - 2);
+    t = v > m - 2 ? Real(1) : Real(0);
+  } else {
+    Real x = M > 1 ? Real(v) * Real(m - 1) / Real(M - 1) : Real(0);
+    i = std::min(uint32_t(std::max(Real(0), std::floor(x))), m - 2);
+    t = x - Real(i);
+  }
+  if (t == Real(1)) { ++i; t = Real(0); }
   const uint32_t a = b + i, c = a + 1;
   GuideSample<Real> r;
-  if (t == Real(0)) {
+  if (t == Real(0) || a + 1 >= g.offsets[gi + 1]) {
     r.pos = g.pos[a].xyz(); r.tangent = g.tangent[a].xyz(); r.y = g.frameY[a].xyz(); r.z = g.frameZ[a].xyz(); r.L = g.pos[a].w;
     return r;
   }
@@ -245,16 +253,15 @@ void interpolate(const InterpolateParams& p, const AttributeTables& T, const Tes
     };
     uint32_t firstHit = 0xFFFFFFFFu;
     for (uint32_t v = 0; v < M; ++v) {
-      const Real sv = M > 1 ? Real(v) / Real(M - 1) : Real(0);
       Vec3<Real> x, t;
       Real L;
       if (!sp.multi) {
-        GuideSample<Real> gs = sampleGuide(g, sp.guide[0], sv);
+        GuideSample<Real> gs = sampleGuide(g, sp.guide[0], v, M);
         x = clumpPoint(gs);
         t = gs.tangent;
         L = gs.L;
       } else {
-        GuideSample<Real> gs[3] = {sampleGuide(g, sp.guide[0], sv), sampleGuide(g, sp.guide[1], sv), sampleGuide(g, sp.guide[2], sv)};
+        GuideSample<Real> gs[3] = {sampleGuide(g, sp.guide[0], v, M), sampleGuide(g, sp.guide[1], v, M), sampleGuide(g, sp.guide[2], v, M)};
         const Real w0 = Real(sp.w[0]), w1 = Real(sp.w[1]), w2 = Real(sp.w[2]);
         x = (gs[0].pos * w0 + gs[1].pos * w1) + gs[2].pos * w2;
         t = normalize((gs[0].tangent * w0 + gs[1].tangent * w1) + gs[2].tangent * w2);
@@ -283,7 +290,7 @@ void interpolate(const InterpolateParams& p, const AttributeTables& T, const Tes
           Real w = std::clamp((Real(v) - Real(firstHit) + B) / B, Real(0), Real(1));
           if (w == Real(0)) continue;
           w = Real(std::sin((double(w) - 0.5) * kPi) / 2 + 0.5);
-          GuideSample<Real> gs = sampleGuide(g, sp.guide[dom], M > 1 ? Real(v) / Real(M - 1) : Real(0));
+          GuideSample<Real> gs = sampleGuide(g, sp.guide[dom], v, M);
           Vec3<Real> cx = clumpPoint(gs);
           out.pos[o0 + v].setXyz(lerp(out.pos[o0 + v].xyz(), cx, w));
           out.tangent[o0 + v].setXyz(normalize(lerp(out.tangent[o0 + v].xyz(), gs.tangent, w)));

@@ -135,6 +135,29 @@ void BM_InterpolateClump(benchmark::State& st) {
 }
 BENCHMARK(BM_InterpolateClump)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// Tessellation + interpolation of nvidia-longhair (range(0) = segments, range(1) =
+// strands per guide): (1, 110) is the talk's 990K-triangle case, (2, 118) its 2.1M case.
+void BM_Geometry(benchmark::State& st) {
+  ThreadLimit tl(2);
+  Fixture& f = longhair();
+  TessellateParams tp = f.scene.tessellate;
+  tp.segments = int(st.range(0));
+  InterpolateParams ip = f.scene.interpolate;
+  ip.strandsPerGuide = int(st.range(1));
+  AttributeTables tables = buildAttributeTables(ip);
+  TessellatedGuides<float> t;
+  InterpolatedStrands<float> out;
+  for (auto _ : st) {
+    tessellate(tp, f.asset.positions, f.asset.strandOffsets, &t, nullptr);
+    interpolate(ip, tables, t, f.asset.rootUv, f.asset.guideTriangles, f.asset.obstacles, &out, nullptr);
+    benchmark::DoNotOptimize(out.pos.data());
+  }
+  uint64_t tris = 2 * (out.pos.size() - (out.offsets.size() - 1));
+  st.counters["strands"] = double(out.offsets.size() - 1);
+  st.counters["Mtriangles"] = double(tris) / 1e6;
+}
+BENCHMARK(BM_Geometry)->Args({1, 110})->Args({2, 110})->Args({2, 118})->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_Ribbons(benchmark::State& st) {
   ThreadLimit tl(int(st.range(0)));
   Fixture& f = longhair();
