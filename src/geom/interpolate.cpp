@@ -6,6 +6,7 @@
 
 #include "core/parallel.h"
 #include "core/rng.h"
+#include "sim/sim.h"
 
 namespace hairref {
 
@@ -160,6 +161,14 @@ void interpolate(const InterpolateParams& p, const AttributeTables& T, const Tes
   const double lodWidth = 1.0 / std::max(0.1, f);
   auto vertsFor = [&](uint32_t m) { return f >= 1.0 ? m : std::max(2u, uint32_t(std::ceil(double(m - 1) * f)) + 1); };
   auto mapValue = [&](const Image8* img, int ch, Vec2f uv) { return img ? double(img->sample(uv.x, uv.y, ch)) : 1.0; };
+  auto density = [&](Vec2f uv) {
+    double full = mapValue(p.densityMap, p.densityChannel, uv);
+    return p.lodDensityMap ? mapValue(p.lodDensityMap, p.densityChannel, uv) + (full - mapValue(p.lodDensityMap, p.densityChannel, uv)) * f : full;
+  };
+  auto thickness = [&](Vec2f uv) {
+    double full = mapValue(p.thicknessMap, p.thicknessChannel, uv);
+    return p.lodThicknessMap ? mapValue(p.lodThicknessMap, p.thicknessChannel, uv) + (full - mapValue(p.lodThicknessMap, p.thicknessChannel, uv)) * f : full;
+  };
   // ---- plan: which strands exist, their guides and weights (serial, in id order)
   std::vector<StrandPlan> plan;
   const bool clump = p.method != InterpMethod::kMulti, multi = p.method != InterpMethod::kClump;
@@ -167,11 +176,11 @@ void interpolate(const InterpolateParams& p, const AttributeTables& T, const Tes
   if (clump) {
     for (uint32_t gi = 0; gi < nGuides; ++gi) {
       Vec2f uv = gi < rootUv.size() ? rootUv[gi] : Vec2f{0.5f, 0.5f};
-      double keepP = mapValue(p.densityMap, p.densityChannel, uv) * f;
+      double keepP = density(uv) * f;
       for (uint32_t c = 0; c < K; ++c) {
         uint32_t id = gi * K + c;
         if (double(T.keep[id % tableN]) >= keepP) { ++diag.dropped; continue; }
-        float ws = float(mapValue(p.thicknessMap, p.thicknessChannel, uv) * lodWidth);
+        float ws = float(thickness(uv) * lodWidth);
         plan.push_back({id, 0, {gi, gi, gi}, {1, 0, 0}, vertsFor(g.offsets[gi + 1] - g.offsets[gi]), ws, uv});
       }
     }
@@ -189,10 +198,10 @@ void interpolate(const InterpolateParams& p, const AttributeTables& T, const Tes
         if (!rootUv.empty())
           uv = {w0 * rootUv[tri[0]].x + u * rootUv[tri[1]].x + v * rootUv[tri[2]].x,
                 w0 * rootUv[tri[0]].y + u * rootUv[tri[1]].y + v * rootUv[tri[2]].y};
-        if (double(T.keep[e]) >= mapValue(p.densityMap, p.densityChannel, uv) * f) { ++diag.dropped; continue; }
+        if (double(T.keep[e]) >= density(uv) * f) { ++diag.dropped; continue; }
         uint32_t m = 0;
         for (uint32_t k = 0; k < 3; ++k) m = std::max(m, g.offsets[tri[k] + 1] - g.offsets[tri[k]]);
-        float ws = float(mapValue(p.thicknessMap, p.thicknessChannel, uv) * lodWidth);
+        float ws = float(thickness(uv) * lodWidth);
         plan.push_back({id, 1, {tri[0], tri[1], tri[2]}, {w0, u, v}, vertsFor(m), ws, uv});
       }
     }
@@ -212,6 +221,12 @@ void interpolate(const InterpolateParams& p, const AttributeTables& T, const Tes
   std::vector<const Obstacle*> interpObs;
   for (auto& o : obstacles)
     if (o.interpolationObstacle()) interpObs.push_back(&o);
+  const bool anyObstacle = !interpObs.empty() || p.sdf;
+  auto inside = [&](const Vec3d& x) {
+    for (const Obstacle* ob : interpObs)
+      if (ob->contains(x)) return true;
+    return p.sdf && p.sdf->sample(p.hairToSdf.transformPoint(x), nullptr) < 0.0;
+  };
   std::vector<uint32_t> penBefore(ns, 0), penAfter(ns, 0);
   const Real cw = Real(p.clumpWidth);
   parallelFor(ns, [&](size_t s) {
@@ -268,21 +283,16 @@ void interpolate(const InterpolateParams& p, const AttributeTables& T, const Tes
         L = (gs[0].L * w0 + gs[1].L * w1) + gs[2].L * w2;
         Vec2f xo = extraOffset(L);
         x += gs[dom].y * Real(xo.x) + gs[dom].z * Real(xo.y);
-        if (!interpObs.empty() && firstHit == 0xFFFFFFFFu) {
-          for (const Obstacle* ob : interpObs)
-            if (ob->contains(Vec3d(x))) { firstHit = v; break; }
-        }
+        if (anyObstacle && firstHit == 0xFFFFFFFFu && inside(Vec3d(x))) firstHit = v;
       }
       const Real w = Real(p.width) * widthScale * ((Real(1) - L) + Real(p.tipWidth) * L);
       out.pos[o0 + v] = Vec4<Real>(x, w);
       out.tangent[o0 + v] = Vec4<Real>(t, Real(0));
       out.attr[o0 + v] = Vec4<Real>(Real(sp.id), Real(1), L, Real(sp.guide[dom]));
     }
-    if (sp.multi && !interpObs.empty()) {
+    if (sp.multi && anyObstacle) {
       // Penetration before the fix, then the blend toward the dominant guide's clump strand.
-      for (uint32_t v = 0; v < M; ++v)
-        for (const Obstacle* ob : interpObs)
-          if (ob->contains(Vec3d(out.pos[o0 + v].xyz()))) { ++penBefore[s]; break; }
+      for (uint32_t v = 0; v < M; ++v) penBefore[s] += inside(Vec3d(out.pos[o0 + v].xyz()));
       out.firstCollision[s] = firstHit;
       if (p.collisionFix && firstHit != 0xFFFFFFFFu) {
         const Real B = Real(std::max(1, p.blendVertices));
@@ -296,9 +306,7 @@ void interpolate(const InterpolateParams& p, const AttributeTables& T, const Tes
           out.tangent[o0 + v].setXyz(normalize(lerp(out.tangent[o0 + v].xyz(), gs.tangent, w)));
         }
       }
-      for (uint32_t v = 0; v < M; ++v)
-        for (const Obstacle* ob : interpObs)
-          if (ob->contains(Vec3d(out.pos[o0 + v].xyz()))) { ++penAfter[s]; break; }
+      for (uint32_t v = 0; v < M; ++v) penAfter[s] += inside(Vec3d(out.pos[o0 + v].xyz()));
     }
   });
   for (size_t s = 0; s < ns; ++s) {

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "core/mat4.h"
 #include "core/vec.h"
 #include "geom/geom.h"
 #include "io/asset.h"
@@ -50,6 +51,9 @@ struct InterpolateParams {
   const Image8* densityMap = nullptr;
   const Image8* thicknessMap = nullptr;
   int densityChannel = 0, thicknessChannel = 1;
+  // Designer LOD maps: at LOD factor f the density and thickness are lerp(lod map, map, f)
+  const Image8* lodDensityMap = nullptr;
+  const Image8* lodThicknessMap = nullptr;
   // LOD
   bool lod = false;
   double lodDistance = 20.0;       // SDK 11: factor = min(1, 20 / dist)^1.2
@@ -57,6 +61,9 @@ struct InterpolateParams {
   // collision avoidance (multi strands)
   bool collisionFix = false;
   int blendVertices = 60;          // B; 60 in SDK 11, 3 for the talk's short region
+  // An SDF obstacle (mesh) also marks collisions when given: phi(head^-1 p) < 0.
+  const struct SdfField* sdf = nullptr;
+  Mat4 hairToSdf;
   uint64_t seed = 1;
   int tableSize = 1024;
   std::string str() const;

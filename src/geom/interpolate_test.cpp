@@ -253,3 +253,29 @@ TEST(Extras, DensityMapAndLodThinTheStrandsAndLodWidensThem) {
   EXPECT_NEAR(far.weights[0].w / near.weights[0].w, 1.0 / df.lodFactor, 1e-6 * far.weights[0].w);
   EXPECT_LE(far.offsets[1] - far.offsets[0], near.offsets[1] - near.offsets[0]);  // fewer segments
 }
+
+TEST(Extras, DesignerLodMapsAreLerpedByTheLodFactor) {
+  std::vector<Vec4d> g;
+  for (int i = 0; i < 6; ++i) g.push_back(Vec4d(0, -double(i), 0, 0));
+  auto t = tess({g}, TessellateParams{});
+  Image8 full, lodMap;
+  full.width = full.height = lodMap.width = lodMap.height = 1;
+  full.channels = lodMap.channels = 1;
+  full.texels = {255};
+  lodMap.texels = {0};
+  InterpolateParams p;
+  p.strandsPerGuide = 2000;
+  p.tableSize = 2000;
+  p.densityMap = &full;
+  p.lodDensityMap = &lodMap;
+  p.lod = true;
+  p.eye = Vec3d(0, 0, 5);  // factor 1: the full map
+  InterpolatedStrands<double> s;
+  InterpolateDiagnostics near, far;
+  interpolate(p, buildAttributeTables(p), t, {{0.5f, 0.5f}}, {}, {}, &s, &near);
+  EXPECT_EQ(near.clumpStrands, 2000u);
+  p.eye = Vec3d(0, 0, 40);  // factor f: density lerp(0, 1, f) = f, times the count factor f
+  interpolate(p, buildAttributeTables(p), t, {{0.5f, 0.5f}}, {}, {}, &s, &far);
+  double f = lodFactor(20, 40), keep = f * f;
+  EXPECT_NEAR(double(far.clumpStrands), 2000 * keep, 5 * std::sqrt(2000 * keep * (1 - keep)));
+}

@@ -131,6 +131,8 @@ LoadedAssets loadSceneAssets(const Scene& sc) {
   };
   if (!sc.densityMap.empty()) la.densityMap = loadMap(sc.densityMap);
   if (!sc.thicknessMap.empty()) la.thicknessMap = loadMap(sc.thicknessMap);
+  if (!sc.lodDensityMap.empty()) la.lodDensityMap = loadMap(sc.lodDensityMap);
+  if (!sc.lodThicknessMap.empty()) la.lodThicknessMap = loadMap(sc.lodThicknessMap);
   if (!sc.stiffnessMap.empty()) {
     Image8 map = loadDds(inDir(sc, sc.stiffnessMap));
     if (a.rootUv.empty()) fail(sc.path, "sim.stiffness_map", "the asset has no root uv to sample the stiffness map at");

@@ -90,7 +90,7 @@ struct Pipeline::Impl {
   Scene scene;
   HairAsset asset;
   std::optional<HeadAnimation> animation;
-  std::optional<Image8> densityMap, thicknessMap;
+  std::optional<Image8> densityMap, thicknessMap, lodDensityMap, lodThicknessMap;
   InterpolateParams interpParams;  // the scene's, with maps and eye bound
   AttributeTables tables;
   std::vector<StageInfo> stages;
@@ -200,6 +200,10 @@ struct EngineT : Engine {
     {
       Stopwatch sw;
       const std::vector<Obstacle>& obs = sim.obstacles();
+      if (sim.sdf()) {
+        P.interpParams.sdf = sim.sdf();
+        P.interpParams.hairToSdf = head.inverse();
+      }
       interpolate(P.interpParams, P.tables, tess, P.asset.rootUv, P.asset.guideTriangles, obs, &interp, &out.interp);
       P.timeOf("geom.interpolate") += sw.seconds();
       const std::string st = "geom.interpolate", sx = "g_InterpolatedStrandOffsets";
@@ -270,6 +274,8 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   I.animation = std::move(la.animation);
   I.densityMap = std::move(la.densityMap);
   I.thicknessMap = std::move(la.thicknessMap);
+  I.lodDensityMap = std::move(la.lodDensityMap);
+  I.lodThicknessMap = std::move(la.lodThicknessMap);
   Scene& s = I.scene;
   if (s.cameraAuto) {
     Vec3d lo(1e30, 1e30, 1e30), hi(-1e30, -1e30, -1e30);
@@ -285,6 +291,8 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   I.interpParams = s.interpolate;
   I.interpParams.densityMap = I.densityMap ? &*I.densityMap : nullptr;
   I.interpParams.thicknessMap = I.thicknessMap ? &*I.thicknessMap : nullptr;
+  I.interpParams.lodDensityMap = I.lodDensityMap ? &*I.lodDensityMap : nullptr;
+  I.interpParams.lodThicknessMap = I.lodThicknessMap ? &*I.lodThicknessMap : nullptr;
   I.interpParams.eye = s.render.camera.eye;
   I.tables = buildAttributeTables(I.interpParams);
   if (s.interpolate.method != InterpMethod::kClump && I.asset.guideTriangles.empty())

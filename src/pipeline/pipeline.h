@@ -24,7 +24,7 @@ struct LoadedAssets {
   HairAsset hair;
   std::optional<HeadAnimation> animation;
   std::vector<float> rootStiffness;  // per strand, from the stiffness map (empty: constant)
-  std::optional<Image8> densityMap, thicknessMap;  // interpolation maps
+  std::optional<Image8> densityMap, thicknessMap, lodDensityMap, lodThicknessMap;  // interpolation maps
 };
 LoadedAssets loadSceneAssets(const Scene& sc);
 

@@ -435,6 +435,8 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     p.deviationScale = s.number("deviation_scale", 0.1, 0.0, 1e6);
     sc.densityMap = s.string("density_map", "");
     sc.thicknessMap = s.string("thickness_map", "");
+    sc.lodDensityMap = s.string("lod_density_map", "");
+    sc.lodThicknessMap = s.string("lod_thickness_map", "");
     p.densityChannel = int(s.integer("density_channel", 0, 0, 3));
     p.thicknessChannel = int(s.integer("thickness_channel", 1, 0, 3));
     p.lod = s.boolean("lod", false);

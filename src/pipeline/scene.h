@@ -75,6 +75,7 @@ struct Scene {
   SimConfig sim;               // gravity zeroed when the effect is off
   std::string stiffnessMap;    // DDS in the asset folder, channel R at the root uv
   std::string densityMap, thicknessMap;  // interpolation maps (DDS, or .raw 8-bit square)
+  std::string lodDensityMap, lodThicknessMap;  // designer LOD maps, lerped by the LOD factor
   TessellateParams tessellate;
   InterpolateParams interpolate;
   RenderParams render;

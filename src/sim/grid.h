@@ -30,25 +30,25 @@ struct GridFrame {
   }
 };
 
-// Trilinear interpolation of a cell-centred field at continuous cell coordinates c.
+// Trilinear interpolation of a cell-centred field at continuous cell coordinates c
+// (clamped to [0, n-1] by the caller). Nested lerps in a fixed order: x, then y, then z.
 template <class T, class Real>
 T trilinear(const std::vector<T>& f, int n, const Vec3<Real>& c) {
-  int i0[3];
+  int i0[3], i1[3];
   Real w[3];
   for (int a = 0; a < 3; ++a) {
     int i = std::min(int(std::floor(c[a])), std::max(0, n - 2));
     i0[a] = i;
+    i1[a] = std::min(i + 1, n - 1);
     w[a] = c[a] - Real(i);
   }
-  auto at = [&](int i, int j, int k) {
-    i = std::min(i, n - 1); j = std::min(j, n - 1); k = std::min(k, n - 1);
-    return f[(size_t(k) * n + size_t(j)) * n + size_t(i)];
-  };
-  // Nested lerps in a fixed order: x, then y, then z.
-  auto lx = [&](int j, int k) { T a = at(i0[0], j, k), b = at(i0[0] + 1, j, k); return a + (b - a) * w[0]; };
-  T y0 = lx(i0[1], i0[2]), y1 = lx(i0[1] + 1, i0[2]);
+  const size_t nn = size_t(n);
+  const size_t r00 = (size_t(i0[2]) * nn + size_t(i0[1])) * nn, r10 = (size_t(i0[2]) * nn + size_t(i1[1])) * nn;
+  const size_t r01 = (size_t(i1[2]) * nn + size_t(i0[1])) * nn, r11 = (size_t(i1[2]) * nn + size_t(i1[1])) * nn;
+  auto lx = [&](size_t row) { const T& a = f[row + size_t(i0[0])]; const T& b = f[row + size_t(i1[0])]; return a + (b - a) * w[0]; };
+  T y0 = lx(r00), y1 = lx(r10);
   T z0 = y0 + (y1 - y0) * w[1];
-  T y2 = lx(i0[1], i0[2] + 1), y3 = lx(i0[1] + 1, i0[2] + 1);
+  T y2 = lx(r01), y3 = lx(r11);
   T z1 = y2 + (y3 - y2) * w[1];
   return z0 + (z1 - z0) * w[2];
 }
