@@ -132,6 +132,7 @@ LoadedAssets loadSceneAssets(const Scene& sc) {
   if (!sc.densityMap.empty()) la.densityMap = loadMap(sc.densityMap);
   if (!sc.thicknessMap.empty()) la.thicknessMap = loadMap(sc.thicknessMap);
   if (!sc.lodDensityMap.empty()) la.lodDensityMap = loadMap(sc.lodDensityMap);
+  if (!sc.hairTexture.empty()) la.hairTexture = loadMap(sc.hairTexture);
   if (!sc.lodThicknessMap.empty()) la.lodThicknessMap = loadMap(sc.lodThicknessMap);
   if (!sc.stiffnessMap.empty()) {
     Image8 map = loadDds(inDir(sc, sc.stiffnessMap));

@@ -90,7 +90,7 @@ struct Pipeline::Impl {
   Scene scene;
   HairAsset asset;
   std::optional<HeadAnimation> animation;
-  std::optional<Image8> densityMap, thicknessMap, lodDensityMap, lodThicknessMap;
+  std::optional<Image8> densityMap, thicknessMap, lodDensityMap, lodThicknessMap, hairTexture;
   InterpolateParams interpParams;  // the scene's, with maps and eye bound
   AttributeTables tables;
   std::vector<StageInfo> stages;
@@ -244,7 +244,10 @@ struct EngineT : Engine {
           for (auto& v : m.positions) v = head.transformPoint(v);
       if (sc.render.drawObstacles)
         for (auto& o : sim.obstacles()) meshes.push_back(obstacleMesh(o));
-      out.image = renderFrame(sc.render, ribbons, itan, iattr, meshes, &out.render);
+      RenderParams rp = sc.render;
+      rp.shading.hairTexture = P.hairTexture ? &*P.hairTexture : nullptr;
+      rp.shading.rootUv = &P.asset.rootUv;
+      out.image = renderFrame(rp, ribbons, itan, iattr, meshes, &out.render, &ipos, &interp.offsets);
       P.timeOf("render.trace") += sw.seconds();
     }
     return out;
@@ -276,6 +279,7 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   I.thicknessMap = std::move(la.thicknessMap);
   I.lodDensityMap = std::move(la.lodDensityMap);
   I.lodThicknessMap = std::move(la.lodThicknessMap);
+  I.hairTexture = std::move(la.hairTexture);
   Scene& s = I.scene;
   if (s.cameraAuto) {
     Vec3d lo(1e30, 1e30, 1e30), hi(-1e30, -1e30, -1e30);

@@ -25,6 +25,7 @@ struct LoadedAssets {
   std::optional<HeadAnimation> animation;
   std::vector<float> rootStiffness;  // per strand, from the stiffness map (empty: constant)
   std::optional<Image8> densityMap, thicknessMap, lodDensityMap, lodThicknessMap;  // interpolation maps
+  std::optional<Image8> hairTexture;  // shading colour at the root uv
 };
 LoadedAssets loadSceneAssets(const Scene& sc);
 

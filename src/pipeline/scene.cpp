@@ -486,6 +486,19 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     r.drawObstacles = s.boolean("draw_obstacles", true);
     r.embreeIsa = s.string("embree_isa", "sse4.2", {"sse2", "sse4.2", "avx", "avx2", "avx512", "native"});
     s.finish();
+    Section sh = top.sub("shadows");
+    auto& sp = r.shadow;
+    std::string m = sh.string("method", "none", {"none", "pcf", "transmittance"});
+    sp.method = m == "none" ? ShadowMethod::kNone : m == "pcf" ? ShadowMethod::kPcf : ShadowMethod::kTransmittance;
+    sp.mapSize = int(sh.integer("map_size", 1024, 8, 16384));
+    sp.pcfTaps = int(sh.integer("pcf_taps", 36, 1, 1024));
+    sp.weighted = sh.boolean("weighted", true);
+    sp.sigma = sh.number("sigma", 8.0, 0.0, 1e6);
+    sp.bias = sh.number("bias", 1e-3, 0.0, 1e6);
+    sp.perVertex = sh.boolean("per_vertex", false);
+    sp.opacity = sh.number("opacity", 0.3, 0.0, 1.0);
+    sp.rayOffset = sh.number("ray_offset", 1e-4, 0.0, 1e6);
+    sh.finish();
     Section c = top.sub("camera");
     sc.cameraAuto = c.boolean("auto", false);
     r.camera.eye = c.vec3("eye", r.camera.eye);
@@ -504,7 +517,27 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     r.shading.ka = h.number("ka", r.shading.ka, 0.0, 1e6);
     r.shading.kd = h.number("kd", r.shading.kd, 0.0, 1e6);
     r.shading.ks = h.number("ks", r.shading.ks, 0.0, 1e6);
+    std::string preset = h.string("preset", "", {"", "sdk11_6", "sdk11_30", "sdk11_60"});
+    if (!preset.empty()) {
+      // SDK 11 shading presets: specular power 6 / 30 / 60 with the two shifted highlights.
+      r.shading.specPower = preset == "sdk11_6" ? 6 : preset == "sdk11_30" ? 30 : 60;
+      r.shading.primaryShift = 0.0;
+      r.shading.primaryJitter = 0.3;
+      r.shading.noiseAmount = 0.1;
+      r.shading.secondaryShift = -0.3;
+      r.shading.secondaryJitter = 0.4;
+      r.shading.ks2 = 0.5 * r.shading.ks;
+      r.shading.specPower2 = r.shading.specPower / 4;
+    }
     r.shading.specPower = h.number("spec_power", r.shading.specPower, 0.0, 1e4, true);
+    r.shading.ks2 = h.number("ks2", r.shading.ks2, 0.0, 1e6);
+    r.shading.specPower2 = h.number("spec_power2", r.shading.specPower2, 0.0, 1e4, true);
+    r.shading.primaryShift = h.number("primary_shift", r.shading.primaryShift, -10, 10);
+    r.shading.secondaryShift = h.number("secondary_shift", r.shading.secondaryShift, -10, 10);
+    r.shading.primaryJitter = h.number("primary_jitter", r.shading.primaryJitter, 0, 10);
+    r.shading.secondaryJitter = h.number("secondary_jitter", r.shading.secondaryJitter, 0, 10);
+    r.shading.noiseAmount = h.number("noise", r.shading.noiseAmount, 0, 10);
+    sc.hairTexture = h.string("hair_texture", "");
     r.shading.meshColor = h.vec3("mesh_color", r.shading.meshColor, 0.0, 1e6);
     r.shading.background = h.vec3("background", r.shading.background, 0.0, 1e6);
     h.finish();

@@ -76,6 +76,7 @@ struct Scene {
   std::string stiffnessMap;    // DDS in the asset folder, channel R at the root uv
   std::string densityMap, thicknessMap;  // interpolation maps (DDS, or .raw 8-bit square)
   std::string lodDensityMap, lodThicknessMap;  // designer LOD maps, lerped by the LOD factor
+  std::string hairTexture;     // shading.hair_texture (DDS): colour at the root uv
   TessellateParams tessellate;
   InterpolateParams interpolate;
   RenderParams render;

@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "core/rng.h"
 #include "render/render.h"
 
 namespace hairref {
@@ -25,10 +26,51 @@ void check(RTCDevice d, const char* what) {
   RTCError e = rtcGetDeviceError(d);
   if (e != RTC_ERROR_NONE) throw Error(cat("embree: ", what, " failed with error code ", int(e)));
 }
+
+void attachTriangles(RTCDevice dev, RTCScene scene, unsigned id, const std::vector<Vec4f>& v,
+                     const std::vector<std::array<uint32_t, 3>>& t) {
+  if (t.empty()) return;
+  RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, v.data(), 0, sizeof(Vec4f), v.size());
+  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, t.data(), 0, sizeof(std::array<uint32_t, 3>), t.size());
+  rtcCommitGeometry(g);
+  rtcAttachGeometryByID(scene, g, id);
+  rtcReleaseGeometry(g);
+}
+
+RTCRayHit makeRay(const Vec3d& o, const Vec3d& d, float tnear = 0.0f) {
+  RTCRayHit rh{};
+  rh.ray.org_x = float(o.x); rh.ray.org_y = float(o.y); rh.ray.org_z = float(o.z);
+  rh.ray.dir_x = float(d.x); rh.ray.dir_y = float(d.y); rh.ray.dir_z = float(d.z);
+  rh.ray.tnear = tnear;
+  rh.ray.tfar = std::numeric_limits<float>::infinity();
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  return rh;
+}
+
+// All hits along a shadow ray: the context filter records each hit and rejects it so the
+// traversal continues (TOOLCHAIN.md: duplicates happen, so hits are merged per strand).
+struct HitRecord { float t; unsigned geom, prim; };
+struct CollectContext {
+  RTCIntersectContext ctx;
+  std::vector<HitRecord>* hits;
+};
+void collectFilter(const RTCFilterFunctionNArguments* args) {
+  auto* cc = reinterpret_cast<CollectContext*>(args->context);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] != -1) continue;
+    RTCHit h = rtcGetHitFromHitN(args->hit, args->N, i);
+    RTCRay r = rtcGetRayFromRayN(args->ray, args->N, i);
+    cc->hits->push_back({r.tfar, h.geomID, h.primID});
+    args->valid[i] = 0;
+  }
+}
 }  // namespace
 
 ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<Vec4f>& tan,
-                   const std::vector<Vec4f>& attr, const std::vector<TriMesh>& meshes, RenderDiagnostics* diag) {
+                   const std::vector<Vec4f>& attr, const std::vector<TriMesh>& meshes, RenderDiagnostics* diag,
+                   const std::vector<Vec4f>* strandPosWidth, const std::vector<uint32_t>* strandOffsets) {
   const auto& pattern = standardSamplePattern(p.samples);
   if (pattern.empty()) throw Error(cat("render: ", p.samples, " samples per pixel is not a D3D11 standard pattern (1, 2, 4, 8, 16)"));
   Device d;
@@ -71,6 +113,21 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
   rtcCommitScene(d.scene);
   check(d.dev, "scene build");
 
+  // ---- shadows (LightView): light-facing ribbons, depth map or transmittance rays.
+  const ShadowParams& sp = p.shadow;
+  const bool shadows = sp.method != ShadowMethod::kNone && strandPosWidth && strandOffsets;
+  std::unique_ptr<LightView> light;
+  if (shadows)
+    light = std::make_unique<LightView>(sp, p.light.direction, *strandPosWidth, tan, attr, *strandOffsets, meshes, p.embreeIsa,
+                                        sp.method == ShadowMethod::kPcf);
+  auto visibilityAt = [&](const Vec3d& pt, uint32_t strand, double width) { return light->visibility(pt, strand, width); };
+  std::vector<float> vertexVis;
+  if (shadows && sp.perVertex) {
+    const auto& pw = *strandPosWidth;
+    vertexVis.resize(pw.size());
+    parallelFor(pw.size(), [&](size_t i) { vertexVis[i] = float(visibilityAt(Vec3d(pw[i].xyz()), uint32_t(attr[i].x), pw[i].w)); }, 256);
+  }
+
   // Camera basis (left-handed, y up, +x to the right when looking along +z).
   const Camera& c = p.camera;
   Vec3d f = normalize(c.target - c.eye);
@@ -87,12 +144,15 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
   img.rgb.assign(size_t(p.width) * p.height * 3, 0.0f);
   img.depth.assign(size_t(p.width) * p.height, std::numeric_limits<float>::infinity());
   img.coverage.assign(size_t(p.width) * p.height, 0.0f);
+  img.shadow.assign(size_t(p.width) * p.height, 1.0f);
+  auto ribbonWidth = [&](uint32_t i) { return length(rb.vertices[2 * i + 1].xyz() - rb.vertices[2 * i].xyz()); };
   std::vector<uint64_t> rowHair(p.height, 0), rowMesh(p.height, 0);
 
   parallelFor(size_t(p.height), [&](size_t y) {
     for (int x = 0; x < p.width; ++x) {
       Vec3d acc(0, 0, 0);
       int hairSamples = 0;
+      double shadowSum = 0;
       float nearest = std::numeric_limits<float>::infinity();
       for (auto& s : pattern) {
         double sx = (double(x) + 0.5 + s[0] / 16.0) / p.width, sy = (double(y) + 0.5 + s[1] / 16.0) / p.height;
@@ -113,16 +173,50 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
           double t = (rh.hit.primID % 2 == 0) ? rh.hit.v : double(rh.hit.u) + double(rh.hit.v);
           uint32_t i = rb.segmentVertex[seg];
           Vec3d T = normalize(lerp(Vec3d(tan[i].xyz()), Vec3d(tan[i + 1].xyz()), t));
-          KajiyaKay kk = kajiyaKay(T, L, -dir, sh.specPower);
+          const Vec3d E = -dir;
+          const uint32_t strand = uint32_t(attr[i].x);
+          // Shifted tangents (Scheuermann): along the ribbon normal that faces the eye.
+          Vec3d N = E - T * dot(E, T);
+          N = length(N) > 0 ? normalize(N) : Vec3d(0, 0, 0);
+          RngKey jk{0x5eed, strand, 0, Purpose::kTangentJitter};
+          double jx = double(uniform01(jk, 0)), jy = double(uniform01(jk, 1));
+          double noise = double(uniform01(RngKey{0x5eed, uint32_t(y), uint32_t(x), Purpose::kPixelNoise}, 0));
+          double s1 = sh.primaryShift + sh.primaryJitter * jx + sh.noiseAmount * (noise - 0.5);
+          double s2 = sh.secondaryShift + sh.secondaryJitter * jy;
+          KajiyaKay k1 = kajiyaKay(normalize(T + N * s1), L, E, sh.specPower);
+          double spec2 = sh.ks2 > 0 ? kajiyaKay(normalize(T + N * s2), L, E, sh.specPower2).specular : 0.0;
+          Vec3d base = sh.hairColor;
+          if (sh.hairTexture && sh.rootUv) {
+            uint32_t guide = uint32_t(attr[i].w);
+            if (guide < sh.rootUv->size()) {
+              Vec2f uv = (*sh.rootUv)[guide];
+              base = Vec3d(sh.hairTexture->sample(uv.x, uv.y, 0), sh.hairTexture->sample(uv.x, uv.y, 1),
+                           sh.hairTexture->sample(uv.x, uv.y, 2));
+            }
+          }
+          double vis = 1.0;
+          if (shadows) {
+            Vec3d hitP = c.eye + dir * double(rh.ray.tfar);
+            vis = sp.perVertex ? double(vertexVis[i]) + (double(vertexVis[i + 1]) - double(vertexVis[i])) * t
+                               : visibilityAt(hitP, strand, double(ribbonWidth(i)));
+            shadowSum += vis;
+          }
           double rootShade = 0.75 + 0.25 * double(attr[i].z);  // slightly darker near the root
-          col = mul(sh.hairColor, p.light.color) * ((sh.ka + sh.kd * kk.diffuse) * rootShade) + p.light.color * (sh.ks * kk.specular);
+          double diffuse = sh.kd * kajiyaKay(T, L, E, sh.specPower).diffuse * vis;
+          col = mul(base, p.light.color) * ((sh.ka + diffuse) * rootShade) +
+                p.light.color * (sh.ks * k1.specular * vis) + mul(base, p.light.color) * (sh.ks2 * spec2 * vis);
           ++hairSamples;
           ++rowHair[y];
         } else if (rh.hit.geomID == 1) {
           Vec3d n = normalize(Vec3d(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z));
           if (dot(n, dir) > 0) n = -n;
           double lam = std::max(0.0, dot(n, L));
-          col = mul(sh.meshColor, p.light.color) * (sh.ka + sh.kd * lam);
+          double vis = 1.0;
+          if (shadows && lam > 0) {
+            Vec3d hitP = c.eye + dir * double(rh.ray.tfar) + n * sp.rayOffset;
+            vis = visibilityAt(hitP, 0xFFFFFFFFu, 0.0);
+          }
+          col = mul(sh.meshColor, p.light.color) * (sh.ka + sh.kd * lam * vis);
           ++rowMesh[y];
         }
         if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) nearest = std::min(nearest, rh.ray.tfar);
@@ -135,6 +229,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
       img.rgb[3 * px + 2] = float(acc.z);
       img.depth[px] = nearest;
       img.coverage[px] = float(hairSamples) / float(pattern.size());
+      img.shadow[px] = hairSamples ? float(shadowSum / hairSamples) : 1.0f;
     }
   });
   if (diag) {
@@ -142,6 +237,112 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
     for (int y = 0; y < p.height; ++y) { diag->hairHits += rowHair[y]; diag->meshHits += rowMesh[y]; }
   }
   return img;
+}
+
+struct LightView::Impl {
+  ShadowParams sp;
+  Vec3d Ld;
+  const std::vector<Vec4f>& attr;
+  Device d;
+  Ribbons ribbons;
+  std::vector<Vec4f> mv;
+  std::vector<std::array<uint32_t, 3>> mt;
+  ShadowMap smap;
+  Impl(const ShadowParams& s, const Vec3d& l, const std::vector<Vec4f>& a) : sp(s), Ld(normalize(l)), attr(a) {}
+};
+
+LightView::LightView(const ShadowParams& sp, const Vec3d& towardLight, const std::vector<Vec4f>& posWidth,
+                     const std::vector<Vec4f>& tan, const std::vector<Vec4f>& attr, const std::vector<uint32_t>& offsets,
+                     const std::vector<TriMesh>& meshes, const std::string& isa, bool buildDepthMap)
+    : impl_(std::make_unique<Impl>(sp, towardLight, attr)) {
+  Impl& I = *impl_;
+  const Vec3d& Ld = I.Ld;
+  std::string cfg = "verbose=0" + (isa.empty() || isa == "native" ? std::string() : ",isa=" + isa);
+  I.d.dev = rtcNewDevice(cfg.c_str());
+  if (!I.d.dev) throw Error("embree: cannot create a device with config '" + cfg + "'");
+  for (auto& m : meshes) {
+    uint32_t base = uint32_t(I.mv.size());
+    for (auto& v : m.positions) I.mv.push_back(Vec4f(v, 0.0f));
+    for (auto& t : m.triangles) I.mt.push_back({t[0] + base, t[1] + base, t[2] + base});
+  }
+  Vec3d lo(1e30, 1e30, 1e30), hi(-1e30, -1e30, -1e30);
+  auto grow = [&](const Vec4f& v) {
+    for (int a = 0; a < 3; ++a) { lo[a] = std::min(lo[a], double(v.xyz()[a])); hi[a] = std::max(hi[a], double(v.xyz()[a])); }
+  };
+  for (auto& v : posWidth) grow(v);
+  for (auto& v : I.mv) grow(v);
+  const Vec3d centre = (lo + hi) * 0.5;
+  const double radius = std::max(length(hi - lo) * 0.5, 1e-6) * 1.01;
+  expandRibbons(posWidth, tan, offsets, centre + Ld * (radius * 1e6), &I.ribbons);
+  I.d.scene = rtcNewScene(I.d.dev);
+  rtcSetSceneFlags(I.d.scene, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+  rtcSetSceneBuildQuality(I.d.scene, RTC_BUILD_QUALITY_MEDIUM);
+  attachTriangles(I.d.dev, I.d.scene, 0, I.ribbons.vertices, I.ribbons.triangles);
+  attachTriangles(I.d.dev, I.d.scene, 1, I.mv, I.mt);
+  rtcCommitScene(I.d.scene);
+  check(I.d.dev, "light scene build");
+  if (!buildDepthMap) return;
+  ShadowMap& smap = I.smap;
+  Vec3d ref = std::abs(Ld.y) < 0.9 ? Vec3d(0, 1, 0) : Vec3d(1, 0, 0);
+  Vec3d ex = normalize(cross(ref, Ld)), ey = cross(Ld, ex);
+  smap.size = sp.mapSize;
+  smap.dir = -Ld;
+  smap.du = ex * (2 * radius / sp.mapSize);
+  smap.dv = ey * (2 * radius / sp.mapSize);
+  smap.origin = centre + Ld * radius - (ex + ey) * radius;
+  smap.depth.assign(size_t(sp.mapSize) * sp.mapSize, std::numeric_limits<float>::infinity());
+  RTCScene scene = I.d.scene;
+  parallelFor(size_t(sp.mapSize), [&](size_t j) {
+    for (int i = 0; i < sp.mapSize; ++i) {
+      Vec3d o = smap.origin + smap.du * (i + 0.5) + smap.dv * (double(j) + 0.5);
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      RTCRayHit rh = makeRay(o, smap.dir);
+      rtcIntersect1(scene, &ctx, &rh);
+      if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) smap.depth[j * size_t(sp.mapSize) + size_t(i)] = rh.ray.tfar;
+    }
+  }, 4);
+}
+
+LightView::~LightView() = default;
+
+const ShadowMap& LightView::shadowMap() const { return impl_->smap; }
+
+double LightView::visibility(const Vec3d& p, uint32_t selfStrand, double selfWidth) const {
+  return impl_->sp.method == ShadowMethod::kPcf ? impl_->smap.visibility(p, impl_->sp) : transmittance(p, selfStrand, selfWidth);
+}
+
+double LightView::transmittance(const Vec3d& pt, uint32_t selfStrand, double selfWidth) const {
+  const Impl& I = *impl_;
+  std::vector<HitRecord> hits;
+  CollectContext cc;
+  rtcInitIntersectContext(&cc.ctx);
+  cc.ctx.filter = collectFilter;
+  cc.hits = &hits;
+  RTCRayHit rh = makeRay(pt + I.Ld * I.sp.rayOffset, I.Ld);
+  rtcIntersect1(I.d.scene, &cc.ctx, &rh);
+    // Strand crossings: hits on one strand closer than twice its width are one crossing
+    // (shared ribbon edges and split triangles report the same crossing more than once).
+    struct Crossing { uint32_t strand; float t; float width; };
+    std::vector<Crossing> crossings;
+    for (auto& h : hits) {
+      if (h.geom == 1) return 0.0;  // a mesh is opaque
+      uint32_t v = I.ribbons.segmentVertex[h.prim / 2];
+      uint32_t strand = uint32_t(I.attr[v].x);
+      float w = length(I.ribbons.vertices[2 * v + 1].xyz() - I.ribbons.vertices[2 * v].xyz());
+      if (strand == selfStrand && double(h.t) < 4 * std::max(selfWidth, double(w))) continue;
+      crossings.push_back({strand, h.t, w});
+    }
+    std::sort(crossings.begin(), crossings.end(),
+              [](const Crossing& a, const Crossing& b) { return a.strand != b.strand ? a.strand < b.strand : a.t < b.t; });
+    int n = 0;
+    for (size_t k = 0; k < crossings.size(); ++k) {
+      if (k > 0 && crossings[k].strand == crossings[k - 1].strand &&
+          crossings[k].t - crossings[k - 1].t < 2.0f * crossings[k].width + 1e-6f)
+        continue;
+      ++n;
+    }
+  return std::pow(1.0 - I.sp.opacity, double(n));
 }
 
 }  // namespace hairref

@@ -1,13 +1,23 @@
 #pragma once
-// Rendering (PIPELINE.md section 4), skeleton forms:
+// Rendering (PIPELINE.md section 4):
 //   expandRibbons   two vertices per strand vertex, P -/+ (w/2) normalize(T x (eye - P)),
 //                   two triangles per segment (the GPU's camera-facing strips)
 //   renderFrame     Embree-traced triangles (robust build, pinned ISA), D3D11 standard
-//                   sample pattern per pixel, Kajiya-Kay shading, box resolve (opaque hair)
+//                   sample pattern per pixel, Kajiya-Kay shading with two shifted
+//                   highlights, shadows, box resolve (opaque hair)
 // Kajiya-Kay (Kajiya and Kay 1989): diffuse = sin(T, L) = sqrt(1 - (T.L)^2);
 // specular = ((T.L)(T.E) + sin(T, L) sin(T, E))^p, in the form PIPELINE.md gives.
+// Highlights (Scheuermann 2004): the tangent shifted toward the tip (primary, shift
+// s1 = 0.3 jitter.x + 0.1 (noise - 0.5)) and toward the root (secondary, s2 = -0.3 +
+// 0.4 jitter.y): T' = normalize(T + s n) with n the ribbon normal facing the eye.
+// Shadows: a light-space depth map of light-facing ribbons with k x k PCF, binary or
+// weighted (1 - exp(-sigma d), d = shaded depth - occluder depth), per pixel or per strand
+// vertex interpolated along the strand (the GPU); and the ground truth: transmittance
+// along the shadow ray through every strand, prod (1 - opacity) over the distinct strands
+// crossed (Embree hits collected by a filter function, de-duplicated per strand).
 // Determinism: bitwise on one machine and ISA; parallel over image rows.
 #include <array>
+#include <memory>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -30,8 +40,27 @@ struct Light {
 struct ShadingParams {
   Vec3d hairColor{0.36, 0.22, 0.12};
   double ka = 0.15, kd = 0.7, ks = 0.25, specPower = 30;  // SDK 11 presets: power 6/30/60
+  double ks2 = 0.0, specPower2 = 8.0;                      // secondary highlight (0: off)
+  double primaryShift = 0.0, secondaryShift = -0.3;        // SDK 11: 0.3 jitter.x + 0.1 (noise - 1/2); -0.3 + 0.4 jitter.y
+  double primaryJitter = 0.3, secondaryJitter = 0.4, noiseAmount = 0.1;
+  const Image8* hairTexture = nullptr;                     // colour at the root uv (hairbase.dds)
+  const std::vector<Vec2f>* rootUv = nullptr;              // per guide, for the texture
   Vec3d meshColor{0.75, 0.62, 0.55};
   Vec3d background{0.06, 0.06, 0.08};
+};
+
+enum class ShadowMethod { kNone, kPcf, kTransmittance };
+struct ShadowParams {
+  ShadowMethod method = ShadowMethod::kNone;
+  int mapSize = 1024;          // SDK 11: 1024^2
+  int pcfTaps = 36;            // k x k taps, k = round(sqrt(taps)): 1, 4, 9, 16, 25, 36
+  bool weighted = true;        // 1 - exp(-sigma d) instead of a binary test
+  double sigma = 8.0;          // SDK 11
+  double bias = 1e-3;          // depth bias (hair units)
+  bool perVertex = false;      // evaluate at strand vertices, interpolate along the strand (GPU)
+  double opacity = 0.3;        // per-strand opacity for the transmittance truth
+  double rayOffset = 1e-4;     // shadow-ray origin offset along the light (rule N3), hair units
+  std::string str() const;
 };
 
 struct RenderParams {
@@ -40,6 +69,7 @@ struct RenderParams {
   Camera camera;
   Light light;
   ShadingParams shading;
+  ShadowParams shadow;
   bool drawObstacles = true;        // render implicits as tessellated ellipsoids/cylinders
   std::string embreeIsa = "sse4.2"; // pinned for reference output (TOOLCHAIN.md)
   std::string str() const;
@@ -70,8 +100,9 @@ KajiyaKay kajiyaKay(const Vec3d& T, const Vec3d& L, const Vec3d& E, double specP
 struct ImageF {
   int width = 0, height = 0;
   std::vector<float> rgb;       // linear, 3 per pixel, row-major from the top
-  std::vector<float> depth;     // distance to the nearest hit of the centre-most sample (inf: none)
+  std::vector<float> depth;     // distance to the nearest hit over the pixel's samples (inf: none)
   std::vector<float> coverage;  // fraction of samples that hit hair
+  std::vector<float> shadow;    // mean light visibility of the pixel's hair samples (1 unshadowed)
 };
 
 struct RenderDiagnostics {
@@ -82,7 +113,41 @@ struct RenderDiagnostics {
 // Triangle meshes for obstacles (unit sphere / cylinder under their transforms).
 TriMesh obstacleMesh(const Obstacle& o, int slices = 32, int stacks = 16);
 
+// strandPosWidth / strandOffsets: the interpolated strands (for light-facing ribbons and
+// per-vertex shadows); may be empty when shadows are off.
 ImageF renderFrame(const RenderParams& p, const Ribbons& ribbons, const std::vector<Vec4f>& strandTangents,
-                   const std::vector<Vec4f>& strandAttr, const std::vector<TriMesh>& meshes, RenderDiagnostics* d);
+                   const std::vector<Vec4f>& strandAttr, const std::vector<TriMesh>& meshes, RenderDiagnostics* d,
+                   const std::vector<Vec4f>* strandPosWidth = nullptr, const std::vector<uint32_t>* strandOffsets = nullptr);
+
+// What a directional light sees: light-facing ribbons of the strands plus the meshes, a
+// depth map for PCF, and transmittance rays (the truth). Owns its Embree scene.
+class LightView {
+ public:
+  LightView(const ShadowParams& sp, const Vec3d& towardLight, const std::vector<Vec4f>& posWidth,
+            const std::vector<Vec4f>& tangent, const std::vector<Vec4f>& attr, const std::vector<uint32_t>& offsets,
+            const std::vector<TriMesh>& meshes, const std::string& embreeIsa, bool buildDepthMap);
+  ~LightView();
+  LightView(const LightView&) = delete;
+  LightView& operator=(const LightView&) = delete;
+  // prod (1 - opacity) over the distinct strands crossed toward the light (0 behind a
+  // mesh); the shaded strand's own crossing near p is skipped.
+  double transmittance(const Vec3d& p, uint32_t selfStrand, double selfWidth) const;
+  // PCF visibility (depth map) or transmittance, by the params' method.
+  double visibility(const Vec3d& p, uint32_t selfStrand, double selfWidth) const;
+  const struct ShadowMap& shadowMap() const;
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+// Light-space frame of a directional light over a bounding sphere, and PCF lookups.
+struct ShadowMap {
+  int size = 0;
+  Vec3d origin, du, dv, dir;   // texel (i, j) centre = origin + (i + 0.5) du + (j + 0.5) dv; rays along dir
+  std::vector<float> depth;    // distance along dir to the nearest occluder (inf: none)
+  // Light visibility in [0, 1] at a point (1 = lit).
+  double visibility(const Vec3d& p, const ShadowParams& sp) const;
+};
 
 }  // namespace hairref

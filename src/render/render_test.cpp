@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <set>
 
 #include "render/render.h"
@@ -95,4 +96,83 @@ TEST(Trace, EmptySceneIsBackgroundAndARibbonCoversItsPixels) {
   // Unsupported sample count is an error, not a silent fallback.
   p.samples = 3;
   EXPECT_THROW(renderFrame(p, r, tan, attr, {}, &d), std::exception);
+}
+
+TEST(Shadows, PcfOnAFlatOccluderGivesTheExactCoveredFraction) {
+  // A 16x16 map over the plane z = 0 seen from z = 10: columns i < 8 hold an occluder at
+  // depth 5, the rest nothing. A 6x6 binary PCF at column position u covers columns
+  // round(u) - 2 .. round(u) + 3: the lit fraction is the uncovered share of them.
+  ShadowMap m;
+  m.size = 16;
+  m.origin = {0, 0, 10};
+  m.du = {1, 0, 0};
+  m.dv = {0, 1, 0};
+  m.dir = {0, 0, -1};
+  m.depth.assign(256, std::numeric_limits<float>::infinity());
+  for (int j = 0; j < 16; ++j)
+    for (int i = 0; i < 8; ++i) m.depth[size_t(j * 16 + i)] = 5.0f;
+  ShadowParams sp;
+  sp.pcfTaps = 36;
+  sp.weighted = false;
+  for (double x : {3.0, 5.0, 8.0, 9.0, 12.0}) {
+    int c0 = int(std::lround(x - 0.5)) - 2;
+    int covered = 0;
+    for (int c = c0; c < c0 + 6; ++c) covered += (c >= 0 && c < 8);
+    EXPECT_DOUBLE_EQ(m.visibility(Vec3d(x, 8.0, 0.0), sp), 1.0 - covered / 6.0) << x;
+  }
+  // Weighted: 1 - exp(-sigma d) with d = 5 - bias is 1 to within e^-39.
+  sp.weighted = true;
+  EXPECT_NEAR(m.visibility(Vec3d(8.0, 8.0, 0.0), sp), 1.0 - 2.0 / 6.0, 1e-15);
+  // One tap: plain shadow-map test.
+  sp.pcfTaps = 1;
+  EXPECT_EQ(m.visibility(Vec3d(3.0, 8.0, 0.0), sp), 0.0);
+  EXPECT_EQ(m.visibility(Vec3d(12.0, 8.0, 0.0), sp), 1.0);
+}
+
+TEST(Shadows, TransmittanceThroughNStrandsIsOneMinusAlphaToTheN) {
+  // n strands along x stacked above the origin; the light straight up.
+  for (int n : {0, 1, 3, 6}) {
+    std::vector<Vec4f> pw, tan, attr;
+    std::vector<uint32_t> off{0};
+    for (int k = 0; k < n; ++k) {
+      for (int i = 0; i < 5; ++i) {
+        pw.push_back(Vec4f(float(i - 2), 1.0f + float(k), 0.0f, 0.5f));
+        tan.push_back(Vec4f(1, 0, 0, 0));
+        attr.push_back(Vec4f(float(k), 1, 0, 0));
+      }
+      off.push_back(uint32_t(pw.size()));
+    }
+    if (n == 0) {  // an empty scene still needs one strand far away
+      for (int i = 0; i < 2; ++i) { pw.push_back(Vec4f(100, 100, float(i), 0.1f)); tan.push_back(Vec4f(0, 0, 1, 0)); attr.push_back(Vec4f(0, 1, 0, 0)); }
+      off.push_back(2);
+    }
+    ShadowParams sp;
+    sp.method = ShadowMethod::kTransmittance;
+    sp.opacity = 0.3;
+    LightView lv(sp, Vec3d(0, 1, 0), pw, tan, attr, off, {}, "sse4.2", false);
+    EXPECT_NEAR(lv.transmittance(Vec3d(0.3, 0, 0.05), 9999, 0.1), std::pow(0.7, n), 1e-12) << n;
+    // Exactly at a ribbon joint (x = 0 is a vertex of every strand): still one crossing each.
+    EXPECT_NEAR(lv.transmittance(Vec3d(0.0, 0, 0.0), 9999, 0.1), std::pow(0.7, n), 1e-12) << n;
+  }
+  // A mesh between the point and the light is opaque.
+  TriMesh plate;
+  plate.positions = {{-5, 0.5f, -5}, {5, 0.5f, -5}, {5, 0.5f, 5}, {-5, 0.5f, 5}};
+  plate.triangles = {{0, 1, 2}, {0, 2, 3}};
+  std::vector<Vec4f> pw{{50, 50, 0, 0.1f}, {50, 50, 1, 0.1f}}, tan{{0, 0, 1, 0}, {0, 0, 1, 0}}, attr{{0, 1, 0, 0}, {0, 1, 0, 0}};
+  ShadowParams sp;
+  sp.method = ShadowMethod::kTransmittance;
+  LightView lv(sp, Vec3d(0, 1, 0), pw, tan, attr, {0, 2}, {plate}, "sse4.2", false);
+  EXPECT_EQ(lv.transmittance(Vec3d(0, 0, 0), 9999, 0.1), 0.0);
+  EXPECT_EQ(lv.transmittance(Vec3d(0, 1, 0), 9999, 0.1), 1.0);
+}
+
+TEST(Shading, ShiftedHighlightsMoveThePeakAndTheTangentFlipKeepsDiffuse) {
+  // In PIPELINE.md's form, specular = cos(theta_L - theta_E) ^ p peaks (at 1) when E lies
+  // on L's cone about the tangent; shifting the tangent moves the peak away.
+  Vec3d T(1, 0, 0), N(0, 0, -1), L = normalize(Vec3d(0.3, 1, -1)), E = normalize(Vec3d(0.3, -1, -1));
+  double base = kajiyaKay(T, L, E, 60).specular;
+  double shifted = kajiyaKay(normalize(T + N * 0.3), L, E, 60).specular;
+  EXPECT_NEAR(base, 1.0, 1e-12);
+  EXPECT_LT(shifted, 0.9 * base);
+  EXPECT_DOUBLE_EQ(kajiyaKay(T, L, E, 60).diffuse, kajiyaKay(-T, L, E, 60).diffuse);
 }

@@ -9,8 +9,44 @@ namespace hairref {
 std::string RenderParams::str() const {
   std::ostringstream os;
   os << width << "x" << height << " samples=" << samples << " eye=(" << camera.eye.x << "," << camera.eye.y << ","
-     << camera.eye.z << ") fov=" << camera.fovYDeg << " spec_power=" << shading.specPower << " isa=" << embreeIsa;
+     << camera.eye.z << ") fov=" << camera.fovYDeg << " spec_power=" << shading.specPower << "/" << shading.specPower2
+     << " shifts=" << shading.primaryShift << "/" << shading.secondaryShift << " " << shadow.str() << " isa=" << embreeIsa;
   return os.str();
+}
+
+std::string ShadowParams::str() const {
+  std::ostringstream os;
+  switch (method) {
+    case ShadowMethod::kNone: return "shadows=none";
+    case ShadowMethod::kPcf:
+      os << "shadows=pcf map=" << mapSize << "^2 taps=" << pcfTaps << (weighted ? " weighted sigma=" : " binary") ;
+      if (weighted) os << sigma;
+      os << " bias=" << bias << (perVertex ? " per-vertex" : " per-pixel");
+      return os.str();
+    case ShadowMethod::kTransmittance:
+      os << "shadows=transmittance (ray traced) opacity=" << opacity << " offset=" << rayOffset << (perVertex ? " per-vertex" : " per-pixel");
+      return os.str();
+  }
+  return "";
+}
+
+double ShadowMap::visibility(const Vec3d& p, const ShadowParams& sp) const {
+  // Texel coordinates of p in the light's frame.
+  Vec3d q = p - origin;
+  double u = dot(q, du) / dot(du, du) - 0.5, v = dot(q, dv) / dot(dv, dv) - 0.5, d = dot(q, dir);
+  const int k = std::max(1, int(std::lround(std::sqrt(double(sp.pcfTaps)))));
+  const int i0 = int(std::lround(u)) - (k - 1) / 2, j0 = int(std::lround(v)) - (k - 1) / 2;
+  double occl = 0;
+  for (int b = 0; b < k; ++b)
+    for (int a = 0; a < k; ++a) {
+      int i = i0 + a, j = j0 + b;
+      if (i < 0 || j < 0 || i >= size || j >= size) continue;  // outside the map: lit
+      float z = depth[size_t(j) * size_t(size) + size_t(i)];
+      double dd = d - double(z) - sp.bias;
+      if (!(dd > 0)) continue;
+      occl += sp.weighted ? 1.0 - std::exp(-sp.sigma * dd) : 1.0;
+    }
+  return 1.0 - occl / double(k * k);
 }
 
 const std::vector<std::array<int, 2>>& standardSamplePattern(int count) {
