@@ -169,7 +169,7 @@ TEST(Shadows, TransmittanceThroughNStrandsIsOneMinusAlphaToTheN) {
 TEST(Shading, ShiftedHighlightsMoveThePeakAndTheTangentFlipKeepsDiffuse) {
   // In PIPELINE.md's form, specular = cos(theta_L - theta_E) ^ p peaks (at 1) when E lies
   // on L's cone about the tangent; shifting the tangent moves the peak away.
-  Vec3d T(1, 0, 0), N(0, 0, -1), L = normalize(Vec3d(0.3, 1, -1)), E = normalize(Vec3d(0.3, -1, -1));
+  Vec3d T(1, 0, 0), N(0, 1, 0), L = normalize(Vec3d(0.3, 1, -1)), E = normalize(Vec3d(0.3, -1, -1));
   double base = kajiyaKay(T, L, E, 60).specular;
   double shifted = kajiyaKay(normalize(T + N * 0.3), L, E, 60).specular;
   EXPECT_NEAR(base, 1.0, 1e-12);
