@@ -484,6 +484,11 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
       s.failAt(s.node("samples"), "samples", cat(samples, " is not a D3D11 standard sample count (1, 2, 4, 8, 16)"));
     r.samples = int(samples);
     r.drawObstacles = s.boolean("draw_obstacles", true);
+    std::string tr = s.string("transparency", "opaque", {"opaque", "exact", "peel", "a2c"});
+    r.transparency = tr == "opaque" ? Transparency::kOpaque : tr == "exact" ? Transparency::kExact : tr == "peel" ? Transparency::kPeel
+                                                                                                              : Transparency::kAlphaToCoverage;
+    r.hairAlpha = s.number("hair_alpha", 1.0, 0.0, 1.0);
+    r.peelLayers = int(s.integer("peel_layers", 4, 1, 1000));
     r.embreeIsa = s.string("embree_isa", "sse4.2", {"sse2", "sse4.2", "avx", "avx2", "avx512", "native"});
     s.finish();
     Section sh = top.sub("shadows");

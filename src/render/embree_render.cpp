@@ -51,7 +51,7 @@ RTCRayHit makeRay(const Vec3d& o, const Vec3d& d, float tnear = 0.0f) {
 
 // All hits along a shadow ray: the context filter records each hit and rejects it so the
 // traversal continues (TOOLCHAIN.md: duplicates happen, so hits are merged per strand).
-struct HitRecord { float t; unsigned geom, prim; };
+struct HitRecord { float t; unsigned geom, prim; float u, v, ngx, ngy, ngz; };
 struct CollectContext {
   RTCIntersectContext ctx;
   std::vector<HitRecord>* hits;
@@ -62,7 +62,7 @@ void collectFilter(const RTCFilterFunctionNArguments* args) {
     if (args->valid[i] != -1) continue;
     RTCHit h = rtcGetHitFromHitN(args->hit, args->N, i);
     RTCRay r = rtcGetRayFromRayN(args->ray, args->N, i);
-    cc->hits->push_back({r.tfar, h.geomID, h.primID});
+    cc->hits->push_back({r.tfar, h.geomID, h.primID, h.u, h.v, h.Ng_x, h.Ng_y, h.Ng_z});
     args->valid[i] = 0;
   }
 }
@@ -79,7 +79,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
   if (!d.dev) throw Error("embree: cannot create a device with config '" + cfg + "'");
   if (diag) diag->embreeConfig = cfg;
   d.scene = rtcNewScene(d.dev);
-  rtcSetSceneFlags(d.scene, RTC_SCENE_FLAG_ROBUST);
+  rtcSetSceneFlags(d.scene, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
   rtcSetSceneBuildQuality(d.scene, RTC_BUILD_QUALITY_MEDIUM);
 
   // Geometry 0: hair ribbons (shared buffers, float3 read with stride 16 from float4).
@@ -148,78 +148,140 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
   auto ribbonWidth = [&](uint32_t i) { return length(rb.vertices[2 * i + 1].xyz() - rb.vertices[2 * i].xyz()); };
   std::vector<uint64_t> rowHair(p.height, 0), rowMesh(p.height, 0);
 
+  auto shade = [&](const HitRecord& h, const Vec3d& dir, int x, int y, double* visOut, bool* isHair, bool* isMesh) {
+    Vec3d col = sh.background;
+    if (h.geom == 0) {
+      uint32_t seg = h.prim / 2;
+      double t = (h.prim % 2 == 0) ? h.v : double(h.u) + double(h.v);
+      uint32_t i = rb.segmentVertex[seg];
+      Vec3d T = normalize(lerp(Vec3d(tan[i].xyz()), Vec3d(tan[i + 1].xyz()), t));
+      const Vec3d E = -dir;
+      const uint32_t strand = uint32_t(attr[i].x);
+      // Shifted tangents (Scheuermann): along the ribbon normal that faces the eye.
+      Vec3d N = E - T * dot(E, T);
+      N = length(N) > 0 ? normalize(N) : Vec3d(0, 0, 0);
+      RngKey jk{0x5eed, strand, 0, Purpose::kTangentJitter};
+      double jx = double(uniform01(jk, 0)), jy = double(uniform01(jk, 1));
+      double noise = double(uniform01(RngKey{0x5eed, uint32_t(y), uint32_t(x), Purpose::kPixelNoise}, 0));
+      double s1 = sh.primaryShift + sh.primaryJitter * jx + sh.noiseAmount * (noise - 0.5);
+      double s2 = sh.secondaryShift + sh.secondaryJitter * jy;
+      KajiyaKay k1 = kajiyaKay(normalize(T + N * s1), L, E, sh.specPower);
+      double spec2 = sh.ks2 > 0 ? kajiyaKay(normalize(T + N * s2), L, E, sh.specPower2).specular : 0.0;
+      Vec3d base = sh.hairColor;
+      if (sh.hairTexture && sh.rootUv) {
+        uint32_t guide = uint32_t(attr[i].w);
+        if (guide < sh.rootUv->size()) {
+          Vec2f uv = (*sh.rootUv)[guide];
+          base = Vec3d(sh.hairTexture->sample(uv.x, uv.y, 0), sh.hairTexture->sample(uv.x, uv.y, 1),
+                       sh.hairTexture->sample(uv.x, uv.y, 2));
+        }
+      }
+      double vis = 1.0;
+      if (shadows) {
+        Vec3d hitP = c.eye + dir * double(h.t);
+        vis = sp.perVertex ? double(vertexVis[i]) + (double(vertexVis[i + 1]) - double(vertexVis[i])) * t
+                           : visibilityAt(hitP, strand, double(ribbonWidth(i)));
+        *visOut = vis;
+      }
+      double rootShade = 0.75 + 0.25 * double(attr[i].z);  // slightly darker near the root
+      double diffuse = sh.kd * kajiyaKay(T, L, E, sh.specPower).diffuse * vis;
+      col = mul(base, p.light.color) * ((sh.ka + diffuse) * rootShade) +
+            p.light.color * (sh.ks * k1.specular * vis) + mul(base, p.light.color) * (sh.ks2 * spec2 * vis);
+      *isHair = true;
+    } else if (h.geom == 1) {
+      Vec3d n = normalize(Vec3d(h.ngx, h.ngy, h.ngz));
+      if (dot(n, dir) > 0) n = -n;
+      double lam = std::max(0.0, dot(n, L));
+      double vis = 1.0;
+      if (shadows && lam > 0) {
+        Vec3d hitP = c.eye + dir * double(h.t) + n * sp.rayOffset;
+        vis = visibilityAt(hitP, 0xFFFFFFFFu, 0.0);
+      }
+      col = mul(sh.meshColor, p.light.color) * (sh.ka + sh.kd * lam * vis);
+      *isMesh = true;
+    }
+    return col;
+  };
+
   parallelFor(size_t(p.height), [&](size_t y) {
     for (int x = 0; x < p.width; ++x) {
       Vec3d acc(0, 0, 0);
-      int hairSamples = 0;
-      double shadowSum = 0;
+      int hairSamples = 0, hairFragments = 0, sampleIndex = 0;
+      double shadowSum = 0, coverageSum = 0;
       float nearest = std::numeric_limits<float>::infinity();
       for (auto& s : pattern) {
         double sx = (double(x) + 0.5 + s[0] / 16.0) / p.width, sy = (double(y) + 0.5 + s[1] / 16.0) / p.height;
         Vec3d dir = normalize(f + r * ((2 * sx - 1) * th * aspect) + u * ((1 - 2 * sy) * th));
-        RTCIntersectContext ctx;
-        rtcInitIntersectContext(&ctx);
-        RTCRayHit rh{};
-        rh.ray.org_x = float(c.eye.x); rh.ray.org_y = float(c.eye.y); rh.ray.org_z = float(c.eye.z);
-        rh.ray.dir_x = float(dir.x); rh.ray.dir_y = float(dir.y); rh.ray.dir_z = float(dir.z);
-        rh.ray.tnear = 0.0f;
-        rh.ray.tfar = std::numeric_limits<float>::infinity();
-        rh.ray.mask = 0xFFFFFFFFu;
-        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-        rtcIntersect1(d.scene, &ctx, &rh);
-        Vec3d col = sh.background;
-        if (rh.hit.geomID == 0) {
-          uint32_t seg = rh.hit.primID / 2;
-          double t = (rh.hit.primID % 2 == 0) ? rh.hit.v : double(rh.hit.u) + double(rh.hit.v);
-          uint32_t i = rb.segmentVertex[seg];
-          Vec3d T = normalize(lerp(Vec3d(tan[i].xyz()), Vec3d(tan[i + 1].xyz()), t));
-          const Vec3d E = -dir;
-          const uint32_t strand = uint32_t(attr[i].x);
-          // Shifted tangents (Scheuermann): along the ribbon normal that faces the eye.
-          Vec3d N = E - T * dot(E, T);
-          N = length(N) > 0 ? normalize(N) : Vec3d(0, 0, 0);
-          RngKey jk{0x5eed, strand, 0, Purpose::kTangentJitter};
-          double jx = double(uniform01(jk, 0)), jy = double(uniform01(jk, 1));
-          double noise = double(uniform01(RngKey{0x5eed, uint32_t(y), uint32_t(x), Purpose::kPixelNoise}, 0));
-          double s1 = sh.primaryShift + sh.primaryJitter * jx + sh.noiseAmount * (noise - 0.5);
-          double s2 = sh.secondaryShift + sh.secondaryJitter * jy;
-          KajiyaKay k1 = kajiyaKay(normalize(T + N * s1), L, E, sh.specPower);
-          double spec2 = sh.ks2 > 0 ? kajiyaKay(normalize(T + N * s2), L, E, sh.specPower2).specular : 0.0;
-          Vec3d base = sh.hairColor;
-          if (sh.hairTexture && sh.rootUv) {
-            uint32_t guide = uint32_t(attr[i].w);
-            if (guide < sh.rootUv->size()) {
-              Vec2f uv = (*sh.rootUv)[guide];
-              base = Vec3d(sh.hairTexture->sample(uv.x, uv.y, 0), sh.hairTexture->sample(uv.x, uv.y, 1),
-                           sh.hairTexture->sample(uv.x, uv.y, 2));
+        // Fragments along this sample's ray: the nearest (opaque) or all of them.
+        std::vector<HitRecord> hits;
+        if (p.transparency == Transparency::kOpaque) {
+          RTCIntersectContext ctx;
+          rtcInitIntersectContext(&ctx);
+          RTCRayHit rh = makeRay(c.eye, dir);
+          rtcIntersect1(d.scene, &ctx, &rh);
+          if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID)
+            hits.push_back({rh.ray.tfar, rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v, rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z});
+        } else {
+          CollectContext cc;
+          rtcInitIntersectContext(&cc.ctx);
+          cc.ctx.filter = collectFilter;
+          cc.hits = &hits;
+          RTCRayHit rh = makeRay(c.eye, dir);
+          rtcIntersect1(d.scene, &cc.ctx, &rh);
+          std::sort(hits.begin(), hits.end(), [](const HitRecord& a, const HitRecord& b) {
+            return a.t != b.t ? a.t < b.t : (a.geom != b.geom ? a.geom < b.geom : a.prim < b.prim);
+          });
+          // One fragment per strand crossing: hits on one strand within twice its width merge.
+          std::vector<HitRecord> merged;
+          for (const HitRecord& h : hits) {
+            if (h.geom == 0) {
+              uint32_t v = rb.segmentVertex[h.prim / 2];
+              bool dup = false;
+              for (auto it = merged.rbegin(); it != merged.rend(); ++it) {
+                if (h.t - it->t > 2.0f * ribbonWidth(v) + 1e-6f) break;
+                if (it->geom == 0 && attr[rb.segmentVertex[it->prim / 2]].x == attr[v].x) { dup = true; break; }
+              }
+              if (dup) continue;
             }
+            merged.push_back(h);
+            if (h.geom == 1) break;  // meshes are opaque: nothing behind them shows
           }
-          double vis = 1.0;
-          if (shadows) {
-            Vec3d hitP = c.eye + dir * double(rh.ray.tfar);
-            vis = sp.perVertex ? double(vertexVis[i]) + (double(vertexVis[i + 1]) - double(vertexVis[i])) * t
-                               : visibilityAt(hitP, strand, double(ribbonWidth(i)));
-            shadowSum += vis;
-          }
-          double rootShade = 0.75 + 0.25 * double(attr[i].z);  // slightly darker near the root
-          double diffuse = sh.kd * kajiyaKay(T, L, E, sh.specPower).diffuse * vis;
-          col = mul(base, p.light.color) * ((sh.ka + diffuse) * rootShade) +
-                p.light.color * (sh.ks * k1.specular * vis) + mul(base, p.light.color) * (sh.ks2 * spec2 * vis);
-          ++hairSamples;
-          ++rowHair[y];
-        } else if (rh.hit.geomID == 1) {
-          Vec3d n = normalize(Vec3d(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z));
-          if (dot(n, dir) > 0) n = -n;
-          double lam = std::max(0.0, dot(n, L));
-          double vis = 1.0;
-          if (shadows && lam > 0) {
-            Vec3d hitP = c.eye + dir * double(rh.ray.tfar) + n * sp.rayOffset;
-            vis = visibilityAt(hitP, 0xFFFFFFFFu, 0.0);
-          }
-          col = mul(sh.meshColor, p.light.color) * (sh.ka + sh.kd * lam * vis);
-          ++rowMesh[y];
+          hits.swap(merged);
         }
-        if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) nearest = std::min(nearest, rh.ray.tfar);
+        Vec3d col = sh.background;
+        if (p.transparency == Transparency::kOpaque || p.transparency == Transparency::kAlphaToCoverage) {
+          // The nearest fragment that covers this sample (A2C: a strand covers sample k
+          // with probability alpha, from a counter-based dither).
+          for (const HitRecord& h : hits) {
+            if (p.transparency == Transparency::kAlphaToCoverage && h.geom == 0) {
+              uint32_t strand = uint32_t(attr[rb.segmentVertex[h.prim / 2]].x);
+              if (!(double(uniform01(RngKey{0xa2c, strand, uint32_t(sampleIndex), Purpose::kPixelNoise}, 0)) < p.hairAlpha)) continue;
+            }
+            double vis = 1;
+            bool hair = false, mesh = false;
+            col = shade(h, dir, int(x), int(y), &vis, &hair, &mesh);
+            if (hair) { ++hairSamples; ++rowHair[y]; shadowSum += vis; }
+            if (mesh) ++rowMesh[y];
+            nearest = std::min(nearest, h.t);
+            break;
+          }
+        } else {
+          std::vector<ShadedFragment> frags;
+          for (const HitRecord& h : hits) {
+            double vis = 1;
+            bool hair = false, mesh = false;
+            Vec3d fc = shade(h, dir, int(x), int(y), &vis, &hair, &mesh);
+            if (hair) { ++rowHair[y]; shadowSum += vis; ++hairFragments; }
+            if (mesh) ++rowMesh[y];
+            uint32_t key = h.geom == 0 ? uint32_t(attr[rb.segmentVertex[h.prim / 2]].x) : 0xFFFFFFFFu;
+            frags.push_back({h.t, key, fc, hair ? p.hairAlpha : 1.0});
+            nearest = std::min(nearest, h.t);
+          }
+          double a = 0;
+          col = compositeFragments(frags, p.transparency == Transparency::kPeel ? p.peelLayers : 1 << 30, sh.background, &a);
+          coverageSum += a;
+        }
+        ++sampleIndex;
         acc += col;
       }
       size_t px = y * size_t(p.width) + size_t(x);
@@ -228,8 +290,10 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
       img.rgb[3 * px + 1] = float(acc.y);
       img.rgb[3 * px + 2] = float(acc.z);
       img.depth[px] = nearest;
-      img.coverage[px] = float(hairSamples) / float(pattern.size());
-      img.shadow[px] = hairSamples ? float(shadowSum / hairSamples) : 1.0f;
+      const bool composited = p.transparency == Transparency::kExact || p.transparency == Transparency::kPeel;
+      img.coverage[px] = composited ? float(coverageSum / double(pattern.size())) : float(hairSamples) / float(pattern.size());
+      const int lit = composited ? hairFragments : hairSamples;
+      img.shadow[px] = lit ? float(shadowSum / lit) : 1.0f;
     }
   });
   if (diag) {

@@ -63,9 +63,17 @@ struct ShadowParams {
   std::string str() const;
 };
 
+enum class Transparency { kOpaque, kExact, kPeel, kAlphaToCoverage };
+
 struct RenderParams {
   int width = 640, height = 480;
   int samples = 4;                  // D3D11 standard pattern: 1, 2, 4, 8 or 16
+  // Hair transparency: opaque (nearest hit), exact (every hit composited in depth order:
+  // the ground truth), peel (the first `peelLayers` layers), or alpha-to-coverage (each
+  // sample covered by a strand with probability alpha, nearest covering strand wins).
+  Transparency transparency = Transparency::kOpaque;
+  double hairAlpha = 1.0;
+  int peelLayers = 4;
   Camera camera;
   Light light;
   ShadingParams shading;
@@ -95,6 +103,17 @@ inline Ribbons expandRibbons(const std::vector<Vec4f>& posWidth, const std::vect
 }
 
 struct KajiyaKay { double diffuse, specular; };
+
+// One shaded fragment along a ray; key orders fragments at equal depth (strand id).
+struct ShadedFragment {
+  float t;
+  uint32_t key;
+  Vec3d color;
+  double alpha;
+};
+// Front-to-back "over" compositing of the first maxLayers fragments in (t, key) order;
+// the same result for any input order. Returns the colour; *coverage = accumulated alpha.
+Vec3d compositeFragments(std::vector<ShadedFragment> frags, int maxLayers, const Vec3d& background, double* coverage);
 KajiyaKay kajiyaKay(const Vec3d& T, const Vec3d& L, const Vec3d& E, double specPower);
 
 struct ImageF {

@@ -1,6 +1,7 @@
 // Rendering skeleton: analytic answers for ribbons, Kajiya-Kay, sample patterns, tracing.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -175,4 +176,67 @@ TEST(Shading, ShiftedHighlightsMoveThePeakAndTheTangentFlipKeepsDiffuse) {
   EXPECT_NEAR(base, 1.0, 1e-12);
   EXPECT_LT(shifted, 0.9 * base);
   EXPECT_DOUBLE_EQ(kajiyaKay(T, L, E, 60).diffuse, kajiyaKay(-T, L, E, 60).diffuse);
+}
+
+TEST(Compositing, SameColourForAnyInputOrderAndTheAnalyticLayerSum) {
+  // n layers of alpha 1/2 and colour c over background b: c (1 - 2^-n) + b 2^-n.
+  std::vector<ShadedFragment> f;
+  for (int k = 0; k < 6; ++k) f.push_back({float(1 + k), uint32_t(k), Vec3d(1, 0.5, 0.25), 0.5});
+  double cov = 0;
+  Vec3d out = compositeFragments(f, 1000, Vec3d(0, 0, 1), &cov);
+  EXPECT_NEAR(out.x, 1 - std::pow(0.5, 6), 1e-15);
+  EXPECT_NEAR(out.z, 0.25 * (1 - std::pow(0.5, 6)) + std::pow(0.5, 6), 1e-15);
+  EXPECT_NEAR(cov, 1 - std::pow(0.5, 6), 1e-15);
+  // Distinct colours, every permutation of 5 fragments gives the same bits.
+  std::vector<ShadedFragment> g;
+  for (int k = 0; k < 5; ++k) g.push_back({float(5 - k) * 0.5f, uint32_t(k), Vec3d(0.1 * k, 0.3, 1 - 0.2 * k), 0.2 + 0.15 * k});
+  g.push_back({1.5f, 99, Vec3d(1, 1, 1), 0.4});  // a tie in depth, ordered by key
+  Vec3d ref = compositeFragments(g, 1000, Vec3d(0.2, 0.2, 0.2), nullptr);
+  std::sort(g.begin(), g.end(), [](const ShadedFragment& a, const ShadedFragment& b) { return a.key < b.key; });
+  int perms = 0;
+  do {
+    Vec3d c = compositeFragments(g, 1000, Vec3d(0.2, 0.2, 0.2), nullptr);
+    ASSERT_EQ(c, ref);
+    ++perms;
+  } while (std::next_permutation(g.begin(), g.end(), [](const ShadedFragment& a, const ShadedFragment& b) { return a.key < b.key; }));
+  EXPECT_EQ(perms, 720);
+  // Peeling two layers keeps only the two nearest.
+  Vec3d two = compositeFragments(f, 2, Vec3d(0, 0, 1), &cov);
+  EXPECT_NEAR(cov, 0.75, 1e-15);
+  EXPECT_NEAR(two.z, 0.25 * 0.75 + 0.25, 1e-15);
+}
+
+TEST(Trace, ExactTransparencyShowsTheBackgroundThroughAlphaLayers) {
+  // Three stacked ribbons of alpha 0.5 in front of the camera: the centre pixel is
+  // background x 1/8 + hair x 7/8 (hair shading varies, so compare the coverage).
+  RenderParams p;
+  p.width = 16;
+  p.height = 16;
+  p.samples = 1;
+  p.camera.eye = {0, 0, -10};
+  p.camera.target = {0, 0, 0};
+  p.transparency = Transparency::kExact;
+  p.hairAlpha = 0.5;
+  std::vector<Vec4f> pw, tan, attr;
+  std::vector<uint32_t> off{0};
+  for (int k = 0; k < 3; ++k) {
+    pw.push_back(Vec4f(0, -5, float(k), 2.0f));
+    pw.push_back(Vec4f(0, 5, float(k), 2.0f));
+    tan.push_back(Vec4f(0, 1, 0, 0));
+    tan.push_back(Vec4f(0, 1, 0, 0));
+    attr.push_back(Vec4f(float(k), 1, 0, 0));
+    attr.push_back(Vec4f(float(k), 1, 1, 0));
+    off.push_back(uint32_t(pw.size()));
+  }
+  Ribbons r = expandRibbons(pw, tan, off, p.camera.eye);
+  RenderDiagnostics d;
+  ImageF img = renderFrame(p, r, tan, attr, {}, &d);
+  EXPECT_NEAR(img.coverage[8 * 16 + 8], 0.875, 1e-12);
+  p.transparency = Transparency::kPeel;
+  p.peelLayers = 1;
+  img = renderFrame(p, r, tan, attr, {}, &d);
+  EXPECT_NEAR(img.coverage[8 * 16 + 8], 0.5, 1e-12);
+  p.transparency = Transparency::kOpaque;
+  img = renderFrame(p, r, tan, attr, {}, &d);
+  EXPECT_EQ(img.coverage[8 * 16 + 8], 1.0f);
 }

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -8,7 +9,11 @@ namespace hairref {
 
 std::string RenderParams::str() const {
   std::ostringstream os;
-  os << width << "x" << height << " samples=" << samples << " eye=(" << camera.eye.x << "," << camera.eye.y << ","
+  const char* tr[] = {"opaque", "exact", "peel", "a2c"};
+  os << width << "x" << height << " samples=" << samples << " transparency=" << tr[int(transparency)];
+  if (transparency != Transparency::kOpaque) os << " alpha=" << hairAlpha;
+  if (transparency == Transparency::kPeel) os << " layers=" << peelLayers;
+  os << " eye=(" << camera.eye.x << "," << camera.eye.y << ","
      << camera.eye.z << ") fov=" << camera.fovYDeg << " spec_power=" << shading.specPower << "/" << shading.specPower2
      << " shifts=" << shading.primaryShift << "/" << shading.secondaryShift << " " << shadow.str() << " isa=" << embreeIsa;
   return os.str();
@@ -66,6 +71,20 @@ const std::vector<std::array<int, 2>>& standardSamplePattern(int count) {
     case 16: return k16;
     default: return kNone;
   }
+}
+
+Vec3d compositeFragments(std::vector<ShadedFragment> f, int maxLayers, const Vec3d& background, double* coverage) {
+  std::sort(f.begin(), f.end(), [](const ShadedFragment& a, const ShadedFragment& b) { return a.t != b.t ? a.t < b.t : a.key < b.key; });
+  Vec3d c(0, 0, 0);
+  double A = 0;
+  int layers = 0;
+  for (const auto& fr : f) {
+    if (layers++ >= maxLayers || A >= 1.0) break;
+    c += fr.color * ((1.0 - A) * fr.alpha);
+    A += (1.0 - A) * fr.alpha;
+  }
+  if (coverage) *coverage = A;
+  return c + background * (1.0 - A);
 }
 
 KajiyaKay kajiyaKay(const Vec3d& T, const Vec3d& L, const Vec3d& E, double p) {
