@@ -119,7 +119,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
   std::unique_ptr<LightView> light;
   if (shadows)
     light = std::make_unique<LightView>(sp, p.light.direction, *strandPosWidth, tan, attr, *strandOffsets, meshes, p.embreeIsa,
-                                        sp.method == ShadowMethod::kPcf);
+                                        sp.method != ShadowMethod::kTransmittance);
   auto visibilityAt = [&](const Vec3d& pt, uint32_t strand, double width) { return light->visibility(pt, strand, width); };
   std::vector<float> vertexVis;
   if (shadows && sp.perVertex) {
@@ -354,18 +354,75 @@ LightView::LightView(const ShadowParams& sp, const Vec3d& towardLight, const std
   smap.du = ex * (2 * radius / sp.mapSize);
   smap.dv = ey * (2 * radius / sp.mapSize);
   smap.origin = centre + Ld * radius - (ex + ey) * radius;
-  smap.depth.assign(size_t(sp.mapSize) * sp.mapSize, std::numeric_limits<float>::infinity());
+  const size_t texels = size_t(sp.mapSize) * size_t(sp.mapSize);
+  smap.depth.assign(texels, std::numeric_limits<float>::infinity());
   RTCScene scene = I.d.scene;
+  const bool opacity = sp.method == ShadowMethod::kOsm || sp.method == ShadowMethod::kDom;
+  // Opacity maps need every strand crossing per texel (de-duplicated as for transmittance).
+  std::vector<std::vector<float>> crossings(opacity ? texels : 0);
+  if (opacity) smap.meshDepth.assign(texels, std::numeric_limits<float>::infinity());
   parallelFor(size_t(sp.mapSize), [&](size_t j) {
     for (int i = 0; i < sp.mapSize; ++i) {
+      const size_t t = j * size_t(sp.mapSize) + size_t(i);
       Vec3d o = smap.origin + smap.du * (i + 0.5) + smap.dv * (double(j) + 0.5);
-      RTCIntersectContext ctx;
-      rtcInitIntersectContext(&ctx);
+      if (!opacity) {
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        RTCRayHit rh = makeRay(o, smap.dir);
+        rtcIntersect1(scene, &ctx, &rh);
+        if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) smap.depth[t] = rh.ray.tfar;
+        continue;
+      }
+      std::vector<HitRecord> hits;
+      CollectContext cc;
+      rtcInitIntersectContext(&cc.ctx);
+      cc.ctx.filter = collectFilter;
+      cc.hits = &hits;
       RTCRayHit rh = makeRay(o, smap.dir);
-      rtcIntersect1(scene, &ctx, &rh);
-      if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) smap.depth[j * size_t(sp.mapSize) + size_t(i)] = rh.ray.tfar;
+      rtcIntersect1(scene, &cc.ctx, &rh);
+      std::sort(hits.begin(), hits.end(), [](const HitRecord& a, const HitRecord& b) { return a.t != b.t ? a.t < b.t : a.prim < b.prim; });
+      std::vector<std::pair<uint32_t, float>> seen;  // strand, last t
+      for (const HitRecord& h : hits) {
+        if (h.geom == 1) { smap.meshDepth[t] = h.t; break; }  // a mesh is opaque: nothing behind counts
+        uint32_t v = I.ribbons.segmentVertex[h.prim / 2];
+        uint32_t strand = uint32_t(I.attr[v].x);
+        float w = length(I.ribbons.vertices[2 * v + 1].xyz() - I.ribbons.vertices[2 * v].xyz());
+        bool dup = false;
+        for (auto& sv : seen)
+          if (sv.first == strand && h.t - sv.second < 2.0f * w + 1e-6f) { dup = true; sv.second = h.t; }
+        if (dup) continue;
+        seen.push_back({strand, h.t});
+        crossings[t].push_back(h.t);
+      }
+      smap.depth[t] = crossings[t].empty() ? smap.meshDepth[t] : std::min(crossings[t][0], smap.meshDepth[t]);
     }
   }, 4);
+  if (!opacity) return;
+  const int L = sp.method == ShadowMethod::kOsm ? std::max(1, sp.osmSlices) : std::max(1, sp.domLayers);
+  smap.levels = L;
+  smap.counts.assign(texels * size_t(L + 1), 0.0f);
+  if (sp.method == ShadowMethod::kOsm) {
+    float zmin = std::numeric_limits<float>::infinity(), zmax = 0;
+    for (auto& c : crossings)
+      for (float z : c)
+        if (std::isfinite(z)) { zmin = std::min(zmin, z); zmax = std::max(zmax, z); }
+    if (!std::isfinite(zmin)) zmin = zmax = 0;
+    smap.sliceDepth.resize(size_t(L + 1));
+    for (int k = 0; k <= L; ++k) smap.sliceDepth[size_t(k)] = zmin + (zmax - zmin) * float(k) / float(L);
+  } else {
+    smap.firstDepth.assign(texels, std::numeric_limits<float>::infinity());
+  }
+  parallelFor(texels, [&](size_t t) {
+    const auto& c = crossings[t];
+    if (sp.method == ShadowMethod::kDom && !c.empty()) smap.firstDepth[t] = c[0];
+    for (int k = 0; k <= L; ++k) {
+      double b = sp.method == ShadowMethod::kOsm ? double(smap.sliceDepth[size_t(k)])
+                                                 : (c.empty() ? 0.0 : double(c[0]) + k * sp.domSpacing);
+      float n = 0;
+      for (float z : c) n += double(z) <= b ? 1.0f : 0.0f;
+      smap.counts[t * size_t(L + 1) + size_t(k)] = n;
+    }
+  }, 256);
 }
 
 LightView::~LightView() = default;
@@ -373,7 +430,12 @@ LightView::~LightView() = default;
 const ShadowMap& LightView::shadowMap() const { return impl_->smap; }
 
 double LightView::visibility(const Vec3d& p, uint32_t selfStrand, double selfWidth) const {
-  return impl_->sp.method == ShadowMethod::kPcf ? impl_->smap.visibility(p, impl_->sp) : transmittance(p, selfStrand, selfWidth);
+  switch (impl_->sp.method) {
+    case ShadowMethod::kPcf: return impl_->smap.visibility(p, impl_->sp);
+    case ShadowMethod::kOsm:
+    case ShadowMethod::kDom: return impl_->smap.opacityVisibility(p, impl_->sp);
+    default: return transmittance(p, selfStrand, selfWidth);
+  }
 }
 
 double LightView::transmittance(const Vec3d& pt, uint32_t selfStrand, double selfWidth) const {

@@ -12,7 +12,9 @@
 // 0.4 jitter.y): T' = normalize(T + s n) with n the ribbon normal facing the eye.
 // Shadows: a light-space depth map of light-facing ribbons with k x k PCF, binary or
 // weighted (1 - exp(-sigma d), d = shaded depth - occluder depth), per pixel or per strand
-// vertex interpolated along the strand (the GPU); and the ground truth: transmittance
+// vertex interpolated along the strand (the GPU); opacity shadow maps (N uniform slices,
+// the crossing count interpolated in depth) and deep opacity maps (layers starting at
+// each texel's first depth); and the ground truth: transmittance
 // along the shadow ray through every strand, prod (1 - opacity) over the distinct strands
 // crossed (Embree hits collected by a filter function, de-duplicated per strand).
 // Determinism: bitwise on one machine and ISA; parallel over image rows.
@@ -49,7 +51,7 @@ struct ShadingParams {
   Vec3d background{0.06, 0.06, 0.08};
 };
 
-enum class ShadowMethod { kNone, kPcf, kTransmittance };
+enum class ShadowMethod { kNone, kPcf, kOsm, kDom, kTransmittance };
 struct ShadowParams {
   ShadowMethod method = ShadowMethod::kNone;
   int mapSize = 1024;          // SDK 11: 1024^2
@@ -58,7 +60,10 @@ struct ShadowParams {
   double sigma = 8.0;          // SDK 11
   double bias = 1e-3;          // depth bias (hair units)
   bool perVertex = false;      // evaluate at strand vertices, interpolate along the strand (GPU)
-  double opacity = 0.3;        // per-strand opacity for the transmittance truth
+  double opacity = 0.3;        // per-strand opacity (transmittance truth, OSM, DOM)
+  int osmSlices = 16;          // opacity shadow maps (Kim and Neumann 2001): uniform slices over the hair's depth range
+  int domLayers = 3;           // deep opacity maps (Yuksel and Keyser 2008): layers after the first depth (SDK 11: 3)
+  double domSpacing = 0.5;     // layer spacing (hair units; SDK 11: 6 in its own depth units)
   double rayOffset = 1e-4;     // shadow-ray origin offset along the light (rule N3), hair units
   std::string str() const;
 };
@@ -165,8 +170,16 @@ struct ShadowMap {
   int size = 0;
   Vec3d origin, du, dv, dir;   // texel (i, j) centre = origin + (i + 0.5) du + (j + 0.5) dv; rays along dir
   std::vector<float> depth;    // distance along dir to the nearest occluder (inf: none)
+  // Opacity maps: per texel `levels` crossing counts at depths `levelDepth` (OSM: shared
+  // slice depths; DOM: per texel, the first depth plus layer spacings); meshDepth cuts.
+  int levels = 0;
+  std::vector<float> sliceDepth;  // OSM: levels + 1 boundaries (shared)
+  std::vector<float> firstDepth;  // DOM: per texel start depth (inf: empty)
+  std::vector<float> counts;      // size * size * (levels + 1): crossings before each boundary
+  std::vector<float> meshDepth;   // per texel depth of the first mesh (opaque), inf: none
   // Light visibility in [0, 1] at a point (1 = lit).
   double visibility(const Vec3d& p, const ShadowParams& sp) const;
+  double opacityVisibility(const Vec3d& p, const ShadowParams& sp) const;
 };
 
 }  // namespace hairref

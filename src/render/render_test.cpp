@@ -240,3 +240,42 @@ TEST(Trace, ExactTransparencyShowsTheBackgroundThroughAlphaLayers) {
   img = renderFrame(p, r, tan, attr, {}, &d);
   EXPECT_EQ(img.coverage[8 * 16 + 8], 1.0f);
 }
+
+TEST(Shadows, OpacityMapsCountTheStrandsAboveAPoint) {
+  // 4 strands stacked above the origin, light straight up; below them every opacity map
+  // sees all 4 crossings: visibility (1 - a)^4. Between strands 2 and 3 (from the top),
+  // OSM with fine slices and DOM with enough layers see 2.
+  const int n = 4;
+  std::vector<Vec4f> pw, tan, attr;
+  std::vector<uint32_t> off{0};
+  for (int k = 0; k < n; ++k) {
+    for (int i = 0; i < 5; ++i) {
+      pw.push_back(Vec4f(float(i - 2), 1.0f + float(k), 0.0f, 0.5f));
+      tan.push_back(Vec4f(1, 0, 0, 0));
+      attr.push_back(Vec4f(float(k), 1, 0, 0));
+    }
+    off.push_back(uint32_t(pw.size()));
+  }
+  for (ShadowMethod m : {ShadowMethod::kOsm, ShadowMethod::kDom}) {
+    ShadowParams sp;
+    sp.method = m;
+    sp.opacity = 0.25;
+    sp.mapSize = 64;
+    sp.osmSlices = 64;
+    sp.domLayers = 8;
+    sp.domSpacing = 0.5;
+    LightView lv(sp, Vec3d(0, 1, 0), pw, tan, attr, off, {}, "sse4.2", true);
+    EXPECT_NEAR(lv.visibility(Vec3d(0.1, -1.0, 0.0), 9999, 0.1), std::pow(0.75, n), 1e-9) << int(m);
+    EXPECT_NEAR(lv.visibility(Vec3d(0.1, 2.5, 0.0), 9999, 0.1), std::pow(0.75, 2), 0.03) << int(m);
+    EXPECT_NEAR(lv.visibility(Vec3d(0.1, 10.0, 0.0), 9999, 0.1), 1.0, 1e-12) << int(m);  // above all: lit
+  }
+  // DOM with too few layers under-counts: the approximation it is.
+  ShadowParams dom;
+  dom.method = ShadowMethod::kDom;
+  dom.opacity = 0.25;
+  dom.mapSize = 64;
+  dom.domLayers = 1;
+  dom.domSpacing = 0.5;
+  LightView lv(dom, Vec3d(0, 1, 0), pw, tan, attr, off, {}, "sse4.2", true);
+  EXPECT_NEAR(lv.visibility(Vec3d(0.1, -1.0, 0.0), 9999, 0.1), 0.75, 1e-9);
+}

@@ -28,6 +28,12 @@ std::string ShadowParams::str() const {
       if (weighted) os << sigma;
       os << " bias=" << bias << (perVertex ? " per-vertex" : " per-pixel");
       return os.str();
+    case ShadowMethod::kOsm:
+      os << "shadows=osm map=" << mapSize << "^2 slices=" << osmSlices << " opacity=" << opacity;
+      return os.str();
+    case ShadowMethod::kDom:
+      os << "shadows=dom map=" << mapSize << "^2 layers=" << domLayers << " spacing=" << domSpacing << " opacity=" << opacity;
+      return os.str();
     case ShadowMethod::kTransmittance:
       os << "shadows=transmittance (ray traced) opacity=" << opacity << " offset=" << rayOffset << (perVertex ? " per-vertex" : " per-pixel");
       return os.str();
@@ -52,6 +58,33 @@ double ShadowMap::visibility(const Vec3d& p, const ShadowParams& sp) const {
       occl += sp.weighted ? 1.0 - std::exp(-sp.sigma * dd) : 1.0;
     }
   return 1.0 - occl / double(k * k);
+}
+
+double ShadowMap::opacityVisibility(const Vec3d& p, const ShadowParams& sp) const {
+  Vec3d q = p - origin;
+  int i = int(std::lround(dot(q, du) / dot(du, du) - 0.5)), j = int(std::lround(dot(q, dv) / dot(dv, dv) - 0.5));
+  if (i < 0 || j < 0 || i >= size || j >= size) return 1.0;
+  const double z = dot(q, dir);
+  const size_t t = size_t(j) * size_t(size) + size_t(i);
+  if (!meshDepth.empty() && z > double(meshDepth[t]) + sp.bias) return 0.0;
+  const float* c = &counts[t * size_t(levels + 1)];
+  // Boundaries b_0 .. b_levels; the count is interpolated linearly within a level.
+  auto boundary = [&](int k) {
+    return sp.method == ShadowMethod::kOsm ? double(sliceDepth[size_t(k)]) : double(firstDepth[t]) + k * sp.domSpacing;
+  };
+  if (sp.method == ShadowMethod::kDom && !std::isfinite(firstDepth[t])) return 1.0;
+  double n;
+  if (z <= boundary(0)) {
+    n = 0;
+  } else if (z >= boundary(levels)) {
+    n = c[levels];
+  } else {
+    int k = 0;
+    while (k + 1 < levels && z > boundary(k + 1)) ++k;
+    double f = (z - boundary(k)) / (boundary(k + 1) - boundary(k));
+    n = c[k] + (c[k + 1] - c[k]) * f;
+  }
+  return std::pow(1.0 - sp.opacity, n);
 }
 
 const std::vector<std::array<int, 2>>& standardSamplePattern(int count) {
