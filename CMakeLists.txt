@@ -23,6 +23,7 @@ find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 list(APPEND CMAKE_MODULE_PATH "/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB")
 find_package(OpenVDB 10 REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
 
 option(HAIRREF_BUILD_TESTS "Build unit tests and benchmarks" ON)
 
@@ -43,7 +44,7 @@ target_include_directories(hairref_lib
   PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(hairref_lib
   PUBLIC Eigen3::Eigen TBB::tbb
-  PRIVATE embree OpenVDB::openvdb tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+  PRIVATE embree OpenVDB::openvdb OpenEXR::OpenEXR tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
 add_executable(hairref src/cli/main.cpp)
 target_link_libraries(hairref PRIVATE hairref_lib CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -39,6 +39,9 @@ TEST(Cli, RunWritesFramePngBuffersAndManifest) {
   std::string f = dir + "/default/frame_0000";
   EXPECT_TRUE(std::filesystem::exists(f + "/image.png"));
   EXPECT_TRUE(std::filesystem::exists(f + "/g_HairVertexPositions.npy"));
+  std::string exr = hairref::test::readFile(f + "/image.exr");
+  ASSERT_GT(exr.size(), 4u);
+  EXPECT_EQ(exr.substr(0, 4), std::string("\x76\x2f\x31\x01", 4));  // OpenEXR magic
   auto m = nlohmann::json::parse(hairref::test::readFile(f + "/manifest.json"));
   EXPECT_EQ(m["threads"], 2);
   EXPECT_EQ(m["asset"]["strands"], 166);

@@ -40,7 +40,8 @@ std::string manifestJson(const Pipeline& p, const FrameOutput& f, const std::vec
   j["buffers"] = bufs;
   const ImageF& im = f.image;
   j["image"] = {{"width", im.width}, {"height", im.height}, {"png", "image.png"}, {"linear_rgb", "image.npy"},
-                {"depth", "depth.npy"}, {"coverage", "coverage.npy"},
+                {"depth", "depth.npy"}, {"coverage", "coverage.npy"}, {"shadow", "shadow.npy"},
+                {"exr", "image.exr (R, G, B, Z, coverage, shadow; float32)"},
                 {"rgb_sha256", sha256Hex(im.rgb.data(), im.rgb.size() * sizeof(float))}};
   j["diagnostics"] = {{"sim", {{"max_rel_length_error", f.sim.maxRelLengthError}, {"rms_rel_length_error", f.sim.rmsRelLengthError},
                                {"max_penetration", f.sim.maxPenetration}, {"penetrating_vertices", f.sim.penetratingVertices},

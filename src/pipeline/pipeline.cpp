@@ -14,6 +14,7 @@
 #include "core/sha256.h"
 #include "geom/geom.h"
 #include "geom/interpolate.h"
+#include "io/exr.h"
 #include "io/image_io.h"
 #include "io/npy.h"
 #include "io/vdb.h"
@@ -469,6 +470,9 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
         writeNpyFloat((dir / "image.npy").string(), im.rgb, {size_t(im.height), size_t(im.width), 3});
         writeNpyFloat((dir / "depth.npy").string(), im.depth, {size_t(im.height), size_t(im.width)});
         writeNpyFloat((dir / "coverage.npy").string(), im.coverage, {size_t(im.height), size_t(im.width)});
+        writeNpyFloat((dir / "shadow.npy").string(), im.shadow, {size_t(im.height), size_t(im.width)});
+        writeExr((dir / "image.exr").string(), im.width, im.height, im.rgb,
+                 {{"Z", &im.depth}, {"coverage", &im.coverage}, {"shadow", &im.shadow}});
       }
       std::ofstream(dir / "manifest.json") << manifestJson(p, fo, files, limit.threads(), frameSeconds);
       res.frameDirs.push_back(dir.string());
