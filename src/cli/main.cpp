@@ -9,6 +9,7 @@
 #include "core/parallel.h"
 #include "hairref/build_info.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/render_study.h"
 
 using namespace hairref;
 
@@ -119,6 +120,19 @@ int main(int argc, char** argv) {
   info->add_option("--assets", assets, "Folder with the scene's asset files");
   info->add_option("--set", gSet, "Override a scene key (as for run)");
 
+  CLI::App* errs = app.add_subcommand("render-errors", "Measure each rendering approximation against its ground truth on frame 0:\n"
+                                                      "PCF taps, OSM slices, DOM layers vs ray-traced transmittance; depth peeling,\n"
+                                                      "alpha-to-coverage vs exact compositing; sample counts vs 16. Prints a table,\n"
+                                                      "writes it and one PNG per variant to --out.");
+  int studyW = 480, studyH = 300;
+  std::string studyOut;
+  errs->add_option("scene", scene, "Scene file (TOML)")->required();
+  errs->add_option("--assets", assets, "Folder with the scene's asset files");
+  errs->add_option("--set", gSet, "Override a scene key (as for run)");
+  errs->add_option("--width", studyW, "Image width (default 480)")->check(CLI::Range(8, 16384));
+  errs->add_option("--height", studyH, "Image height (default 300)")->check(CLI::Range(8, 16384));
+  errs->add_option("--out", studyOut, "Folder for the table and the PNGs");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -127,6 +141,17 @@ int main(int argc, char** argv) {
   try {
     if (*run) return cmdRun(scene, assets, frames, out, threads, dump, quiet, simOnly);
     if (*info) return cmdInfo(scene, assets);
+    if (*errs) {
+      RenderStudyOptions o;
+      o.scenePath = scene;
+      o.base.assetsDir = assets;
+      o.base.set = gSet;
+      o.width = studyW;
+      o.height = studyH;
+      o.outDir = studyOut;
+      std::printf("%s", renderErrorTable(renderErrorStudy(o)).c_str());
+      return 0;
+    }
   } catch (const Error& e) {
     std::fprintf(stderr, "hairref: error: %s\n", e.what());
     return 1;

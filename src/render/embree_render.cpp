@@ -55,6 +55,15 @@ struct HitRecord { float t; unsigned geom, prim; float u, v, ngx, ngy, ngz; };
 struct CollectContext {
   RTCIntersectContext ctx;
   std::vector<HitRecord>* hits;
+  // Optional early exit for transmittance: once this many distinct strands (or a mesh)
+  // are crossed, the true transmittance is below the cutoff; the hit is accepted, which
+  // ends an occlusion ray.
+  int stopAfter = 0;
+  const Ribbons* ribbons = nullptr;
+  const std::vector<Vec4f>* attr = nullptr;
+  uint32_t selfStrand = 0xFFFFFFFFu;
+  std::vector<uint32_t> distinct;
+  bool stopped = false;
 };
 void collectFilter(const RTCFilterFunctionNArguments* args) {
   auto* cc = reinterpret_cast<CollectContext*>(args->context);
@@ -63,6 +72,16 @@ void collectFilter(const RTCFilterFunctionNArguments* args) {
     RTCHit h = rtcGetHitFromHitN(args->hit, args->N, i);
     RTCRay r = rtcGetRayFromRayN(args->ray, args->N, i);
     cc->hits->push_back({r.tfar, h.geomID, h.primID, h.u, h.v, h.Ng_x, h.Ng_y, h.Ng_z});
+    if (cc->stopAfter > 0) {
+      bool stop = h.geomID == 1;
+      if (!stop) {
+        uint32_t strand = uint32_t((*cc->attr)[cc->ribbons->segmentVertex[h.primID / 2]].x);
+        if (strand != cc->selfStrand && std::find(cc->distinct.begin(), cc->distinct.end(), strand) == cc->distinct.end())
+          cc->distinct.push_back(strand);
+        stop = int(cc->distinct.size()) >= cc->stopAfter;
+      }
+      if (stop) { cc->stopped = true; continue; }  // accept: the occlusion ray ends here
+    }
     args->valid[i] = 0;
   }
 }
@@ -267,7 +286,9 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
           }
         } else {
           std::vector<ShadedFragment> frags;
+          double Aacc = 0;  // fragments behind 1 - 1e-6 accumulated alpha change the colour by < 1e-6
           for (const HitRecord& h : hits) {
+            if (Aacc > 1.0 - 1e-6 || (p.transparency == Transparency::kPeel && int(frags.size()) >= p.peelLayers)) break;
             double vis = 1;
             bool hair = false, mesh = false;
             Vec3d fc = shade(h, dir, int(x), int(y), &vis, &hair, &mesh);
@@ -275,6 +296,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
             if (mesh) ++rowMesh[y];
             uint32_t key = h.geom == 0 ? uint32_t(attr[rb.segmentVertex[h.prim / 2]].x) : 0xFFFFFFFFu;
             frags.push_back({h.t, key, fc, hair ? p.hairAlpha : 1.0});
+            Aacc += (1.0 - Aacc) * frags.back().alpha;
             nearest = std::min(nearest, h.t);
           }
           double a = 0;
@@ -445,8 +467,16 @@ double LightView::transmittance(const Vec3d& pt, uint32_t selfStrand, double sel
   rtcInitIntersectContext(&cc.ctx);
   cc.ctx.filter = collectFilter;
   cc.hits = &hits;
+  // Stop once the transmittance is certainly below 1e-6: distinct strands are at most the
+  // crossings, so (1 - a)^distinct bounds it from above.
+  const double a = std::clamp(I.sp.opacity, 0.0, 1.0);
+  cc.stopAfter = a <= 0 ? 0 : a >= 1 ? 1 : int(std::ceil(std::log(1e-6) / std::log(1.0 - a)));
+  cc.ribbons = &I.ribbons;
+  cc.attr = &I.attr;
+  cc.selfStrand = selfStrand;
   RTCRayHit rh = makeRay(pt + I.Ld * I.sp.rayOffset, I.Ld);
-  rtcIntersect1(I.d.scene, &cc.ctx, &rh);
+  rtcOccluded1(I.d.scene, &cc.ctx, &rh.ray);
+  if (cc.stopped) return 0.0;  // below 1e-6 (documented cutoff of the truth)
     // Strand crossings: hits on one strand closer than twice its width are one crossing
     // (shared ribbon edges and split triangles report the same crossing more than once).
     struct Crossing { uint32_t strand; float t; float width; };

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "core/parallel.h"
+#include "core/timing.h"
 #include "geom/geom.h"
 #include "geom/interpolate.h"
 #include "pipeline/pipeline.h"
@@ -189,5 +190,40 @@ void BM_RenderFrame(benchmark::State& st) {
               std::to_string(r.triangles.size()) + " triangles");
 }
 BENCHMARK(BM_RenderFrame)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
+// The two frames of nvidia-longhair at 18,260 strands, 1920x1200, 8 samples:
+// range(0) = 0: GPU-equivalent (ribbons, Kajiya-Kay with shifted highlights, 36-tap PCF);
+// 1: ground truth (exact compositing at alpha 0.5, ray-traced transmittance).
+void BM_Frame1920(benchmark::State& st) {
+  ThreadLimit tl(2);
+  Fixture& f = longhair();
+  TessellatedGuides<float> t = tessellate(f.scene.tessellate, f.asset.positions, f.asset.strandOffsets, nullptr);
+  InterpolatedStrands<float> s = interpolateClump(f.scene.interpolate, t);
+  Ribbons r = expandRibbons(s.pos, s.tangent, s.offsets, f.scene.render.camera.eye);
+  RenderParams p = f.scene.render;
+  p.width = 1920;
+  p.height = 1200;
+  p.samples = 8;
+  p.shading.ks2 = 0.5 * p.shading.ks;
+  p.shading.primaryJitter = 0.3;
+  p.shading.secondaryShift = -0.3;
+  if (st.range(0) == 0) {
+    p.shadow.method = ShadowMethod::kPcf;
+    p.shadow.pcfTaps = 36;
+  } else {
+    p.shadow.method = ShadowMethod::kTransmittance;
+    p.transparency = Transparency::kExact;
+    p.hairAlpha = 0.5;
+  }
+  RenderDiagnostics d;
+  for (auto _ : st) {
+    ImageF img = renderFrame(p, r, s.tangent, s.attr, f.asset.meshes, &d, &s.pos, &s.offsets);
+    benchmark::DoNotOptimize(img.rgb.data());
+  }
+  st.counters["primary_rays_per_s"] = benchmark::Counter(double(p.width) * p.height * p.samples, benchmark::Counter::kIsIterationInvariantRate);
+  st.counters["peak_MB"] = double(peakRssBytes()) / (1024.0 * 1024.0);
+  st.SetLabel(st.range(0) == 0 ? "gpu-equivalent: 36-tap PCF" : "truth: exact compositing + transmittance");
+}
+BENCHMARK(BM_Frame1920)->Arg(0)->Arg(1)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
 
 }  // namespace
