@@ -249,6 +249,12 @@ struct EngineT : Engine {
       rp.shading.hairTexture = P.hairTexture ? &*P.hairTexture : nullptr;
       rp.shading.rootUv = &P.asset.rootUv;
       out.image = renderFrame(rp, ribbons, itan, iattr, meshes, &out.render, &ipos, &interp.offsets);
+      if (dump("g_ShadowMap") && !out.image.shadowMapDepth.empty())
+        out.buffers.push_back(buf("g_ShadowMap", "render.trace", Format::R32_FLOAT, out.image.shadowMapDepth,
+                                  cat("light-space depth of the nearest occluder, ", out.image.shadowMapSize, "^2 (inf: none)")));
+      if (dump("g_OpacityMaps.counts") && !out.image.opacityCounts.empty())
+        out.buffers.push_back(buf("g_OpacityMaps.counts", "render.trace", Format::R32_FLOAT, out.image.opacityCounts,
+                                  cat("strand crossings before each of ", out.image.opacityLevels + 1, " boundaries per texel")));
       P.timeOf("render.trace") += sw.seconds();
     }
     return out;
@@ -380,6 +386,13 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   add("g_AttrDeviationPoints", "geom.interpolate", Format::R32G32_FLOAT, tn * 7);
   add("g_AttrCurlPhase", "geom.interpolate", Format::R32_FLOAT, tn);
   add("g_RibbonVertices", "render.ribbons", Format::R32G32B32A32_FLOAT, interpVerts * 2);
+  const ShadowParams& shp = s.render.shadow;
+  const uint64_t texels = uint64_t(shp.mapSize) * uint64_t(shp.mapSize);
+  if (shp.method == ShadowMethod::kPcf || shp.method == ShadowMethod::kOsm || shp.method == ShadowMethod::kDom)
+    add("g_ShadowMap", "render.trace", Format::R32_FLOAT, texels);
+  if (shp.method == ShadowMethod::kOsm || shp.method == ShadowMethod::kDom)
+    add("g_OpacityMaps.counts", "render.trace", Format::R32_FLOAT,
+        texels * uint64_t((shp.method == ShadowMethod::kOsm ? shp.osmSlices : shp.domLayers) + 1));
 
   selectDumps({});
   if (s.precision == "double") I.engine = std::make_unique<EngineT<double>>(I, la.rootStiffness);

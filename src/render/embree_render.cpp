@@ -228,8 +228,12 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
       int hairSamples = 0, hairFragments = 0, sampleIndex = 0;
       double shadowSum = 0, coverageSum = 0;
       float nearest = std::numeric_limits<float>::infinity();
+      // SSAA x MSAA: ssaa^2 sub-pixels, each with the standard sample pattern scaled into it.
+      const int ss = std::max(1, p.ssaa);
+      for (int sub = 0; sub < ss * ss; ++sub)
       for (auto& s : pattern) {
-        double sx = (double(x) + 0.5 + s[0] / 16.0) / p.width, sy = (double(y) + 0.5 + s[1] / 16.0) / p.height;
+        const double ox = (double(sub % ss) + 0.5) / ss - 0.5, oy = (double(sub / ss) + 0.5) / ss - 0.5;
+        double sx = (double(x) + 0.5 + ox + s[0] / (16.0 * ss)) / p.width, sy = (double(y) + 0.5 + oy + s[1] / (16.0 * ss)) / p.height;
         Vec3d dir = normalize(f + r * ((2 * sx - 1) * th * aspect) + u * ((1 - 2 * sy) * th));
         // Fragments along this sample's ray: the nearest (opaque) or all of them.
         std::vector<HitRecord> hits;
@@ -307,19 +311,26 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
         acc += col;
       }
       size_t px = y * size_t(p.width) + size_t(x);
-      acc = acc / double(pattern.size());
+      const double nSamples = double(pattern.size()) * double(std::max(1, p.ssaa) * std::max(1, p.ssaa));
+      acc = acc / nSamples;
       img.rgb[3 * px] = float(acc.x);
       img.rgb[3 * px + 1] = float(acc.y);
       img.rgb[3 * px + 2] = float(acc.z);
       img.depth[px] = nearest;
       const bool composited = p.transparency == Transparency::kExact || p.transparency == Transparency::kPeel;
-      img.coverage[px] = composited ? float(coverageSum / double(pattern.size())) : float(hairSamples) / float(pattern.size());
+      img.coverage[px] = composited ? float(coverageSum / nSamples) : float(double(hairSamples) / nSamples);
       const int lit = composited ? hairFragments : hairSamples;
       img.shadow[px] = lit ? float(shadowSum / lit) : 1.0f;
     }
   });
+  if (light && light->shadowMap().size > 0) {
+    img.shadowMapSize = light->shadowMap().size;
+    img.shadowMapDepth = light->shadowMap().depth;
+    img.opacityLevels = light->shadowMap().levels;
+    img.opacityCounts = light->shadowMap().counts;
+  }
   if (diag) {
-    diag->rays += uint64_t(p.width) * p.height * pattern.size();
+    diag->rays += uint64_t(p.width) * p.height * pattern.size() * uint64_t(std::max(1, p.ssaa) * std::max(1, p.ssaa));
     for (int y = 0; y < p.height; ++y) { diag->hairHits += rowHair[y]; diag->meshHits += rowMesh[y]; }
   }
   return img;

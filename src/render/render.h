@@ -73,6 +73,7 @@ enum class Transparency { kOpaque, kExact, kPeel, kAlphaToCoverage };
 struct RenderParams {
   int width = 640, height = 480;
   int samples = 4;                  // D3D11 standard pattern: 1, 2, 4, 8 or 16
+  int ssaa = 1;                     // supersampling factor per axis (the talk: 2x SSAA with 8x MSAA)
   // Hair transparency: opaque (nearest hit), exact (every hit composited in depth order:
   // the ground truth), peel (the first `peelLayers` layers), or alpha-to-coverage (each
   // sample covered by a strand with probability alpha, nearest covering strand wins).
@@ -127,6 +128,10 @@ struct ImageF {
   std::vector<float> depth;     // distance to the nearest hit over the pixel's samples (inf: none)
   std::vector<float> coverage;  // fraction of samples that hit hair
   std::vector<float> shadow;    // mean light visibility of the pixel's hair samples (1 unshadowed)
+  // The light-space maps the frame used (empty when shadows are off or ray traced).
+  int shadowMapSize = 0, opacityLevels = 0;
+  std::vector<float> shadowMapDepth;  // g_ShadowMap: nearest occluder depth per texel (inf none)
+  std::vector<float> opacityCounts;   // g_OpacityMaps: crossings before each level boundary, per texel
 };
 
 struct RenderDiagnostics {
