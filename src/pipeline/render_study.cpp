@@ -107,6 +107,15 @@ std::vector<RenderErrorRow> renderErrorStudy(const RenderStudyOptions& o) {
     run("transparency", "exact", truth, "alpha-to-coverage", with({"render.transparency=\"a2c\""}));
     run("transparency", "exact", truth, "opaque", with({"render.transparency=\"opaque\""}));
   }
+  // ---- camera-facing ribbons against Embree's smooth flat Catmull-Rom curves
+  {
+    const std::vector<std::string> base{"render.transparency=\"opaque\"", "shadows.method=\"none\"", "render.samples=8"};
+    auto with = [&](std::vector<std::string> k) { k.insert(k.begin(), base.begin(), base.end()); return k; };
+    Rendered truth = renderWith(o, with({"render.geometry=\"curves\""}));
+    save(truth.image, "geometry-truth");
+    rows.push_back({"geometry", "flat Catmull-Rom curves (truth)", "-", 0, 0, 0, truth.seconds, ""});
+    run("geometry", "curves", truth, "ribbons", with({"render.geometry=\"ribbons\""}));
+  }
   // ---- samples against 16 (opaque, no shadows)
   {
     const std::vector<std::string> base{"render.transparency=\"opaque\"", "shadows.method=\"none\""};

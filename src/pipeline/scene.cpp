@@ -484,6 +484,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
       s.failAt(s.node("samples"), "samples", cat(samples, " is not a D3D11 standard sample count (1, 2, 4, 8, 16)"));
     r.samples = int(samples);
     r.ssaa = int(s.integer("ssaa", 1, 1, 8));
+    r.hairGeometry = s.string("geometry", "ribbons", {"ribbons", "curves"}) == "curves" ? HairGeometry::kCurves : HairGeometry::kRibbons;
     r.drawObstacles = s.boolean("draw_obstacles", true);
     std::string tr = s.string("transparency", "opaque", {"opaque", "exact", "peel", "a2c"});
     r.transparency = tr == "opaque" ? Transparency::kOpaque : tr == "exact" ? Transparency::kExact : tr == "peel" ? Transparency::kPeel

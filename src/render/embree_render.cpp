@@ -101,8 +101,38 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
   rtcSetSceneFlags(d.scene, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
   rtcSetSceneBuildQuality(d.scene, RTC_BUILD_QUALITY_MEDIUM);
 
-  // Geometry 0: hair ribbons (shared buffers, float3 read with stride 16 from float4).
-  if (!rb.triangles.empty()) {
+  // Geometry 0: hair, as ribbons (the GPU's strips; shared buffers, float3 read with stride
+  // 16 from float4) or as Embree flat Catmull-Rom curves through the strand vertices (the
+  // smooth reference: ray-facing, radius w/2, phantom ends 2 v0 - v1 as in tessellation).
+  const bool curves = p.hairGeometry == HairGeometry::kCurves && strandPosWidth && strandOffsets;
+  std::vector<Vec4f> curveVerts;
+  std::vector<uint32_t> curveIndex, curveSegVertex;
+  if (curves) {
+    const auto& pw = *strandPosWidth;
+    const auto& off = *strandOffsets;
+    for (size_t st = 0; st + 1 < off.size(); ++st) {
+      const uint32_t b = off[st], e = off[st + 1];
+      if (e - b < 2) continue;
+      const uint32_t base = uint32_t(curveVerts.size());
+      auto radius = [&](uint32_t i) { return 0.5f * pw[i].w; };
+      Vec3f first = pw[b].xyz() * 2.0f - pw[b + 1].xyz(), last = pw[e - 1].xyz() * 2.0f - pw[e - 2].xyz();
+      curveVerts.push_back(Vec4f(first, radius(b)));
+      for (uint32_t i = b; i < e; ++i) curveVerts.push_back(Vec4f(pw[i].xyz(), radius(i)));
+      curveVerts.push_back(Vec4f(last, radius(e - 1)));
+      for (uint32_t k = 0; k + 1 < e - b; ++k) {
+        curveIndex.push_back(base + k);
+        curveSegVertex.push_back(b + k);
+      }
+    }
+    if (!curveIndex.empty()) {
+      RTCGeometry g = rtcNewGeometry(d.dev, RTC_GEOMETRY_TYPE_FLAT_CATMULL_ROM_CURVE);
+      rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, curveVerts.data(), 0, sizeof(Vec4f), curveVerts.size());
+      rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, curveIndex.data(), 0, sizeof(uint32_t), curveIndex.size());
+      rtcCommitGeometry(g);
+      rtcAttachGeometryByID(d.scene, g, 0);
+      rtcReleaseGeometry(g);
+    }
+  } else if (!rb.triangles.empty()) {
     RTCGeometry g = rtcNewGeometry(d.dev, RTC_GEOMETRY_TYPE_TRIANGLE);
     rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, rb.vertices.data(), 0, sizeof(Vec4f),
                                rb.vertices.size());
@@ -112,6 +142,11 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
     rtcAttachGeometryByID(d.scene, g, 0);
     rtcReleaseGeometry(g);
   }
+  // A hair hit's strand vertex (the segment's first) and its parameter along the segment.
+  auto segVertex = [&](unsigned prim) { return curves ? curveSegVertex[prim] : rb.segmentVertex[prim / 2]; };
+  auto segParam = [&](unsigned prim, float hu, float hv) {
+    return curves ? double(hu) : ((prim % 2 == 0) ? double(hv) : double(hu) + double(hv));
+  };
   // Geometry 1: every mesh concatenated (padded float4 copy: Embree reads 16 bytes).
   std::vector<Vec4f> mv;
   std::vector<std::array<uint32_t, 3>> mt;
@@ -164,15 +199,16 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
   img.depth.assign(size_t(p.width) * p.height, std::numeric_limits<float>::infinity());
   img.coverage.assign(size_t(p.width) * p.height, 0.0f);
   img.shadow.assign(size_t(p.width) * p.height, 1.0f);
-  auto ribbonWidth = [&](uint32_t i) { return length(rb.vertices[2 * i + 1].xyz() - rb.vertices[2 * i].xyz()); };
+  auto ribbonWidth = [&](uint32_t i) {
+    return curves ? (*strandPosWidth)[i].w : length(rb.vertices[2 * i + 1].xyz() - rb.vertices[2 * i].xyz());
+  };
   std::vector<uint64_t> rowHair(p.height, 0), rowMesh(p.height, 0);
 
   auto shade = [&](const HitRecord& h, const Vec3d& dir, int x, int y, double* visOut, bool* isHair, bool* isMesh) {
     Vec3d col = sh.background;
     if (h.geom == 0) {
-      uint32_t seg = h.prim / 2;
-      double t = (h.prim % 2 == 0) ? h.v : double(h.u) + double(h.v);
-      uint32_t i = rb.segmentVertex[seg];
+      double t = segParam(h.prim, h.u, h.v);
+      uint32_t i = segVertex(h.prim);
       Vec3d T = normalize(lerp(Vec3d(tan[i].xyz()), Vec3d(tan[i + 1].xyz()), t));
       const Vec3d E = -dir;
       const uint32_t strand = uint32_t(attr[i].x);
@@ -258,11 +294,11 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
           std::vector<HitRecord> merged;
           for (const HitRecord& h : hits) {
             if (h.geom == 0) {
-              uint32_t v = rb.segmentVertex[h.prim / 2];
+              uint32_t v = segVertex(h.prim);
               bool dup = false;
               for (auto it = merged.rbegin(); it != merged.rend(); ++it) {
                 if (h.t - it->t > 2.0f * ribbonWidth(v) + 1e-6f) break;
-                if (it->geom == 0 && attr[rb.segmentVertex[it->prim / 2]].x == attr[v].x) { dup = true; break; }
+                if (it->geom == 0 && attr[segVertex(it->prim)].x == attr[v].x) { dup = true; break; }
               }
               if (dup) continue;
             }
@@ -277,7 +313,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
           // with probability alpha, from a counter-based dither).
           for (const HitRecord& h : hits) {
             if (p.transparency == Transparency::kAlphaToCoverage && h.geom == 0) {
-              uint32_t strand = uint32_t(attr[rb.segmentVertex[h.prim / 2]].x);
+              uint32_t strand = uint32_t(attr[segVertex(h.prim)].x);
               if (!(double(uniform01(RngKey{0xa2c, strand, uint32_t(sampleIndex), Purpose::kPixelNoise}, 0)) < p.hairAlpha)) continue;
             }
             double vis = 1;
@@ -298,7 +334,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
             Vec3d fc = shade(h, dir, int(x), int(y), &vis, &hair, &mesh);
             if (hair) { ++rowHair[y]; shadowSum += vis; ++hairFragments; }
             if (mesh) ++rowMesh[y];
-            uint32_t key = h.geom == 0 ? uint32_t(attr[rb.segmentVertex[h.prim / 2]].x) : 0xFFFFFFFFu;
+            uint32_t key = h.geom == 0 ? uint32_t(attr[segVertex(h.prim)].x) : 0xFFFFFFFFu;
             frags.push_back({h.t, key, fc, hair ? p.hairAlpha : 1.0});
             Aacc += (1.0 - Aacc) * frags.back().alpha;
             nearest = std::min(nearest, h.t);

@@ -69,11 +69,13 @@ struct ShadowParams {
 };
 
 enum class Transparency { kOpaque, kExact, kPeel, kAlphaToCoverage };
+enum class HairGeometry { kRibbons, kCurves };
 
 struct RenderParams {
   int width = 640, height = 480;
   int samples = 4;                  // D3D11 standard pattern: 1, 2, 4, 8 or 16
   int ssaa = 1;                     // supersampling factor per axis (the talk: 2x SSAA with 8x MSAA)
+  HairGeometry hairGeometry = HairGeometry::kRibbons;  // curves: Embree flat Catmull-Rom (smooth reference)
   // Hair transparency: opaque (nearest hit), exact (every hit composited in depth order:
   // the ground truth), peel (the first `peelLayers` layers), or alpha-to-coverage (each
   // sample covered by a strand with probability alpha, nearest covering strand wins).

@@ -279,3 +279,25 @@ TEST(Shadows, OpacityMapsCountTheStrandsAboveAPoint) {
   LightView lv(dom, Vec3d(0, 1, 0), pw, tan, attr, off, {}, "sse4.2", true);
   EXPECT_NEAR(lv.visibility(Vec3d(0.1, -1.0, 0.0), 9999, 0.1), 0.75, 1e-9);
 }
+
+TEST(Trace, FlatCatmullRomCurvesCoverTheSameWidthAsRibbons) {
+  RenderParams p;
+  p.width = 64;
+  p.height = 48;
+  p.samples = 16;
+  p.camera.eye = {0, 0, -10};
+  p.camera.target = {0, 0, 0};
+  std::vector<Vec4f> pw{{0, -5, 0, 1.0f}, {0, -2, 0, 1.0f}, {0, 2, 0, 1.0f}, {0, 5, 0, 1.0f}};
+  std::vector<Vec4f> tan(4, Vec4f(0, 1, 0, 0)), attr(4, Vec4f(0, 1, 0.5f, 0));
+  std::vector<uint32_t> off{0, 4};
+  Ribbons r = expandRibbons(pw, tan, off, p.camera.eye);
+  RenderDiagnostics d;
+  ImageF ribbons = renderFrame(p, r, tan, attr, {}, &d, &pw, &off);
+  p.hairGeometry = HairGeometry::kCurves;
+  ImageF curves = renderFrame(p, r, tan, attr, {}, &d, &pw, &off);
+  double a = 0, b = 0;
+  for (int x = 0; x < 64; ++x) { a += ribbons.coverage[24 * 64 + x]; b += curves.coverage[24 * 64 + x]; }
+  double expectPx = 1.0 / (2 * 10 * std::tan(20.0 * 3.14159265358979323846 / 180)) * 48;
+  EXPECT_NEAR(a, expectPx, 0.15);
+  EXPECT_NEAR(b, expectPx, 0.15);  // ray-facing flat curve of radius w/2: the same width
+}

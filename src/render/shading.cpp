@@ -10,7 +10,7 @@ namespace hairref {
 std::string RenderParams::str() const {
   std::ostringstream os;
   const char* tr[] = {"opaque", "exact", "peel", "a2c"};
-  os << width << "x" << height << " samples=" << samples << (ssaa > 1 ? " ssaa=" + std::to_string(ssaa) : "") << " transparency=" << tr[int(transparency)];
+  os << width << "x" << height << " samples=" << samples << (ssaa > 1 ? " ssaa=" + std::to_string(ssaa) : "") << " transparency=" << tr[int(transparency)] << (hairGeometry == HairGeometry::kCurves ? " geometry=curves" : " geometry=ribbons");
   if (transparency != Transparency::kOpaque) os << " alpha=" << hairAlpha;
   if (transparency == Transparency::kPeel) os << " layers=" << peelLayers;
   os << " eye=(" << camera.eye.x << "," << camera.eye.y << ","
