@@ -10,6 +10,9 @@
 #include "hairref/build_info.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/render_study.h"
+#include "oracle/diff.h"
+#include "io/npy.h"
+#include <fstream>
 
 using namespace hairref;
 
@@ -133,6 +136,16 @@ int main(int argc, char** argv) {
   errs->add_option("--height", studyH, "Image height (default 300)")->check(CLI::Range(8, 16384));
   errs->add_option("--out", studyOut, "Folder for the table and the PNGs");
 
+  CLI::App* diff = app.add_subcommand("diff", "Diff a candidate (a GPU build's dump) against a reference: two frame folders\n"
+                                               "(manifest.json + .npy, buffers paired by name) or two buffers (.npy, or a raw\n"
+                                               "binary CAND with --layout). Exit 0 pass or warn, 1 fail, 2 unusable input.");
+  std::string dref, dcand, djson, dtol, dlayout;
+  diff->add_option("reference", dref, "Reference frame folder or .npy")->required();
+  diff->add_option("candidate", dcand, "Candidate frame folder, .npy, or raw binary (with --layout)")->required();
+  diff->add_option("--json", djson, "Also write the report as JSON to this file");
+  diff->add_option("--tolerances", dtol, "Tolerances JSON: {\"buffer\": {\"max_ulp\", \"abs_floor\", \"warn_ulp\", \"max_fail_fraction\", \"reason\"}}");
+  diff->add_option("--layout", dlayout, "Layout JSON of a raw binary candidate: {\"count\", \"stride\", \"fields\": [{\"name\", \"format\", \"offset\"}]}");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -141,6 +154,25 @@ int main(int argc, char** argv) {
   try {
     if (*run) return cmdRun(scene, assets, frames, out, threads, dump, quiet, simOnly);
     if (*info) return cmdInfo(scene, assets);
+    if (*diff) {
+      std::map<std::string, Tolerance> tol = dtol.empty() ? defaultTolerances() : loadTolerances(dtol);
+      RunDiff r;
+      if (!dlayout.empty()) {
+        try {
+          Buffer ref = readNpy(dref), cand = readRawBuffer(dcand, dlayout);
+          ref.name = cand.name;
+          r.buffers.push_back(diffBuffers(ref, cand, toleranceFor(tol, cand.name)));
+        } catch (const Error& e) {
+          r.buffers.push_back({dcand, Verdict::kUnusable, e.what(), {}, tol.at("*")});
+        }
+        r.verdict = r.buffers.back().verdict;
+      } else {
+        r = diffPaths(dref, dcand, tol);
+      }
+      std::printf("%s", diffTable(r).c_str());
+      if (!djson.empty()) std::ofstream(djson) << diffJson(r);
+      return r.verdict == Verdict::kFail ? 1 : r.verdict == Verdict::kUnusable ? 2 : 0;
+    }
     if (*errs) {
       RenderStudyOptions o;
       o.scenePath = scene;

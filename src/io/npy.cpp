@@ -108,8 +108,16 @@ Buffer readNpy(const std::string& path) {
     if (t.empty()) continue;
     shape.push_back(std::stoull(std::string(t)));
   }
-  if (shape.empty() || shape.size() > 2) fail(path, "header", cat("expected 1 or 2 dimensions, found ", shape.size()));
-  uint64_t comps = shape.size() == 2 ? shape[1] : 1;
+  if (shape.empty()) fail(path, "header", "a 0-dimensional array is not a buffer");
+  // (n,) and (n, c <= 4) map to n elements of c components; more dimensions flatten into
+  // elements of the last dimension (images H x W x 3), or of 1 component (H x W).
+  uint64_t comps = 1, elems = 1;
+  if (shape.size() >= 2 && shape.back() <= 4) {
+    comps = shape.back();
+    for (size_t i = 0; i + 1 < shape.size(); ++i) elems *= shape[i];
+  } else {
+    for (auto v : shape) elems *= v;
+  }
   Format f;
   std::string base;
   if (descr == "<f4") base = "R32";
@@ -130,7 +138,7 @@ Buffer readNpy(const std::string& path) {
   Buffer b;
   b.name = path;
   b.layout = Layout::single("value", f);
-  b.count = shape[0];
+  b.count = elems;
   uint64_t bytes = b.count * b.layout.stride;
   size_t dataStart = start + hl;
   if (d.size() - dataStart != bytes)

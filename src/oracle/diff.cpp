@@ -1,0 +1,358 @@
+#include "oracle/diff.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "io/npy.h"
+#include "io/text.h"
+
+namespace fs = std::filesystem;
+
+namespace hairref {
+
+const char* verdictName(Verdict v) {
+  switch (v) {
+    case Verdict::kPass: return "pass";
+    case Verdict::kWarn: return "warn";
+    case Verdict::kFail: return "fail";
+    case Verdict::kUnusable: return "unusable";
+  }
+  return "?";
+}
+
+double ulpDistance(float a, float b) {
+  if (a == b) return 0;
+  int32_t ia, ib;
+  std::memcpy(&ia, &a, 4);
+  std::memcpy(&ib, &b, 4);
+  // Map the sign-magnitude bit patterns onto a monotone integer line.
+  int64_t oa = ia < 0 ? int64_t(int32_t(0x80000000u)) - int64_t(ia) : int64_t(ia);
+  int64_t ob = ib < 0 ? int64_t(int32_t(0x80000000u)) - int64_t(ib) : int64_t(ib);
+  return double(oa > ob ? oa - ob : ob - oa);
+}
+
+namespace {
+
+float halfToFloat(uint16_t h) {
+  uint32_t sign = uint32_t(h & 0x8000) << 16, exp = (h >> 10) & 0x1F, man = h & 0x3FF, bits;
+  if (exp == 0) {
+    if (man == 0) bits = sign;
+    else {
+      int e = -1;
+      do { ++e; man <<= 1; } while (!(man & 0x400));
+      bits = sign | uint32_t(127 - 15 - e) << 23 | (man & 0x3FF) << 13;
+    }
+  } else if (exp == 31) {
+    bits = sign | 0x7F800000u | man << 13;
+  } else {
+    bits = sign | (exp + 127 - 15) << 23 | man << 13;
+  }
+  float f;
+  std::memcpy(&f, &bits, 4);
+  return f;
+}
+
+double component(const Buffer& b, uint64_t e, const Field& f, int c) {
+  const FormatInfo& fi = formatInfo(f.format);
+  const std::byte* p = b.data.data() + e * b.layout.stride + f.offset + size_t(c) * size_t(fi.componentBytes);
+  switch (fi.kind) {
+    case 'f':
+      if (fi.componentBytes == 4) { float v; std::memcpy(&v, p, 4); return v; }
+      if (fi.componentBytes == 8) { double v; std::memcpy(&v, p, 8); return v; }
+      { uint16_t v; std::memcpy(&v, p, 2); return halfToFloat(v); }
+    case 'u': { uint32_t v; std::memcpy(&v, p, 4); return v; }
+    case 'i': { int32_t v; std::memcpy(&v, p, 4); return v; }
+    case 'n': return double(uint8_t(*p)) / 255.0;
+  }
+  return 0;
+}
+
+int bucket(double ulps) {
+  if (ulps == 0) return 0;
+  if (ulps <= 1) return 1;
+  if (ulps <= 4) return 2;
+  if (ulps <= 16) return 3;
+  if (ulps <= 256) return 4;
+  if (ulps <= 4096) return 5;
+  return 6;
+}
+
+}  // namespace
+
+BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& tol, const Buffer* offsets, int worstCount) {
+  BufferDiff d;
+  d.name = ref.name;
+  d.tolerance = tol;
+  auto unusable = [&](const std::string& m) { d.verdict = Verdict::kUnusable; d.message = m; return d; };
+  if (cand.count != ref.count) return unusable(cat("candidate has ", cand.count, " elements, the reference ", ref.count));
+  if (cand.data.size() != cand.count * cand.layout.stride) return unusable("candidate data size disagrees with its layout (truncated?)");
+  std::vector<const Field*> cf;
+  for (const Field& f : ref.layout.fields) {
+    const Field* m = nullptr;
+    for (const Field& g : cand.layout.fields)
+      if (g.name == f.name || cand.layout.fields.size() == 1) m = &g;
+    if (!m) return unusable("candidate has no field '" + f.name + "'");
+    if (formatInfo(m->format).components != formatInfo(f.format).components)
+      return unusable(cat("field '", f.name, "' has ", formatInfo(m->format).components, " components in the candidate, ",
+                          formatInfo(f.format).components, " in the reference"));
+    cf.push_back(m);
+  }
+  std::vector<uint32_t> off;
+  if (offsets && offsets->count > 0) {
+    off.resize(offsets->count);
+    for (uint64_t i = 0; i < offsets->count; ++i) off[i] = uint32_t(component(*offsets, i, offsets->layout.fields[0], 0));
+    if (off.back() != ref.count) off.clear();  // not indexed by these offsets
+  }
+  uint64_t beyondWarn = 0, total = 0;
+  for (size_t fi = 0; fi < ref.layout.fields.size(); ++fi) {
+    const Field& f = ref.layout.fields[fi];
+    FieldDiff fd;
+    fd.field = f.name;
+    fd.ulpHistogram.assign(7, 0);
+    const int comps = formatInfo(f.format).components;
+    double sumSq = 0;
+    for (uint64_t e = 0; e < ref.count; ++e) {
+      for (int c = 0; c < comps; ++c) {
+        double a = component(ref, e, f, c), b = component(cand, e, *cf[fi], c);
+        ++fd.components;
+        if (std::isnan(a)) ++fd.nanRef;
+        if (std::isnan(b)) ++fd.nanCand;
+        if (std::isinf(a)) ++fd.infRef;
+        if (std::isinf(b)) ++fd.infCand;
+        double ulps, ad;
+        if (std::isnan(a) && std::isnan(b)) { ulps = 0; ad = 0; }
+        else if (!std::isfinite(a) || !std::isfinite(b)) { ulps = a == b ? 0 : std::numeric_limits<double>::infinity(); ad = ulps; }
+        else { ad = std::abs(a - b); ulps = ulpDistance(float(a), float(b)); }
+        const double rel = ad / std::max(std::abs(a), 1e-30);
+        fd.maxAbs = std::max(fd.maxAbs, ad);
+        if (std::isfinite(rel)) fd.maxRel = std::max(fd.maxRel, rel);
+        fd.maxUlp = std::max(fd.maxUlp, ulps);
+        if (std::isfinite(ad)) sumSq += ad * ad;
+        ++fd.ulpHistogram[size_t(bucket(ulps))];
+        const bool ok = ulps <= tol.maxUlp || ad <= tol.absFloor;
+        if (!ok) ++fd.overTolerance;
+        if (!ok && !(ulps <= tol.warnUlp)) ++fd.overWarn;
+        if (!ok && (int(fd.worst.size()) < worstCount || ulps > fd.worst.back().ulps)) {
+          Worst w{e, c, -1, -1, a, b, ulps};
+          if (!off.empty()) {
+            auto it = std::upper_bound(off.begin(), off.end(), uint32_t(e));
+            w.strand = int64_t(it - off.begin()) - 1;
+            w.vertex = int64_t(e) - int64_t(off[size_t(w.strand)]);
+          }
+          fd.worst.push_back(w);
+          std::sort(fd.worst.begin(), fd.worst.end(), [](const Worst& x, const Worst& y) { return x.ulps > y.ulps; });
+          if (int(fd.worst.size()) > worstCount) fd.worst.pop_back();
+        }
+      }
+    }
+    fd.rms = fd.components ? std::sqrt(sumSq / double(fd.components)) : 0.0;
+    beyondWarn += fd.overWarn;
+    total += fd.components;
+    if (fd.overTolerance > 0 && d.verdict == Verdict::kPass) d.verdict = Verdict::kWarn;
+    d.fields.push_back(fd);
+  }
+  if (total && double(beyondWarn) > tol.maxFailFraction * double(total)) {
+    d.verdict = Verdict::kFail;
+    for (auto& fd : d.fields)
+      if (!fd.worst.empty()) {
+        const Worst& w = fd.worst.front();
+        d.message = cat(fd.overWarn, " of ", fd.components, " components beyond ", tol.warnUlp, " ulps; worst: element ", w.element,
+                        w.strand >= 0 ? cat(" (strand ", w.strand, ", vertex ", w.vertex, ")") : std::string(), " component ",
+                        w.component, ": reference ", w.ref, ", candidate ", w.cand);
+        break;
+      }
+  }
+  return d;
+}
+
+std::map<std::string, Tolerance> defaultTolerances() {
+  std::map<std::string, Tolerance> t;
+  t["*"] = {16, 1e-6, 4096, 0.0,
+            "float32 rounding: reorderings and FMA contraction move a value by a few ulps; 16 ulps pass, up to 4096 "
+            "(2.4e-4 relative) warn, any component beyond fails (one vertex 1% off is ~1e5 ulps)"};
+  t["image"] = {64, 1e-4, 1 << 20, 0.001,
+                "linear colour: shading uses pow/exp from the C library (rule N7) and ray hits flip at edges; 0.1% of "
+                "pixel components may differ more (silhouette samples)"};
+  return t;
+}
+
+std::map<std::string, Tolerance> loadTolerances(const std::string& path) {
+  auto t = defaultTolerances();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(readWholeFile(path));
+  } catch (const nlohmann::json::exception& e) {
+    fail(path, "", std::string("not valid JSON: ") + e.what());
+  }
+  for (auto& [name, v] : j.items()) {
+    Tolerance x = t.count(name) ? t[name] : t["*"];
+    x.maxUlp = v.value("max_ulp", x.maxUlp);
+    x.absFloor = v.value("abs_floor", x.absFloor);
+    x.warnUlp = v.value("warn_ulp", x.warnUlp);
+    x.maxFailFraction = v.value("max_fail_fraction", x.maxFailFraction);
+    x.reason = v.value("reason", std::string());
+    if (x.reason.empty()) fail(path, name, "every tolerance needs a \"reason\"");
+    t[name] = x;
+  }
+  return t;
+}
+
+const Tolerance& toleranceFor(const std::map<std::string, Tolerance>& t, const std::string& b) {
+  auto it = t.find(b);
+  return it != t.end() ? it->second : t.at("*");
+}
+
+Buffer readRawBuffer(const std::string& bin, const std::string& layoutPath) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(readWholeFile(layoutPath));
+  } catch (const nlohmann::json::exception& e) {
+    fail(layoutPath, "", std::string("not valid JSON: ") + e.what());
+  }
+  Buffer b;
+  b.name = j.value("name", fs::path(bin).stem().string());
+  b.indexedBy = j.value("indexed_by", std::string());
+  if (!j.contains("count") || !j.contains("fields")) fail(layoutPath, "", "a layout needs \"count\" and \"fields\"");
+  b.count = j["count"].get<uint64_t>();
+  uint32_t end = 0;
+  for (auto& f : j["fields"]) {
+    Format fmt;
+    std::string fname = f.value("format", std::string());
+    if (!parseFormat(fname, &fmt)) fail(layoutPath, f.value("name", std::string("?")), "unknown format '" + fname + "'");
+    uint32_t offset = f.value("offset", end);
+    b.layout.fields.push_back({f.value("name", std::string("value")), fmt, offset});
+    end = std::max(end, offset + uint32_t(formatBytes(fmt)));
+  }
+  b.layout.stride = j.value("stride", end);
+  if (b.layout.stride < end) fail(layoutPath, "stride", cat("stride ", b.layout.stride, " is smaller than the fields (", end, " bytes)"));
+  std::string d = readWholeFile(bin);
+  if (uint64_t(d.size()) != b.count * b.layout.stride)
+    fail(bin, cat("byte ", d.size()), cat("layout says ", b.count, " x ", b.layout.stride, " = ", b.count * b.layout.stride,
+                                          " bytes; the file has ", d.size()));
+  b.data.resize(d.size());
+  std::memcpy(b.data.data(), d.data(), d.size());
+  return b;
+}
+
+namespace {
+Verdict worse(Verdict a, Verdict b) { return int(a) > int(b) ? a : b; }
+
+std::map<std::string, std::string> manifestFiles(const std::string& dir, std::string* image) {
+  std::map<std::string, std::string> files;
+  nlohmann::json m;
+  try {
+    m = nlohmann::json::parse(readWholeFile((fs::path(dir) / "manifest.json").string()));
+  } catch (const nlohmann::json::exception& e) {
+    fail((fs::path(dir) / "manifest.json").string(), "", std::string("not valid JSON: ") + e.what());
+  }
+  for (auto& b : m["buffers"]) files[b["name"].get<std::string>()] = (fs::path(dir) / b["file"].get<std::string>()).string();
+  if (fs::exists(fs::path(dir) / "image.npy")) *image = (fs::path(dir) / "image.npy").string();
+  return files;
+}
+}  // namespace
+
+RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::map<std::string, Tolerance>& tol) {
+  RunDiff r;
+  auto one = [&](const std::string& name, const std::string& rp, const std::string& cp, const Buffer* offsets) {
+    BufferDiff d;
+    d.name = name;
+    try {
+      Buffer a = readNpy(rp);
+      Buffer b;
+      try {
+        b = readNpy(cp);
+      } catch (const Error& e) {
+        d.verdict = Verdict::kUnusable;
+        d.message = e.what();
+        r.buffers.push_back(d);
+        return;
+      }
+      a.name = name;
+      d = diffBuffers(a, b, toleranceFor(tol, name), offsets);
+    } catch (const Error& e) {
+      d.verdict = Verdict::kUnusable;
+      d.message = e.what();
+    }
+    r.buffers.push_back(d);
+  };
+  if (fs::is_directory(ref) && fs::is_directory(cand)) {
+    std::string ri, ci;
+    auto rf = manifestFiles(ref, &ri);
+    auto cf = manifestFiles(cand, &ci);
+    std::map<std::string, Buffer> offsetBuffers;
+    for (auto& [n, p] : rf)
+      if (n.find("Offsets") != std::string::npos) offsetBuffers[n] = readNpy(p);
+    nlohmann::json m = nlohmann::json::parse(readWholeFile((fs::path(ref) / "manifest.json").string()));
+    std::map<std::string, std::string> indexedBy;
+    for (auto& b : m["buffers"]) indexedBy[b["name"].get<std::string>()] = b.value("indexed_by", std::string());
+    for (auto& [n, p] : rf) {
+      if (!cf.count(n)) {
+        r.buffers.push_back({n, Verdict::kUnusable, "missing in the candidate", {}, toleranceFor(tol, n)});
+        continue;
+      }
+      const Buffer* off = offsetBuffers.count(indexedBy[n]) ? &offsetBuffers[indexedBy[n]] : nullptr;
+      one(n, p, cf[n], off);
+    }
+    if (!ri.empty() && !ci.empty()) one("image", ri, ci, nullptr);
+  } else {
+    one(fs::path(ref).stem().string(), ref, cand, nullptr);
+  }
+  for (auto& b : r.buffers) r.verdict = worse(r.verdict, b.verdict);
+  return r;
+}
+
+std::string diffTable(const RunDiff& d) {
+  std::ostringstream os;
+  char line[512];
+  std::snprintf(line, sizeof line, "%-40s %-9s %10s %10s %10s %10s %9s\n", "buffer", "verdict", "max abs", "max rel", "max ulp",
+                "rms", "over tol");
+  os << line;
+  for (auto& b : d.buffers) {
+    if (b.fields.empty()) {
+      std::snprintf(line, sizeof line, "%-40s %-9s %s\n", b.name.c_str(), verdictName(b.verdict), b.message.c_str());
+      os << line;
+      continue;
+    }
+    for (auto& f : b.fields) {
+      std::snprintf(line, sizeof line, "%-40s %-9s %10.3e %10.3e %10.3g %10.3e %9llu\n", b.name.c_str(), verdictName(b.verdict),
+                    f.maxAbs, f.maxRel, f.maxUlp, f.rms, (unsigned long long)f.overTolerance);
+      os << line;
+      if (f.nanCand || f.infCand) os << "    candidate has " << f.nanCand << " NaN and " << f.infCand << " Inf components\n";
+    }
+    if (!b.message.empty()) os << "    " << b.message << "\n";
+  }
+  os << "verdict: " << verdictName(d.verdict) << "\n";
+  return os.str();
+}
+
+std::string diffJson(const RunDiff& d) {
+  nlohmann::json j;
+  j["verdict"] = verdictName(d.verdict);
+  for (auto& b : d.buffers) {
+    nlohmann::json jb{{"name", b.name}, {"verdict", verdictName(b.verdict)}, {"message", b.message},
+                      {"tolerance", {{"max_ulp", b.tolerance.maxUlp}, {"abs_floor", b.tolerance.absFloor},
+                                     {"warn_ulp", b.tolerance.warnUlp}, {"max_fail_fraction", b.tolerance.maxFailFraction},
+                                     {"reason", b.tolerance.reason}}}};
+    for (auto& f : b.fields) {
+      nlohmann::json jf{{"field", f.field}, {"components", f.components}, {"max_abs", f.maxAbs}, {"max_rel", f.maxRel},
+                        {"max_ulp", std::isfinite(f.maxUlp) ? f.maxUlp : -1.0}, {"rms", f.rms}, {"ulp_histogram", f.ulpHistogram},
+                        {"over_tolerance", f.overTolerance}, {"nan_candidate", f.nanCand}, {"inf_candidate", f.infCand}};
+      for (auto& w : f.worst)
+        jf["worst"].push_back({{"element", w.element}, {"component", w.component}, {"strand", w.strand}, {"vertex", w.vertex},
+                               {"reference", w.ref}, {"candidate", w.cand}, {"ulps", std::isfinite(w.ulps) ? w.ulps : -1.0}});
+      jb["fields"].push_back(jf);
+    }
+    j["buffers"].push_back(jb);
+  }
+  return j.dump(2);
+}
+
+}  // namespace hairref

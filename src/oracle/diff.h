@@ -1,0 +1,78 @@
+#pragma once
+// The oracle's diff: a reference buffer against a candidate (a GPU build's dump), field by
+// field and component by component. Reports max absolute, max relative and max ulp error,
+// RMS, an ulp histogram, the count over tolerance, NaN/Inf counts, and the worst elements
+// mapped to (strand, vertex) through the strand-offsets buffer; then a verdict against
+// tolerances stored as data (oracle/tolerances.h).
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/buffer.h"
+
+namespace hairref {
+
+struct Tolerance {
+  double maxUlp = 16;          // pass: every component within this many float32 ulps...
+  double absFloor = 1e-6;      // ...or this absolute difference (values near zero)
+  double warnUlp = 4096;       // warn (not fail) up to here
+  double maxFailFraction = 0;  // fraction of components allowed beyond warn before failing
+  std::string reason;          // why these values (docs/oracle.md)
+};
+
+enum class Verdict { kPass, kWarn, kFail, kUnusable };
+const char* verdictName(Verdict v);
+
+struct Worst {
+  uint64_t element = 0;
+  int component = 0;
+  int64_t strand = -1, vertex = -1;  // when the buffer is indexed by strand offsets
+  double ref = 0, cand = 0, ulps = 0;
+};
+
+struct FieldDiff {
+  std::string field;
+  uint64_t components = 0;
+  double maxAbs = 0, maxRel = 0, maxUlp = 0, rms = 0;
+  std::vector<uint64_t> ulpHistogram;  // buckets: 0, 1, 2-4, 5-16, 17-256, 257-4096, > 4096
+  uint64_t overTolerance = 0, overWarn = 0;
+  uint64_t nanRef = 0, nanCand = 0, infRef = 0, infCand = 0;
+  std::vector<Worst> worst;  // largest ulp errors, worst first
+};
+
+struct BufferDiff {
+  std::string name;
+  Verdict verdict = Verdict::kPass;
+  std::string message;  // why unusable or failed, in one line
+  std::vector<FieldDiff> fields;
+  Tolerance tolerance;
+};
+
+// Distance in float32 ulps between two finite values (0 for equal, including +0/-0).
+double ulpDistance(float a, float b);
+
+// offsets: the strand-offsets buffer (count strands+1) for (strand, vertex), or null.
+BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& tol, const Buffer* offsets = nullptr,
+                       int worstCount = 5);
+
+// Default tolerances per buffer (by name; "*" the fallback), each with its reason.
+std::map<std::string, Tolerance> defaultTolerances();
+// Tolerances from a JSON file {"name": {"max_ulp": .., "abs_floor": .., "warn_ulp": .., "max_fail_fraction": .., "reason": ".."}}.
+std::map<std::string, Tolerance> loadTolerances(const std::string& path);
+const Tolerance& toleranceFor(const std::map<std::string, Tolerance>& t, const std::string& buffer);
+
+// A raw binary buffer described by a layout JSON: {"name", "count", "stride", "fields":
+// [{"name", "format", "offset"}], "indexed_by"}; sizes are checked against the file.
+Buffer readRawBuffer(const std::string& binPath, const std::string& layoutJsonPath);
+
+struct RunDiff {
+  std::vector<BufferDiff> buffers;
+  Verdict verdict = Verdict::kPass;
+};
+// Two run-frame folders (manifest.json + .npy) or two .npy files; buffers paired by name.
+RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::map<std::string, Tolerance>& tol);
+std::string diffTable(const RunDiff& d);
+std::string diffJson(const RunDiff& d);
+
+}  // namespace hairref

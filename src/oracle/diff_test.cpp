@@ -1,0 +1,127 @@
+// The diff: rounding passes, real errors fail naming the strand and vertex, bad input is
+// "unusable" with a message, never a crash.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "core/error.h"
+#include "io/npy.h"
+#include "oracle/diff.h"
+#include "test_util.h"
+
+using namespace hairref;
+
+namespace {
+Buffer positions(int strands, int verts) {
+  std::vector<Vec4f> v;
+  for (int s = 0; s < strands; ++s)
+    for (int i = 0; i < verts; ++i) v.push_back(Vec4f(float(s) * 0.1f, 3.0f - 0.4f * i, 1.5f, i < 2 ? -1.0f : 0.0f));
+  Buffer b = makeFloat4Buffer("g_HairVertexPositions", "sim", v);
+  return b;
+}
+Buffer offsets(int strands, int verts) {
+  std::vector<uint32_t> o;
+  for (int s = 0; s <= strands; ++s) o.push_back(uint32_t(s * verts));
+  return makeUintBuffer("g_StrandOffsets", "sim", o);
+}
+float nudge(float x, int ulps) {
+  for (int k = 0; k < ulps; ++k) x = std::nextafter(x, std::numeric_limits<float>::infinity());
+  return x;
+}
+}  // namespace
+
+TEST(Diff, UlpDistanceCountsRepresentableFloats) {
+  EXPECT_EQ(ulpDistance(1.0f, 1.0f), 0.0);
+  EXPECT_EQ(ulpDistance(1.0f, nudge(1.0f, 3)), 3.0);
+  EXPECT_EQ(ulpDistance(0.0f, -0.0f), 0.0);
+  EXPECT_EQ(ulpDistance(-std::numeric_limits<float>::denorm_min(), std::numeric_limits<float>::denorm_min()), 2.0);
+}
+
+TEST(Diff, RoundingPassesAndOneVertexOnePercentOffFailsNamingIt) {
+  Buffer ref = positions(10, 8), off = offsets(10, 8);
+  Buffer cand = ref;
+  for (uint64_t i = 0; i < cand.count; ++i) cand.as<Vec4f>()[i].x = nudge(cand.as<Vec4f>()[i].x, 3);  // a few ulps
+  auto tol = defaultTolerances();
+  BufferDiff d = diffBuffers(ref, cand, toleranceFor(tol, ref.name), &off);
+  EXPECT_EQ(d.verdict, Verdict::kPass);
+  EXPECT_EQ(d.fields[0].maxUlp, 3.0);
+  // Strand 6, vertex 5, x off by 1%.
+  Vec4f& v = cand.as<Vec4f>()[6 * 8 + 5];
+  v.y *= 1.01f;
+  d = diffBuffers(ref, cand, toleranceFor(tol, ref.name), &off);
+  EXPECT_EQ(d.verdict, Verdict::kFail);
+  ASSERT_FALSE(d.fields[0].worst.empty());
+  EXPECT_EQ(d.fields[0].worst[0].strand, 6);
+  EXPECT_EQ(d.fields[0].worst[0].vertex, 5);
+  EXPECT_EQ(d.fields[0].worst[0].component, 1);
+  EXPECT_NE(d.message.find("strand 6, vertex 5"), std::string::npos) << d.message;
+}
+
+TEST(Diff, NanWrongSizeAndWrongLayoutAreReported) {
+  Buffer ref = positions(4, 5);
+  Buffer cand = ref;
+  cand.as<Vec4f>()[7].z = std::numeric_limits<float>::quiet_NaN();
+  auto tol = defaultTolerances();
+  BufferDiff d = diffBuffers(ref, cand, tol.at("*"));
+  EXPECT_EQ(d.verdict, Verdict::kFail);
+  EXPECT_EQ(d.fields[0].nanCand, 1u);
+  Buffer shorter = makeFloat4Buffer("g_HairVertexPositions", "sim", std::vector<Vec4f>(3));
+  d = diffBuffers(ref, shorter, tol.at("*"));
+  EXPECT_EQ(d.verdict, Verdict::kUnusable);
+  EXPECT_NE(d.message.find("3 elements"), std::string::npos);
+  Buffer three = makeRawBuffer("x", "sim", Layout::single("value", Format::R32G32B32_FLOAT), std::vector<Vec3f>(20));
+  d = diffBuffers(ref, three, tol.at("*"));
+  EXPECT_EQ(d.verdict, Verdict::kUnusable);
+  EXPECT_NE(d.message.find("components"), std::string::npos);
+}
+
+TEST(Diff, RawBinaryWithALayoutAndTruncation) {
+  std::string dir = hairref::test::tempDir("diff_raw");
+  Buffer ref = positions(3, 4);
+  hairref::test::writeFile(dir + "/c.bin", std::string(reinterpret_cast<const char*>(ref.data.data()), ref.data.size()));
+  hairref::test::writeFile(dir + "/c.json", R"({"name": "g_HairVertexPositions", "count": 12, "stride": 16,
+      "fields": [{"name": "position", "format": "R32G32B32A32_FLOAT", "offset": 0}]})");
+  Buffer c = readRawBuffer(dir + "/c.bin", dir + "/c.json");
+  EXPECT_EQ(c.count, 12u);
+  EXPECT_EQ(diffBuffers(ref, c, defaultTolerances().at("*")).verdict, Verdict::kPass);
+  hairref::test::writeFile(dir + "/t.bin", std::string(reinterpret_cast<const char*>(ref.data.data()), ref.data.size() - 5));
+  try {
+    readRawBuffer(dir + "/t.bin", dir + "/c.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("t.bin:byte 187"), std::string::npos) << e.what();
+  }
+  // R16_FLOAT candidates are read as half floats.
+  std::vector<uint16_t> halves{0x3C00, 0xC000};  // 1.0, -2.0
+  hairref::test::writeFile(dir + "/h.bin", std::string(reinterpret_cast<const char*>(halves.data()), 4));
+  hairref::test::writeFile(dir + "/h.json", R"({"count": 2, "fields": [{"name": "v", "format": "R16_FLOAT"}]})");
+  Buffer h = readRawBuffer(dir + "/h.bin", dir + "/h.json");
+  Buffer hr = makeFloatBuffer("h", "t", std::vector<float>{1.0f, -2.0f});
+  EXPECT_EQ(diffBuffers(hr, h, defaultTolerances().at("*")).fields[0].maxAbs, 0.0);
+}
+
+TEST(Diff, CliFolderDiffExitCodes) {
+  std::string dir = hairref::test::tempDir("diff_cli");
+  std::string scene = hairref::test::sourceDir() + "/data/scenes/default.toml";
+  std::string out;
+  std::string common = " --set render.width=64 --set render.height=48 --set interpolate.strands_per_guide=4 --quiet";
+  ASSERT_EQ(hairref::test::runCli("run " + scene + " --out " + dir + "/a --threads 1" + common, &out), 0) << out;
+  ASSERT_EQ(hairref::test::runCli("run " + scene + " --out " + dir + "/b --threads 2" + common, &out), 0) << out;
+  std::string a = dir + "/a/default/frame_0000", b = dir + "/b/default/frame_0000";
+  EXPECT_EQ(hairref::test::runCli("diff " + a + " " + b + " --json " + dir + "/r.json", &out), 0) << out;
+  EXPECT_NE(out.find("verdict: pass"), std::string::npos) << out;
+  // Corrupt one vertex of the candidate: fail, naming the strand and vertex.
+  Buffer p = readNpy(b + "/g_HairVertexPositions.npy");
+  p.name = "g_HairVertexPositions";
+  p.as<float>()[4 * 100 + 1] *= 1.01f;
+  writeNpy(b + "/g_HairVertexPositions.npy", p);
+  EXPECT_EQ(hairref::test::runCli("diff " + a + " " + b, &out), 1) << out;
+  EXPECT_NE(out.find("strand"), std::string::npos) << out;
+  // Truncate another buffer: unusable, exit 2.
+  std::string t = hairref::test::readFile(b + "/g_HairRestLengths.npy");
+  hairref::test::writeFile(b + "/g_HairRestLengths.npy", t.substr(0, t.size() - 8));
+  EXPECT_EQ(hairref::test::runCli("diff " + a + " " + b, &out), 2) << out;
+  EXPECT_NE(out.find("unusable"), std::string::npos) << out;
+}
