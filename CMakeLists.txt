@@ -38,15 +38,31 @@ file(GLOB HAIRREF_LIB_SOURCES CONFIGURE_DEPENDS
 list(FILTER HAIRREF_LIB_SOURCES EXCLUDE REGEX "_(test|bench)\\.cpp$")
 
 add_library(hairref_lib STATIC ${HAIRREF_LIB_SOURCES})
-set_target_properties(hairref_lib PROPERTIES OUTPUT_NAME hairref POSITION_INDEPENDENT_CODE ON)
+set_target_properties(hairref_lib PROPERTIES OUTPUT_NAME hairref POSITION_INDEPENDENT_CODE ON EXPORT_NAME hairref)
 target_include_directories(hairref_lib
-  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src> $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>
+         $<INSTALL_INTERFACE:include/hairref>
   PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(hairref_lib
   PUBLIC Eigen3::Eigen TBB::tbb
   PRIVATE embree OpenVDB::openvdb OpenEXR::OpenEXR tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
+# find_package(hairref) for a GPU project's own tests: the library, its headers and the
+# tool, exported as hairref::hairref (docs/oracle.md has a worked example).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS hairref_lib EXPORT hairrefTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY src/ DESTINATION include/hairref FILES_MATCHING PATTERN "*.h")
+install(FILES ${CMAKE_BINARY_DIR}/generated/hairref/build_info.h DESTINATION include/hairref/hairref)
+install(EXPORT hairrefTargets NAMESPACE hairref:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hairref)
+configure_package_config_file(cmake/hairrefConfig.cmake.in ${CMAKE_BINARY_DIR}/hairrefConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hairref)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/hairrefConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/hairrefConfig.cmake ${CMAKE_BINARY_DIR}/hairrefConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hairref)
+
 add_executable(hairref src/cli/main.cpp)
+install(TARGETS hairref RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 target_link_libraries(hairref PRIVATE hairref_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 if(HAIRREF_BUILD_TESTS)

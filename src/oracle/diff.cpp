@@ -302,6 +302,10 @@ RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::ma
       one(n, p, cf[n], off);
     }
     if (!ri.empty() && !ci.empty()) one("image", ri, ci, nullptr);
+    for (const char* extra : {"depth", "coverage", "shadow"}) {
+      fs::path a = fs::path(ref) / (std::string(extra) + ".npy"), b = fs::path(cand) / (std::string(extra) + ".npy");
+      if (fs::exists(a) && fs::exists(b)) one(extra, a.string(), b.string(), nullptr);
+    }
   } else {
     one(fs::path(ref).stem().string(), ref, cand, nullptr);
   }

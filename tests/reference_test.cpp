@@ -1,0 +1,29 @@
+// Golden frames: regenerate each committed reference and diff it against reference/ with
+// the tolerances stored next to it (written only by scripts/regenerate_references.sh).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "oracle/diff.h"
+#include "test_util.h"
+
+using namespace hairref;
+
+TEST(Reference, DefaultSmallRegeneratesWithinItsTolerances) {
+  const std::string ref = hairref::test::sourceDir() + "/reference/default-small";
+  ASSERT_TRUE(std::filesystem::exists(ref + "/frame_0001/manifest.json"));
+  auto gen = nlohmann::json::parse(hairref::test::readFile(ref + "/GENERATED.json"));
+  std::string args;
+  for (auto& a : gen["set"]) args += " " + a.get<std::string>();
+  std::string out = hairref::test::tempDir("reference_default_small");
+  std::string log;
+  ASSERT_EQ(hairref::test::runCli("run " + hairref::test::sourceDir() + "/" + gen["scene"].get<std::string>() + " --out " + out +
+                                      " --quiet --threads 2" + args, &log), 0) << log;
+  RunDiff d = diffPaths(ref + "/frame_0001", out + "/default/frame_0001", loadTolerances(ref + "/tolerances.json"));
+  std::printf("%s", diffTable(d).c_str());
+  EXPECT_GT(d.buffers.size(), 20u);
+  EXPECT_NE(d.verdict, Verdict::kFail);
+  EXPECT_NE(d.verdict, Verdict::kUnusable);
+}
