@@ -231,7 +231,7 @@ void interpolate(const InterpolateParams& p, const AttributeTables& T, const Tes
   const Real cw = Real(p.clumpWidth);
   parallelFor(ns, [&](size_t s) {
     const StrandPlan& sp = plan[s];
-    const uint32_t e = sp.id % tableN;
+    const uint32_t e = uint32_t(int64_t(sp.id) + p.strandIndexOffset) % tableN;
     const Vec2f c = T.clumpOffset[e];
     const Real widthScale = Real(T.widthScale[e]) * Real(sp.widthScale);
     const uint32_t dom = sp.multi ? (sp.w[0] >= sp.w[1] && sp.w[0] >= sp.w[2] ? 0 : sp.w[1] >= sp.w[2] ? 1 : 2) : 0;

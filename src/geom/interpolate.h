@@ -66,6 +66,7 @@ struct InterpolateParams {
   Mat4 hairToSdf;
   uint64_t seed = 1;
   int tableSize = 1024;
+  int strandIndexOffset = 0;       // != 0 only in the discrimination suite (an injected bug)
   std::string str() const;
 };
 

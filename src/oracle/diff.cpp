@@ -178,6 +178,13 @@ std::map<std::string, Tolerance> defaultTolerances() {
   t["*"] = {16, 1e-6, 4096, 0.0,
             "float32 rounding: reorderings and FMA contraction move a value by a few ulps; 16 ulps pass, up to 4096 "
             "(2.4e-4 relative) warn, any component beyond fails (one vertex 1% off is ~1e5 ulps)"};
+  // Unit vectors: a component near zero carries the vector's rounding (~1e-7 of its unit
+  // length), not its own, so an absolute floor at a few hundred ulps of 1.0 applies.
+  t["~Tangent"] = {16, 2e-5, 4096, 0.0,
+                   "unit tangents: components near zero are judged against the vector's length 1 (2e-5 = 168 ulps of 1.0; "
+                   "an approximate rsqrt moves a normalized component by ~1e-6)"};
+  t["~Frame"] = t["~Tangent"];
+  t["~Frame"].reason = "unit frame axes: as for tangents";
   t["image"] = {64, 1e-4, 1 << 20, 0.001,
                 "linear colour: shading uses pow/exp from the C library (rule N7) and ray hits flip at edges; 0.1% of "
                 "pixel components may differ more (silhouette samples)"};
@@ -207,7 +214,10 @@ std::map<std::string, Tolerance> loadTolerances(const std::string& path) {
 
 const Tolerance& toleranceFor(const std::map<std::string, Tolerance>& t, const std::string& b) {
   auto it = t.find(b);
-  return it != t.end() ? it->second : t.at("*");
+  if (it != t.end()) return it->second;
+  for (auto& [k, v] : t)  // "~part": any buffer whose name contains part
+    if (k.size() > 1 && k[0] == '~' && b.find(k.substr(1)) != std::string::npos) return v;
+  return t.at("*");
 }
 
 Buffer readRawBuffer(const std::string& bin, const std::string& layoutPath) {

@@ -56,7 +56,8 @@ double ulpDistance(float a, float b);
 BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& tol, const Buffer* offsets = nullptr,
                        int worstCount = 5);
 
-// Default tolerances per buffer (by name; "*" the fallback), each with its reason.
+// Default tolerances per buffer (by name; "~part" matches names containing part; "*" the
+// fallback), each with its reason.
 std::map<std::string, Tolerance> defaultTolerances();
 // Tolerances from a JSON file {"name": {"max_ulp": .., "abs_floor": .., "warn_ulp": .., "max_fail_fraction": .., "reason": ".."}}.
 std::map<std::string, Tolerance> loadTolerances(const std::string& path);

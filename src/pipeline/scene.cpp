@@ -308,9 +308,9 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     ip.restPullRange = s.number("rest_pull_range", 0.0, 0.0, 1e6);
     auto& dp = sim.distance;
     dp.iterations = int(s.integer("iterations", 20, 0, 100000));
-    std::string order = s.string("order", "even_odd", {"even_odd", "gauss_seidel", "jacobi", "xpbd"});
-    dp.order = order == "even_odd" ? DistanceOrder::kEvenOdd : order == "gauss_seidel" ? DistanceOrder::kGaussSeidel
-             : order == "jacobi" ? DistanceOrder::kJacobi : DistanceOrder::kXpbd;
+    std::string order = s.string("order", "even_odd", {"even_odd", "odd_even", "gauss_seidel", "jacobi", "xpbd"});
+    dp.order = order == "even_odd" ? DistanceOrder::kEvenOdd : order == "odd_even" ? DistanceOrder::kOddEven
+             : order == "gauss_seidel" ? DistanceOrder::kGaussSeidel : order == "jacobi" ? DistanceOrder::kJacobi : DistanceOrder::kXpbd;
     dp.tolerance = s.number("tolerance", 0.0, 0.0, 1.0);
     dp.maxIterations = int(s.integer("max_iterations", 100000, 1, 10000000));
     dp.compliance = s.number("compliance", 0.0, 0.0, 1e6);
@@ -323,6 +323,18 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     sim.initialProjection = int(s.integer("initial_projection", 0, 0, 1000000));
     sim.updateFrames = s.boolean("frames", false);
     sim.seed = sc.seed;
+    s.finish();
+  }
+
+  // [inject]: numerical variants a GPU build may legitimately use, and deliberate bugs;
+  // for the oracle's discrimination suite (tests/discrimination_test.cpp), never a profile.
+  {
+    Section s = top.sub("inject");
+    sim.integrate.fma = s.boolean("fma", false);
+    sim.integrate.reassociate = s.boolean("reassociate", false);
+    sim.distance.approxRsqrt = s.boolean("approx_rsqrt", false);
+    sim.collisionPushSign = s.boolean("collision_sign_flip", false) ? -1.0 : 1.0;
+    sc.interpolate.strandIndexOffset = int(s.integer("strand_index_offset", 0, -1000000, 1000000));
     s.finish();
   }
 

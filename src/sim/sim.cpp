@@ -25,6 +25,7 @@ const char* distanceOrderName(DistanceOrder o) {
     case DistanceOrder::kGaussSeidel: return "gauss_seidel";
     case DistanceOrder::kJacobi: return "jacobi";
     case DistanceOrder::kXpbd: return "xpbd";
+    case DistanceOrder::kOddEven: return "odd_even";
   }
   return "?";
 }
@@ -92,7 +93,14 @@ void applyVerlet(const IntegrateParams& p, const std::vector<uint32_t>& off, Sim
       if (in.windAccel) F += (*in.windAccel)[i] * (Real(p.windBase) + Real(p.windPerSoftness) * (Real(1) - k));
       if (in.extraAccel) F += (*in.extraAccel)[i];
       if (speed > Real(p.fastSpeed)) F = F * Real(p.fastForceScale);
-      Vec3<Real> xn = (x + v * (Real(1) - c)) + F * dt2;
+      Vec3<Real> xn;
+      if (p.fma) {
+        for (int a = 0; a < 3; ++a) xn[a] = std::fma(v[a], Real(1) - c, x[a]) + F[a] * dt2;
+      } else if (p.reassociate) {
+        xn = x + (v * (Real(1) - c) + F * dt2);
+      } else {
+        xn = (x + v * (Real(1) - c)) + F * dt2;
+      }
       if (in.restWorld && p.restPull > 0) {
         Vec3<Real> d = (*in.restWorld)[i].xyz() - xn;
         if (length(d) < Real(p.restPullRange)) xn += d * (Real(p.restPull) * k);
@@ -106,11 +114,15 @@ void applyVerlet(const IntegrateParams& p, const std::vector<uint32_t>& off, Sim
 namespace {
 // The SDK 11 distance correction of one pair; returns true when degenerate.
 template <class Real>
-inline bool distancePair(Vec4<Real>& P, Vec4<Real>& Q, Real restLen) {
+inline bool distancePair(Vec4<Real>& P, Vec4<Real>& Q, Real restLen, bool approxRsqrt = false) {
   bool fp = isFree(float(P.w)), fq = isFree(float(Q.w));
   if (!fp && !fq) return false;
   Vec3<Real> d = Q.xyz() - P.xyz();
   Real len = length(d);
+  if (approxRsqrt) {  // GPU rsqrt: relative error up to 2^-22 (about 2 ulps in float)
+    Real d2 = dot(d, d);
+    len = d2 > Real(0) ? d2 * (Real(1) / std::sqrt(d2) * (Real(1) + Real(2.384185791015625e-7))) : Real(0);
+  }
   Vec3<Real> delta = d * (Real(1) - restLen / std::max(len, Real(1e-7)));
   if (fp && fq) {
     P.setXyz(P.xyz() + delta * Real(0.5));
@@ -137,9 +149,9 @@ void perStrandCount(size_t nStrands, uint64_t* total, F&& f) {
 // operations in the same order, so the same bits, with far fewer parallel regions).
 template <class Real>
 uint32_t distanceBatchStrand(size_t st, int parity, const std::vector<Real>& rest, const std::vector<uint32_t>& off,
-                             SimState<Real>& s) {
+                             SimState<Real>& s, bool approx = false) {
   uint32_t n = 0;
-  for (uint32_t i = off[st] + uint32_t(parity); i + 1 < off[st + 1]; i += 2) n += distancePair(s.pos[i], s.pos[i + 1], rest[i]);
+  for (uint32_t i = off[st] + uint32_t(parity); i + 1 < off[st + 1]; i += 2) n += distancePair(s.pos[i], s.pos[i + 1], rest[i], approx);
   return n;
 }
 
@@ -500,7 +512,7 @@ void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const Obs
         bool deg = false;
         Vec3<Real> move;
         if (exitDisplacement(o.kind, o.halfLength, o.toObject.point(p), &move, &deg)) {
-          p += o.toHair.vector(move);  // mapped back without translation
+          p += o.toHair.vector(move) * Real(set.pushSign);  // mapped back without translation
           ++nres;
         }
         if (deg) ++ndeg;
@@ -581,9 +593,12 @@ void solveConstraints(const DistanceParams& p, const std::vector<Real>& rest, co
       for (int k = 0; k < p.iterations; ++k) {
         switch (p.order) {
           case DistanceOrder::kEvenOdd:
-            degen[st] += distanceBatchStrand(st, 0, rest, off, s);
-            degen[st] += distanceBatchStrand(st, 1, rest, off, s);
+          case DistanceOrder::kOddEven: {
+            const int first = p.order == DistanceOrder::kEvenOdd ? 0 : 1;
+            degen[st] += distanceBatchStrand(st, first, rest, off, s, p.approxRsqrt);
+            degen[st] += distanceBatchStrand(st, 1 - first, rest, off, s, p.approxRsqrt);
             break;
+          }
           case DistanceOrder::kGaussSeidel: degen[st] += gaussSeidelStrand(st, rest, off, s); break;
           case DistanceOrder::kJacobi: degen[st] += jacobiStrand(st, p.jacobiRelax, rest, off, s, scratch); break;
           case DistanceOrder::kXpbd: degen[st] += xpbdStrand(st, alphaTilde, rest, off, s, lambda); break;
@@ -611,11 +626,14 @@ void solveConstraints(const DistanceParams& p, const std::vector<Real>& rest, co
   for (; it < maxIt; ++it) {
     switch (p.order) {
       case DistanceOrder::kEvenOdd:
-        solveDistanceBatch(0, rest, off, s, &d->degenerate);
-        observe(it, "even");
-        solveDistanceBatch(1, rest, off, s, &d->degenerate);
-        observe(it, "odd");
+      case DistanceOrder::kOddEven: {
+        const int first = p.order == DistanceOrder::kEvenOdd ? 0 : 1;
+        perStrandCount(off.size() - 1, &d->degenerate, [&](size_t st) { return distanceBatchStrand(st, first, rest, off, s, p.approxRsqrt); });
+        observe(it, first == 0 ? "even" : "odd");
+        perStrandCount(off.size() - 1, &d->degenerate, [&](size_t st) { return distanceBatchStrand(st, 1 - first, rest, off, s, p.approxRsqrt); });
+        observe(it, first == 0 ? "odd" : "even");
         break;
+      }
       case DistanceOrder::kGaussSeidel:
         solveDistanceGaussSeidel(rest, off, s, &d->degenerate);
         observe(it, "distance");

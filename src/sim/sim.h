@@ -49,10 +49,13 @@ struct IntegrateParams {
   double slowSpeed = 0.0, slowStiffnessScale = 1.0;   // |x - x_prev| < slowSpeed: k = min(1, k s) (SDK 0.01, 5)
   double fastSpeed = std::numeric_limits<double>::infinity(), fastForceScale = 1.0;  // (SDK 0.5, 0.5)
   double restPull = 0.0, restPullRange = 0.0;         // x += (rest - x) restPull k within range (SDK 0.0475, 1.6)
+  // Harmless numerical variants a GPU build may use (the discrimination suite checks the
+  // diff lets them pass): fused multiply-add for (1 - c) v + x, or a reassociated sum.
+  bool fma = false, reassociate = false;
   std::string str() const;
 };
 
-enum class DistanceOrder { kEvenOdd, kGaussSeidel, kJacobi, kXpbd };
+enum class DistanceOrder { kEvenOdd, kGaussSeidel, kJacobi, kXpbd, kOddEven };
 const char* distanceOrderName(DistanceOrder o);
 
 struct DistanceParams {
@@ -62,6 +65,7 @@ struct DistanceParams {
   int maxIterations = 100000;
   double compliance = 0.0;   // XPBD alpha (inverse stiffness, units length / force)
   double jacobiRelax = 1.0;  // Jacobi over-relaxation of the averaged corrections
+  bool approxRsqrt = false;  // |d| from a reciprocal square root with GPU-like error (2^-22 relative)
   std::string str() const;
 };
 
@@ -195,6 +199,7 @@ struct ObstacleSet {
   }
   const SdfField* sdf = nullptr;         // in mesh space; moves with the head
   Mat4 sdfToHair, hairToSdf;             // head transform and its inverse
+  double pushSign = 1.0;                 // -1 only in the discrimination suite (an injected bug)
 };
 
 // Push every free vertex inside an implicit out to its surface: for a sphere, in object

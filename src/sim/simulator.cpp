@@ -176,6 +176,7 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
   ObstacleSet set;
   set.implicits = obstacles_;
   set.prepare();
+  set.pushSign = cfg_.collisionPushSign;
   if (sdf_) {
     set.sdf = &*sdf_;
     set.sdfToHair = head;

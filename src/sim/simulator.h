@@ -41,6 +41,7 @@ struct SimConfig {
   // constraint iterations and zero the velocity (assets whose rest pose intersects their
   // obstacles, like the SDK 11 long hair, otherwise start with a collision "pop").
   int initialProjection = 0;
+  double collisionPushSign = 1.0;  // -1: an injected bug for the discrimination suite
   uint64_t seed = 1;
 };
 
