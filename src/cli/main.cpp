@@ -63,6 +63,9 @@ int cmdInfo(const std::string& scenePath, const std::string& assets) {
   return 0;
 }
 
+std::string gSeed;
+int gStart = 0;
+
 int cmdRun(const std::string& scenePath, const std::string& assets, int frames, const std::string& out, int threads,
            const std::string& dump, bool quiet, bool simOnly) {
   SceneOverrides ov;
@@ -76,6 +79,8 @@ int cmdRun(const std::string& scenePath, const std::string& assets, int frames, 
   opt.dump = splitComma(dump);
   opt.quiet = quiet;
   opt.simOnly = simOnly;
+  opt.seedState = gSeed;
+  opt.startFrame = uint32_t(gStart);
   opt.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
   RunResult r = runScene(sc, opt);
   std::printf("hairref run: %s, %u frame(s) in %.3f s\n", sc.name.c_str(), sc.frames, r.seconds);
@@ -115,6 +120,9 @@ int main(int argc, char** argv) {
   run->add_option("--set", gSet, "Override a scene key: --set sim.iterations=40 --set interpolate.method=\"multi\"\n"
                                  "(dotted key, TOML value; validated like the file; recorded in the manifest's scene hash)");
   run->add_flag("--quiet", quiet, "No progress output");
+  run->add_option("--seed-state", gSeed, "One-step diffs: start from a candidate's frame folder (its g_HairVertexPositions\n"
+                                         "and ...Prev); with --start-frame N+1 --frames 1, diff the result against its frame N+1");
+  run->add_option("--start-frame", gStart, "Number of the first frame (head pose and frame folder names)")->check(CLI::Range(0, 100000000));
   run->add_flag("--sim-only", simOnly, "Simulation stages only: no geometry, no image (soaks, simulation studies)");
 
   CLI::App* info = app.add_subcommand("info", "Print a scene's assets (strand and vertex counts), the stages that will run,\n"

@@ -85,6 +85,7 @@ struct Engine {
   virtual FrameOutput runFrame(uint32_t frame, const std::set<std::string>& want, bool simOnly) = 0;
   virtual uint64_t heldBytes(const std::string& stage) const = 0;
   virtual std::vector<DenseGridView> grids() const = 0;
+  virtual void seed(const Buffer& pos, const Buffer& prev) = 0;
 };
 
 struct Pipeline::Impl {
@@ -261,6 +262,23 @@ struct EngineT : Engine {
   }
 
   // .vdb export of the grids the frame has (density, wind velocity).
+  void seed(const Buffer& pos, const Buffer& prev) override {
+    SimState<Real>& st = sim.state();
+    for (const Buffer* b : {&pos, &prev}) {
+      if (b->count != st.pos.size())
+        throw Error(cat("seed state: ", b->name, " has ", b->count, " vertices, the scene's asset ", st.pos.size()));
+      const Format f = b->layout.fields.empty() ? Format::R32_FLOAT : b->layout.fields[0].format;
+      if (f != Format::R32G32B32A32_FLOAT && f != Format::X_R64G64B64A64_FLOAT)
+        throw Error(cat("seed state: ", b->name, " is ", formatInfo(f).name, "; float4 positions with w = pin flag expected"));
+      std::vector<Vec4<Real>>& dst = b == &pos ? st.pos : st.prev;
+      for (uint64_t i = 0; i < b->count; ++i) {
+        if (f == Format::R32G32B32A32_FLOAT) dst[i] = Vec4<Real>(b->as<Vec4f>()[i]);
+        else dst[i] = Vec4<Real>(b->as<Vec4d>()[i]);
+        if (!isFinite(dst[i].xyz())) throw Error(cat("seed state: ", b->name, " vertex ", i, " is NaN or Inf"));
+      }
+    }
+  }
+
   std::vector<DenseGridView> grids() const override {
     std::vector<DenseGridView> g;
     if (const DensityField* d = sim.density()) {
@@ -439,6 +457,7 @@ void Pipeline::selectDumps(const std::vector<std::string>& names) {
 
 FrameOutput Pipeline::runFrame(uint32_t frame, bool simOnly) { return impl_->engine->runFrame(frame, impl_->want, simOnly); }
 std::vector<DenseGridView> Pipeline::grids() const { return impl_->engine->grids(); }
+void Pipeline::seedState(const Buffer& pos, const Buffer& prev) { impl_->engine->seed(pos, prev); }
 
 RunResult runScene(const Scene& sc, const RunOptions& opt) {
   Stopwatch total;
@@ -446,13 +465,21 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
   auto log = [&](const std::string& s) { if (opt.log && !opt.quiet) opt.log(s); };
   Pipeline p(sc, loadSceneAssets(sc));
   if (!opt.dump.empty()) p.selectDumps(opt.dump);
+  if (!opt.seedState.empty()) {
+    Buffer pos = readNpy((fs::path(opt.seedState) / "g_HairVertexPositions.npy").string());
+    Buffer prev = readNpy((fs::path(opt.seedState) / "g_HairVertexPositionsPrev.npy").string());
+    pos.name = "g_HairVertexPositions";
+    prev.name = "g_HairVertexPositionsPrev";
+    p.seedState(pos, prev);
+    log(cat("seeded the simulation state from ", opt.seedState));
+  }
   if (p.asset().strandCount() > 0 && sc.sim.meshSdf && p.asset().meshes.empty())
     log("warning: collide.mesh_sdf is set but the scene has no mesh; no SDF obstacle is built");
   RunResult res;
   res.outDir = (fs::path(opt.outDir) / sc.name).string();
   if (opt.writeFiles) fs::create_directories(res.outDir);
   double lastReport = 0;
-  for (uint32_t f = 0; f < sc.frames; ++f) {
+  for (uint32_t f = opt.startFrame; f < opt.startFrame + sc.frames; ++f) {
     Stopwatch fw;
     FrameOutput fo = p.runFrame(f, opt.simOnly);
     double frameSeconds = fw.seconds();
@@ -492,10 +519,11 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
     } else {
       res.frames.push_back(std::move(fo));
     }
-    if (total.seconds() > 1.0 && (total.seconds() - lastReport > 0.5 || f + 1 == sc.frames)) {
+    if (total.seconds() > 1.0 && (total.seconds() - lastReport > 0.5 || f + 1 == opt.startFrame + sc.frames)) {
       lastReport = total.seconds();
-      double eta = total.seconds() / (f + 1) * (sc.frames - f - 1);
-      log(cat("frame ", f + 1, "/", sc.frames, "  ", int(frameSeconds * 1000), " ms/frame  eta ", int(eta), " s"));
+      double done = double(f + 1 - opt.startFrame);
+      double eta = total.seconds() / done * (double(sc.frames) - done);
+      log(cat("frame ", f + 1 - opt.startFrame, "/", sc.frames, "  ", int(frameSeconds * 1000), " ms/frame  eta ", int(eta), " s"));
     }
   }
   res.stageTimes = p.stageTimes();

@@ -72,6 +72,9 @@ class Pipeline {
   // Which buffers to hand back: empty = the default set (every stage output).
   // Throws naming the unknown buffer.
   void selectDumps(const std::vector<std::string>& names);
+  // One-step diffs: replace the simulation state with a candidate's dumped buffers
+  // (g_HairVertexPositions and ...Prev of its frame N); the next runFrame steps from it.
+  void seedState(const Buffer& pos, const Buffer& prev);
   // simOnly: simulation stages only (no geometry, no image): soaks and sim studies.
   FrameOutput runFrame(uint32_t frame, bool simOnly = false);
   // The grids of the last frame (density, wind velocity) for .vdb export.
@@ -90,6 +93,8 @@ struct RunOptions {
   bool writeFiles = true;
   bool quiet = false;
   bool simOnly = false;            // simulation only: no geometry, no image
+  std::string seedState;           // folder with a candidate's frame N (one-step diffs)
+  uint32_t startFrame = 0;         // first frame to run (N + 1 when seeding from frame N)
   std::function<void(const std::string&)> log;  // progress and summary lines (stderr in the CLI)
 };
 
