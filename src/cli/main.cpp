@@ -152,6 +152,8 @@ int main(int argc, char** argv) {
   diff->add_option("candidate", dcand, "Candidate frame folder, .npy, or raw binary (with --layout)")->required();
   diff->add_option("--json", djson, "Also write the report as JSON to this file");
   diff->add_option("--tolerances", dtol, "Tolerances JSON: {\"buffer\": {\"max_ulp\", \"abs_floor\", \"warn_ulp\", \"max_fail_fraction\", \"reason\"}}");
+  std::string dpics;
+  diff->add_option("--pictures", dpics, "Write difference pictures to this folder (image_diff.png, <buffer>_strands.png)");
   diff->add_option("--layout", dlayout, "Layout JSON of a raw binary candidate: {\"count\", \"stride\", \"fields\": [{\"name\", \"format\", \"offset\"}]}");
 
   try {
@@ -179,6 +181,7 @@ int main(int argc, char** argv) {
       }
       std::printf("%s", diffTable(r).c_str());
       if (!djson.empty()) std::ofstream(djson) << diffJson(r);
+      if (!dpics.empty() && dlayout.empty()) writeDiffPictures(dref, dcand, r, dpics, tol);
       return r.verdict == Verdict::kFail ? 1 : r.verdict == Verdict::kUnusable ? 2 : 0;
     }
     if (*errs) {

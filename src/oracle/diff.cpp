@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "io/image_io.h"
 #include "io/npy.h"
 #include "io/text.h"
 
@@ -321,6 +322,61 @@ RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::ma
   }
   for (auto& b : r.buffers) r.verdict = worse(r.verdict, b.verdict);
   return r;
+}
+
+void writeDiffPictures(const std::string& ref, const std::string& cand, const RunDiff& d, const std::string& dir,
+                       const std::map<std::string, Tolerance>& tol) {
+  fs::create_directories(dir);
+  if (fs::is_directory(ref) && fs::exists(fs::path(ref) / "image.npy") && fs::exists(fs::path(cand) / "image.npy")) {
+    Buffer a = readNpy((fs::path(ref) / "image.npy").string()), b = readNpy((fs::path(cand) / "image.npy").string());
+    nlohmann::json m = nlohmann::json::parse(readWholeFile((fs::path(ref) / "manifest.json").string()));
+    int w = m["image"]["width"], h = m["image"]["height"];
+    if (a.count == b.count && a.count == uint64_t(w) * uint64_t(h)) {
+      std::vector<float> rgb(size_t(w) * size_t(h) * 3);
+      for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = std::min(1.0f, 10.0f * std::abs(b.as<float>()[i] - a.as<float>()[i]));
+      writePngLinear((fs::path(dir) / "image_diff.png").string(), w, h, rgb);
+    }
+  }
+  if (!fs::is_directory(ref)) return;
+  for (auto& bd : d.buffers) {
+    if (bd.verdict == Verdict::kPass || bd.verdict == Verdict::kUnusable || bd.fields.empty() || bd.fields[0].worst.empty() ||
+        bd.fields[0].worst[0].strand < 0)
+      continue;
+    Buffer a = readNpy((fs::path(ref) / (bd.name + ".npy")).string()), b = readNpy((fs::path(cand) / (bd.name + ".npy")).string());
+    nlohmann::json m = nlohmann::json::parse(readWholeFile((fs::path(ref) / "manifest.json").string()));
+    std::string ix;
+    for (auto& jb : m["buffers"])
+      if (jb["name"] == bd.name) ix = jb.value("indexed_by", std::string());
+    if (ix.empty()) continue;
+    Buffer off = readNpy((fs::path(ref) / (ix + ".npy")).string());
+    const uint32_t* o = off.as<uint32_t>();
+    uint32_t strands = uint32_t(off.count - 1), width = 0;
+    for (uint32_t s = 0; s < strands; ++s) width = std::max(width, o[s + 1] - o[s]);
+    if (strands == 0 || width == 0 || strands > 20000) continue;
+    const int comps = formatInfo(a.layout.fields[0].format).components;
+    const Tolerance& t = toleranceFor(tol, bd.name);
+    std::vector<float> rgb(size_t(strands) * width * 3, 0.05f);
+    for (uint32_t s = 0; s < strands; ++s)
+      for (uint32_t v = o[s]; v < o[s + 1] && v < a.count; ++v) {
+        double worst = 0;
+        for (int c = 0; c < comps; ++c) {
+          float x = a.as<float>()[size_t(v) * comps + c], y = b.as<float>()[size_t(v) * comps + c];
+          worst = std::max(worst, std::abs(double(x) - y) <= t.absFloor ? 0.0 : ulpDistance(x, y));
+        }
+        float lum = float(std::min(1.0, std::log2(1.0 + worst) / 24.0));
+        size_t px = (size_t(s) * width + (v - o[s])) * 3;
+        rgb[px] = worst > t.warnUlp ? 1.0f : lum;
+        rgb[px + 1] = worst > t.warnUlp ? 0.0f : lum;
+        rgb[px + 2] = worst > t.warnUlp ? 0.0f : lum;
+      }
+    // Each cell 4 x 4 pixels, so a person can see single vertices.
+    const int z = 4;
+    std::vector<float> big(size_t(strands) * z * width * z * 3);
+    for (uint32_t yy = 0; yy < strands * z; ++yy)
+      for (uint32_t xx = 0; xx < width * z; ++xx)
+        for (int c = 0; c < 3; ++c) big[(size_t(yy) * width * z + xx) * 3 + c] = rgb[(size_t(yy / z) * width + xx / z) * 3 + c];
+    writePngLinear((fs::path(dir) / (bd.name + "_strands.png")).string(), int(width * z), int(strands * z), big);
+  }
 }
 
 std::string diffTable(const RunDiff& d) {

@@ -74,6 +74,11 @@ struct RunDiff {
 // Two run-frame folders (manifest.json + .npy) or two .npy files; buffers paired by name.
 RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::map<std::string, Tolerance>& tol);
 std::string diffTable(const RunDiff& d);
+// Difference pictures into dir: image_diff.png (|cand - ref| x gain per pixel) and, for each
+// strand-indexed buffer that differs, <name>_strands.png (row = strand, column = vertex,
+// brightness = log2 of the ulp error, red beyond the tolerance).
+void writeDiffPictures(const std::string& ref, const std::string& cand, const RunDiff& d, const std::string& dir,
+                       const std::map<std::string, Tolerance>& tol);
 std::string diffJson(const RunDiff& d);
 
 }  // namespace hairref
