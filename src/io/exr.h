@@ -9,5 +9,7 @@ namespace hairref {
 
 void writeExr(const std::string& path, int width, int height, const std::vector<float>& rgb,
               const std::vector<std::pair<std::string, const std::vector<float>*>>& extra);
+// Reads R, G, B of an EXR as linear floats (3 per pixel); throws naming the file.
+std::vector<float> readExrRgb(const std::string& path, int* width, int* height);
 
 }  // namespace hairref

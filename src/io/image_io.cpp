@@ -7,8 +7,10 @@
 #include "core/error.h"
 
 #define STB_IMAGE_WRITE_IMPLEMENTATION
-#define STBI_WRITE_NO_STDIO_UNUSED
 #include <stb_image_write.h>
+#define STB_IMAGE_IMPLEMENTATION
+#define STBI_ONLY_PNG
+#include <stb_image.h>
 
 namespace hairref {
 
@@ -17,6 +19,21 @@ uint8_t linearToSrgb8(float v) {
   if (v >= 1.0f) return 255;
   double s = v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(double(v), 1.0 / 2.4) - 0.055;
   return uint8_t(std::lround(s * 255.0));
+}
+
+float srgb8ToLinear(uint8_t v) {
+  double s = v / 255.0;
+  return float(s <= 0.04045 ? s / 12.92 : std::pow((s + 0.055) / 1.055, 2.4));
+}
+
+std::vector<float> readPngLinear(const std::string& path, int* w, int* h) {
+  int comps = 0;
+  unsigned char* px = stbi_load(path.c_str(), w, h, &comps, 3);
+  if (!px) fail(path, "", std::string("cannot read PNG: ") + stbi_failure_reason());
+  std::vector<float> rgb(size_t(*w) * size_t(*h) * 3);
+  for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = srgb8ToLinear(px[i]);
+  stbi_image_free(px);
+  return rgb;
 }
 
 void writePngLinear(const std::string& path, int w, int h, const std::vector<float>& rgb) {

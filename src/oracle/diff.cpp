@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "io/exr.h"
 #include "io/image_io.h"
 #include "io/npy.h"
 #include "io/text.h"
@@ -318,7 +319,40 @@ RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::ma
       if (fs::exists(a) && fs::exists(b)) one(extra, a.string(), b.string(), nullptr);
     }
   } else {
-    one(fs::path(ref).stem().string(), ref, cand, nullptr);
+    auto isImage = [](const std::string& f) {
+      std::string e = fs::path(f).extension().string();
+      return e == ".png" || e == ".exr";
+    };
+    if (isImage(ref) || isImage(cand)) {
+      // Images: PNG (sRGB, decoded to linear) or EXR (linear), compared as linear RGB.
+      auto load = [&](const std::string& f) {
+        int w = 0, h = 0;
+        std::vector<float> rgb;
+        if (fs::path(f).extension() == ".exr") rgb = readExrRgb(f, &w, &h);
+        else if (fs::path(f).extension() == ".png") rgb = readPngLinear(f, &w, &h);
+        else {  // image.npy: H x W x 3 float32
+          Buffer b = readNpy(f);
+          if (b.layout.fields[0].format != Format::R32G32B32_FLOAT) fail(f, "", "expected an H x W x 3 float32 image");
+          rgb.resize(b.data.size() / 4);
+          std::memcpy(rgb.data(), b.data.data(), b.data.size());
+        }
+        std::vector<Vec3f> px(rgb.size() / 3);
+        for (size_t i = 0; i < px.size(); ++i) px[i] = Vec3f(rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2]);
+        return makeRawBuffer("image", "render", Layout::single("rgb", Format::R32G32B32_FLOAT), px);
+      };
+      BufferDiff d;
+      d.name = "image";
+      try {
+        Buffer a = load(ref), b = load(cand);
+        d = diffBuffers(a, b, toleranceFor(tol, "image"));
+      } catch (const Error& e) {
+        d.verdict = Verdict::kUnusable;
+        d.message = e.what();
+      }
+      r.buffers.push_back(d);
+    } else {
+      one(fs::path(ref).stem().string(), ref, cand, nullptr);
+    }
   }
   for (auto& b : r.buffers) r.verdict = worse(r.verdict, b.verdict);
   return r;

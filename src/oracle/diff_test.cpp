@@ -125,3 +125,21 @@ TEST(Diff, CliFolderDiffExitCodes) {
   EXPECT_EQ(hairref::test::runCli("diff " + a + " " + b, &out), 2) << out;
   EXPECT_NE(out.find("unusable"), std::string::npos) << out;
 }
+
+TEST(Diff, ImagesFromPngAndExrCompareAsLinearRgb) {
+  std::string dir = hairref::test::tempDir("diff_img");
+  std::string out;
+  ASSERT_EQ(hairref::test::runCli("run " + hairref::test::sourceDir() + "/data/scenes/default.toml --out " + dir +
+                                      " --quiet --frames 1 --set render.width=48 --set render.height=36 --set interpolate.strands_per_guide=2",
+                                  &out), 0) << out;
+  std::string f = dir + "/default/frame_0000";
+  // The EXR against the float image: identical; against its own 8-bit PNG: quantization only.
+  RunDiff same = diffPaths(f + "/image.exr", f + "/image.npy", defaultTolerances());
+  EXPECT_EQ(same.verdict, Verdict::kPass);
+  RunDiff png = diffPaths(f + "/image.exr", f + "/image.png", defaultTolerances());
+  ASSERT_EQ(png.buffers.size(), 1u);
+  EXPECT_NE(png.verdict, Verdict::kUnusable);
+  EXPECT_LT(png.buffers[0].fields[0].maxAbs, 0.01);  // half an 8-bit sRGB step at most, in linear
+  RunDiff bad = diffPaths(f + "/image.exr", dir + "/missing.png", defaultTolerances());
+  EXPECT_EQ(bad.verdict, Verdict::kUnusable);
+}
