@@ -130,19 +130,34 @@ TEST(Shadows, PcfOnAFlatOccluderGivesTheExactCoveredFraction) {
   EXPECT_EQ(m.visibility(Vec3d(12.0, 8.0, 0.0), sp), 1.0);
 }
 
+namespace {
+// n strands along x, 5 vertices each, stacked at heights 1, 2, ..., n above the origin.
+struct Stack {
+  std::vector<Vec4f> pw, tan, attr;
+  std::vector<uint32_t> off{0};
+};
+Stack stackedStrands(int n) {
+  Stack s;
+  for (int k = 0; k < n; ++k) {
+    for (int i = 0; i < 5; ++i) {
+      s.pw.push_back(Vec4f(float(i - 2), 1.0f + float(k), 0.0f, 0.5f));
+      s.tan.push_back(Vec4f(1, 0, 0, 0));
+      s.attr.push_back(Vec4f(float(k), 1, 0, 0));
+    }
+    s.off.push_back(uint32_t(s.pw.size()));
+  }
+  return s;
+}
+}  // namespace
+
 TEST(Shadows, TransmittanceThroughNStrandsIsOneMinusAlphaToTheN) {
   // n strands along x stacked above the origin; the light straight up.
   for (int n : {0, 1, 3, 6}) {
-    std::vector<Vec4f> pw, tan, attr;
-    std::vector<uint32_t> off{0};
-    for (int k = 0; k < n; ++k) {
-      for (int i = 0; i < 5; ++i) {
-        pw.push_back(Vec4f(float(i - 2), 1.0f + float(k), 0.0f, 0.5f));
-        tan.push_back(Vec4f(1, 0, 0, 0));
-        attr.push_back(Vec4f(float(k), 1, 0, 0));
-      }
-      off.push_back(uint32_t(pw.size()));
-    }
+    Stack st = stackedStrands(n);
+    auto& pw = st.pw;
+    auto& tan = st.tan;
+    auto& attr = st.attr;
+    auto& off = st.off;
     if (n == 0) {  // an empty scene still needs one strand far away
       for (int i = 0; i < 2; ++i) { pw.push_back(Vec4f(100, 100, float(i), 0.1f)); tan.push_back(Vec4f(0, 0, 1, 0)); attr.push_back(Vec4f(0, 1, 0, 0)); }
       off.push_back(2);
@@ -246,16 +261,11 @@ TEST(Shadows, OpacityMapsCountTheStrandsAboveAPoint) {
   // sees all 4 crossings: visibility (1 - a)^4. Between strands 2 and 3 (from the top),
   // OSM with fine slices and DOM with enough layers see 2.
   const int n = 4;
-  std::vector<Vec4f> pw, tan, attr;
-  std::vector<uint32_t> off{0};
-  for (int k = 0; k < n; ++k) {
-    for (int i = 0; i < 5; ++i) {
-      pw.push_back(Vec4f(float(i - 2), 1.0f + float(k), 0.0f, 0.5f));
-      tan.push_back(Vec4f(1, 0, 0, 0));
-      attr.push_back(Vec4f(float(k), 1, 0, 0));
-    }
-    off.push_back(uint32_t(pw.size()));
-  }
+  Stack st = stackedStrands(n);
+  const auto& pw = st.pw;
+  const auto& tan = st.tan;
+  const auto& attr = st.attr;
+  const auto& off = st.off;
   for (ShadowMethod m : {ShadowMethod::kOsm, ShadowMethod::kDom}) {
     ShadowParams sp;
     sp.method = m;
