@@ -11,6 +11,7 @@
 #include "pipeline/pipeline.h"
 #include "pipeline/render_study.h"
 #include "oracle/diff.h"
+#include "study/converge.h"
 #include "io/npy.h"
 #include <fstream>
 
@@ -156,6 +157,15 @@ int main(int argc, char** argv) {
   diff->add_option("--pictures", dpics, "Write difference pictures to this folder (image_diff.png, <buffer>_strands.png)");
   diff->add_option("--layout", dlayout, "Layout JSON of a raw binary candidate: {\"count\", \"stride\", \"fields\": [{\"name\", \"format\", \"offset\"}]}");
 
+  CLI::App* conv = app.add_subcommand("converge", "Run convergence studies (data/studies/*.toml): sweep one scene key, measure the\n"
+                                                  "error of a buffer against a reference run and the time; write CSV, JSON,\n"
+                                                  "markdown and PNG plots to --out.");
+  std::vector<std::string> studies;
+  std::string convOut = "studies";
+  conv->add_option("study", studies, "Study files")->required();
+  conv->add_option("--out", convOut, "Output folder (default: studies)");
+  conv->add_option("--assets", assets, "Folder with the scenes' asset files");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -164,6 +174,15 @@ int main(int argc, char** argv) {
   try {
     if (*run) return cmdRun(scene, assets, frames, out, threads, dump, quiet, simOnly);
     if (*info) return cmdInfo(scene, assets);
+    if (*conv) {
+      for (auto& f : studies) {
+        StudySpec spec = loadStudy(f);
+        StudyResult r = runStudy(spec, assets, [](const std::string& m) { std::fprintf(stderr, "%s\n", m.c_str()); });
+        writeStudyOutputs(r, convOut);
+        std::printf("%s", studyMarkdown(r, "").c_str());
+      }
+      return 0;
+    }
     if (*diff) {
       std::map<std::string, Tolerance> tol = dtol.empty() ? defaultTolerances() : loadTolerances(dtol);
       RunDiff r;

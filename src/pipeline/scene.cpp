@@ -368,9 +368,8 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
   // [interhair]
   {
     Section s = top.sub("interhair");
-    if (s.present() && !interhairOn)
-      s.failAt(nullptr, "", "an [interhair] table is given but effects.interhair is false: enable the effect or remove the table");
-    if (interhairOn) {
+    // A table with its effect off is validated but builds nothing (so --set can switch it off).
+    if (interhairOn || s.present()) {
       DensityParams d;
       d.grid = int(s.integer("grid", 32, 2, 512));
       d.pad = s.number("pad", 0.15, 0.0, 10.0);
@@ -382,7 +381,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
       d.force = f == "gradient" ? DensityForce::kGradient : f == "bertails" ? DensityForce::kBertails : DensityForce::kOff;
       d.obstacles = s.boolean("obstacles", false);
       d.obstacleDensity = s.number("obstacle_density", 20.0, 0.0, 1e9);
-      sim.density = d;
+      if (interhairOn) sim.density = d;
     }
     s.finish();
   }
@@ -390,9 +389,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
   // [wind]
   {
     Section s = top.sub("wind");
-    if (s.present() && !windOn)
-      s.failAt(nullptr, "", "a [wind] table is given but effects.wind is false: enable the effect or remove the table");
-    if (windOn) {
+    if (windOn || s.present()) {
       WindParams w;
       w.grid = int(s.integer("grid", 32, 4, 512));
       w.pad = s.number("pad", 0.15, 0.0, 10.0);
@@ -412,7 +409,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
       w.implicitObstacles = s.boolean("implicit_obstacles", true);
       w.strength = s.number("strength", 1.0, 0.0, 1e6);
       w.seed = sc.seed;
-      sim.wind = w;
+      if (windOn) sim.wind = w;
     }
     s.finish();
   }
@@ -463,8 +460,6 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
   // [curls]
   {
     Section s = top.sub("curls");
-    if (s.present() && !curlsOn)
-      s.failAt(nullptr, "", "a [curls] table is given but effects.curls is false: enable the effect or remove the table");
     auto& p = sc.interpolate;
     p.curls = curlsOn;
     p.curlTable = s.string("mode", "helix", {"helix", "table"}) == "table";

@@ -64,15 +64,16 @@ TEST(Scene, SyntaxErrorHasPosition) {
 }
 
 TEST(Scene, EffectTablesNeedTheirEffect) {
-  std::string e = errorOf("[wind]\ngrid = 16\n");
-  EXPECT_NE(e.find("effects.wind is false"), std::string::npos) << e;
+  // A table whose effect is off is validated but builds nothing.
+  Scene off = parseScene("s.toml", "[wind]\ngrid = 16\n");
+  EXPECT_FALSE(off.sim.wind.has_value());
+  std::string e = errorOf("[wind]\ngrid = 1\n");
+  EXPECT_NE(e.find("'wind.grid'"), std::string::npos) << e;
   Scene s = parseScene("s.toml", "[effects]\nwind = true\n[wind]\ngrid = 16\nambient = [1, 0, 0]\n");
   ASSERT_TRUE(s.sim.wind.has_value());
   EXPECT_EQ(s.sim.wind->grid, 16);
-  e = errorOf("[interhair]\ngrid = 16\n");
-  EXPECT_NE(e.find("effects.interhair is false"), std::string::npos) << e;
-  e = errorOf("[curls]\nradius = 0.2\n");
-  EXPECT_NE(e.find("effects.curls is false"), std::string::npos) << e;
+  EXPECT_FALSE(parseScene("s.toml", "[interhair]\ngrid = 16\n").sim.density.has_value());
+  EXPECT_FALSE(parseScene("s.toml", "[curls]\nradius = 0.2\n").interpolate.curls);
   e = errorOf("[effects]\ncurls = true\n[curls]\nmode = \"table\"\n");
   EXPECT_NE(e.find("at least 4 control points"), std::string::npos) << e;
 }

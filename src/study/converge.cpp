@@ -1,0 +1,228 @@
+#include "study/converge.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <toml++/toml.h>
+
+#include "core/error.h"
+#include "io/image_io.h"
+#include "oracle/diff.h"
+#include "pipeline/pipeline.h"
+
+namespace fs = std::filesystem;
+
+namespace hairref {
+
+StudySpec loadStudy(const std::string& path) {
+  toml::table t;
+  try {
+    t = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    fail(path, cat(e.source().begin.line, ":", e.source().begin.column), cat("TOML syntax: ", e.description()));
+  }
+  const toml::table* st = t["study"].as_table();
+  if (!st) fail(path, "", "a study needs a [study] table");
+  StudySpec s;
+  s.path = path;
+  auto str = [&](const char* k, bool required) {
+    auto v = (*st)[k].value<std::string>();
+    if (!v && required) fail(path, "study", cat("key 'study.", k, "' (a string) is required"));
+    return v.value_or("");
+  };
+  auto list = [&](const char* k) {
+    std::vector<std::string> out;
+    if (const toml::array* a = (*st)[k].as_array())
+      for (auto& e : *a) {
+        if (e.is_string()) out.push_back(e.value<std::string>().value());
+        else fail(path, "study", cat("key 'study.", k, "': expected strings"));
+      }
+    return out;
+  };
+  s.name = str("name", true);
+  s.title = str("title", false);
+  s.scene = (fs::path(path).parent_path() / str("scene", true)).lexically_normal().string();
+  s.parameter = str("parameter", true);
+  s.metric = str("metric", true);
+  s.fixed = list("fixed");
+  s.reference = list("reference");
+  s.frames = int((*st)["frames"].value<int64_t>().value_or(1));
+  s.simOnly = (*st)["sim_only"].value<bool>().value_or(true);
+  s.declaredOrder = (*st)["declared_order"].value<double>().value_or(0.0);
+  const toml::array* vals = (*st)["values"].as_array();
+  if (!vals || vals->empty()) fail(path, "study", "key 'study.values' (a non-empty array) is required");
+  for (auto& v : *vals) {
+    std::ostringstream os;
+    if (v.is_string()) os << '"' << v.value<std::string>().value() << '"';
+    else if (v.is_integer()) os << v.value<int64_t>().value();
+    else if (v.is_floating_point()) { os.precision(17); os << v.value<double>().value(); }
+    else if (v.is_boolean()) os << (v.value<bool>().value() ? "true" : "false");
+    else fail(path, "study", "values must be strings, numbers or booleans");
+    s.values.push_back(os.str());
+  }
+  for (auto&& [k, v] : *st) {
+    static const std::vector<std::string> known{"name", "title", "scene", "parameter", "metric", "fixed", "reference", "frames", "sim_only", "declared_order", "values"};
+    if (std::find(known.begin(), known.end(), std::string(k.str())) == known.end())
+      fail(path, cat(v.source().begin.line, ":", v.source().begin.column), cat("key 'study.", k.str(), "': unknown key"));
+  }
+  return s;
+}
+
+namespace {
+struct Run {
+  Buffer metric;
+  double seconds = 0;
+  std::map<std::string, double> stages;
+};
+
+Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std::string>& extra) {
+  SceneOverrides ov;
+  ov.assetsDir = assets;
+  ov.frames = uint32_t(s.frames);
+  ov.set = s.fixed;
+  for (auto& e : extra) ov.set.push_back(e);
+  Scene sc = loadScene(s.scene, ov);
+  Pipeline p(sc, loadSceneAssets(sc));
+  if (s.metric != "image") p.selectDumps({s.metric});
+  else p.selectDumps({"none"});
+  FrameOutput f;
+  for (uint32_t fr = 0; fr < sc.frames; ++fr) f = p.runFrame(fr, s.simOnly && s.metric != "image");
+  Run r;
+  for (auto& t : p.stageTimes()) {
+    r.stages[t.stage] = t.seconds;
+    r.seconds += t.seconds;
+  }
+  if (s.metric == "image") {
+    std::vector<Vec3f> px(f.image.rgb.size() / 3);
+    for (size_t i = 0; i < px.size(); ++i) px[i] = Vec3f(f.image.rgb[3 * i], f.image.rgb[3 * i + 1], f.image.rgb[3 * i + 2]);
+    r.metric = makeRawBuffer("image", "render", Layout::single("rgb", Format::R32G32B32_FLOAT), px);
+  } else {
+    for (auto& b : f.buffers)
+      if (b.name == s.metric) r.metric = b;
+    if (r.metric.name.empty()) fail(s.path, "study.metric", "the scene produced no buffer '" + s.metric + "'");
+  }
+  return r;
+}
+}  // namespace
+
+StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::function<void(const std::string&)>& log) {
+  StudyResult res;
+  res.spec = s;
+  Run ref = runOnce(s, assets, s.reference);
+  res.referenceSeconds = ref.seconds;
+  if (log) log(cat(s.name, ": reference ", ref.seconds, " s"));
+  for (const std::string& v : s.values) {
+    Run r = runOnce(s, assets, {s.parameter + "=" + v});
+    BufferDiff d = diffBuffers(ref.metric, r.metric, defaultTolerances().at("*"));
+    if (d.verdict == Verdict::kUnusable) fail(s.path, v, "the metric buffer changed size: " + d.message);
+    StudyPoint pt;
+    pt.value = v;
+    char* end = nullptr;
+    pt.x = std::strtod(v.c_str(), &end);
+    if (end == v.c_str()) pt.x = std::numeric_limits<double>::quiet_NaN();
+    for (auto& fd : d.fields) { pt.rms = std::max(pt.rms, fd.rms); pt.max = std::max(pt.max, fd.maxAbs); }
+    pt.seconds = r.seconds;
+    pt.stageSeconds = r.stages;
+    res.points.push_back(pt);
+    if (log) log(cat(s.name, ": ", s.parameter, " = ", v, "  rms ", pt.rms, "  max ", pt.max, "  ", r.seconds, " s"));
+  }
+  for (size_t i = 1; i < res.points.size(); ++i) {
+    const auto &a = res.points[i - 1], &b = res.points[i];
+    if (std::isfinite(a.x) && std::abs(b.x - 2 * a.x) < 1e-9 * std::abs(b.x) && a.rms > 0 && b.rms > 0)
+      res.observedOrders.push_back(std::log2(a.rms / b.rms));
+  }
+  return res;
+}
+
+void writeLogLogPlot(const std::string& path, const std::string&, const std::vector<double>& x, const std::vector<double>& y) {
+  const int W = 480, H = 320, m = 40;
+  std::vector<float> img(size_t(W) * H * 3, 1.0f);
+  auto put = [&](int px, int py, float r, float g, float b) {
+    if (px < 0 || py < 0 || px >= W || py >= H) return;
+    size_t i = (size_t(py) * W + size_t(px)) * 3;
+    img[i] = r; img[i + 1] = g; img[i + 2] = b;
+  };
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (size_t i = 0; i < x.size(); ++i)
+    if (x[i] > 0 && y[i] > 0) {
+      x0 = std::min(x0, std::log10(x[i])); x1 = std::max(x1, std::log10(x[i]));
+      y0 = std::min(y0, std::log10(y[i])); y1 = std::max(y1, std::log10(y[i]));
+    }
+  if (x0 > x1) { x0 = 0; x1 = 1; y0 = 0; y1 = 1; }
+  if (x1 - x0 < 1e-12) { x0 -= 0.5; x1 += 0.5; }
+  if (y1 - y0 < 1e-12) { y0 -= 0.5; y1 += 0.5; }
+  auto X = [&](double v) { return m + int((std::log10(v) - x0) / (x1 - x0) * (W - 2 * m)); };
+  auto Y = [&](double v) { return H - m - int((std::log10(v) - y0) / (y1 - y0) * (H - 2 * m)); };
+  for (int i = m; i <= W - m; ++i) { put(i, H - m, 0, 0, 0); put(i, m, 0.8f, 0.8f, 0.8f); }
+  for (int j = m; j <= H - m; ++j) { put(m, j, 0, 0, 0); put(W - m, j, 0.8f, 0.8f, 0.8f); }
+  // Decade grid lines.
+  for (double d = std::ceil(y0); d <= y1; d += 1)
+    for (int i = m; i < W - m; i += 4) put(i, Y(std::pow(10.0, d)), 0.7f, 0.7f, 0.7f);
+  for (double d = std::ceil(x0); d <= x1; d += 1)
+    for (int j = m; j < H - m; j += 4) put(X(std::pow(10.0, d)), j, 0.7f, 0.7f, 0.7f);
+  int lx = -1, ly = -1;
+  for (size_t i = 0; i < x.size(); ++i) {
+    if (!(x[i] > 0 && y[i] > 0)) continue;
+    int px = X(x[i]), py = Y(y[i]);
+    if (lx >= 0) {
+      int n = std::max(std::abs(px - lx), std::abs(py - ly)) + 1;
+      for (int k = 0; k <= n; ++k) put(lx + (px - lx) * k / n, ly + (py - ly) * k / n, 0.1f, 0.2f, 0.8f);
+    }
+    for (int dy = -3; dy <= 3; ++dy)
+      for (int dx = -3; dx <= 3; ++dx) put(px + dx, py + dy, 0.8f, 0.1f, 0.1f);
+    lx = px;
+    ly = py;
+  }
+  writePngLinear(path, W, H, img);
+}
+
+std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
+  std::ostringstream os;
+  os << "### " << (r.spec.title.empty() ? r.spec.name : r.spec.title) << "\n\n";
+  os << "`hairref converge " << fs::path(r.spec.path).filename().string() << "`: `" << r.spec.parameter << "` against the reference (";
+  for (size_t i = 0; i < r.spec.reference.size(); ++i) os << (i ? ", " : "") << "`" << r.spec.reference[i] << "`";
+  os << "), metric `" << r.spec.metric << "` (RMS and max absolute error), reference time " << r.referenceSeconds << " s.\n\n";
+  os << "| " << r.spec.parameter << " | RMS error | max error | time s |\n|---|---|---|---|\n";
+  for (auto& p : r.points) os << "| " << p.value << " | " << p.rms << " | " << p.max << " | " << p.seconds << " |\n";
+  if (!r.observedOrders.empty()) {
+    os << "\nObserved order log2(e(x)/e(2x)):";
+    for (double o : r.observedOrders) os << " " << std::round(o * 100) / 100;
+    if (r.spec.declaredOrder > 0) os << " (declared " << r.spec.declaredOrder << ")";
+    os << "\n";
+  }
+  os << "\n![error](" << prefix << r.spec.name << "_error.png) ![time](" << prefix << r.spec.name << "_time.png)\n\n";
+  return os.str();
+}
+
+void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
+  fs::create_directories(dir);
+  const std::string base = (fs::path(dir) / r.spec.name).string();
+  std::ofstream csv(base + ".csv");
+  csv << "value,x,rms_error,max_error,seconds\n";
+  nlohmann::json j;
+  j["study"] = r.spec.name;
+  j["parameter"] = r.spec.parameter;
+  j["metric"] = r.spec.metric;
+  j["reference"] = r.spec.reference;
+  j["reference_seconds"] = r.referenceSeconds;
+  j["observed_orders"] = r.observedOrders;
+  std::vector<double> xs, es, ts;
+  for (auto& p : r.points) {
+    csv << p.value << "," << p.x << "," << p.rms << "," << p.max << "," << p.seconds << "\n";
+    j["points"].push_back({{"value", p.value}, {"rms_error", p.rms}, {"max_error", p.max}, {"seconds", p.seconds}, {"stages", p.stageSeconds}});
+    xs.push_back(p.x);
+    es.push_back(p.rms);
+    ts.push_back(p.seconds);
+  }
+  std::ofstream(base + ".json") << j.dump(2);
+  std::ofstream(base + ".md") << studyMarkdown(r, "");
+  writeLogLogPlot(base + "_error.png", r.spec.parameter, xs, es);
+  writeLogLogPlot(base + "_time.png", "seconds", ts, es);
+}
+
+}  // namespace hairref
