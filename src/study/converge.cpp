@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "io/image_io.h"
 #include "oracle/diff.h"
+#include "geom/geom.h"
 #include "pipeline/pipeline.h"
 
 namespace fs = std::filesystem;
@@ -54,6 +55,8 @@ StudySpec loadStudy(const std::string& path) {
   s.frames = int((*st)["frames"].value<int64_t>().value_or(1));
   s.simOnly = (*st)["sim_only"].value<bool>().value_or(true);
   s.declaredOrder = (*st)["declared_order"].value<double>().value_or(0.0);
+  if (auto d = (*st)["sdk_default"].value<int64_t>()) s.sdkDefault = std::to_string(*d);
+  else if (auto d2 = (*st)["sdk_default"].value<std::string>()) s.sdkDefault = "\"" + *d2 + "\"";
   const toml::array* vals = (*st)["values"].as_array();
   if (!vals || vals->empty()) fail(path, "study", "key 'study.values' (a non-empty array) is required");
   for (auto& v : *vals) {
@@ -66,7 +69,7 @@ StudySpec loadStudy(const std::string& path) {
     s.values.push_back(os.str());
   }
   for (auto&& [k, v] : *st) {
-    static const std::vector<std::string> known{"name", "title", "scene", "parameter", "metric", "fixed", "reference", "frames", "sim_only", "declared_order", "values"};
+    static const std::vector<std::string> known{"name", "title", "scene", "parameter", "metric", "fixed", "reference", "frames", "sim_only", "declared_order", "values", "sdk_default"};
     if (std::find(known.begin(), known.end(), std::string(k.str())) == known.end())
       fail(path, cat(v.source().begin.line, ":", v.source().begin.column), cat("key 'study.", k.str(), "': unknown key"));
   }
@@ -76,9 +79,43 @@ StudySpec loadStudy(const std::string& path) {
 namespace {
 struct Run {
   Buffer metric;
+  double scalar = std::numeric_limits<double>::quiet_NaN();  // diag.* and tessellation metrics
   double seconds = 0;
   std::map<std::string, double> stages;
 };
+
+double diagnostic(const SimDiagnostics& d, const std::string& name, const std::string& where) {
+  if (name == "max_rel_length_error") return d.maxRelLengthError;
+  if (name == "rms_rel_length_error") return d.rmsRelLengthError;
+  if (name == "max_angle_error") return d.maxAngleError;
+  if (name == "max_penetration") return d.maxPenetration;
+  if (name == "kinetic_energy") return d.kineticEnergy;
+  fail(where, "study.metric", "unknown diagnostic '" + name + "' (max_rel_length_error, rms_rel_length_error, max_angle_error, max_penetration, kinetic_energy)");
+}
+
+// Max distance between each tessellated segment's midpoint and the exact curve there.
+double tessellationError(const Scene& sc, const Buffer& guides, const std::vector<uint32_t>& off) {
+  double e = 0;
+  for (size_t s = 0; s + 1 < off.size(); ++s) {
+    std::vector<Vec3d> ctrl;
+    std::vector<Vec4f> g;
+    for (uint32_t i = off[s]; i < off[s + 1]; ++i) {
+      Vec4f v = guides.as<Vec4f>()[i];
+      ctrl.push_back(Vec3d(v.xyz()));
+      g.push_back(v);
+    }
+    TessellatedGuides<float> t = tessellate(sc.tessellate, g, {0, uint32_t(g.size())}, nullptr);
+    const int S = sc.tessellate.segments;
+    for (size_t k = 0; k + 1 < ctrl.size(); ++k)
+      for (int j = 0; j < S; ++j) {
+        Vec3d exact;
+        evaluateCurve(sc.tessellate, ctrl, double(k) + (j + 0.5) / S, &exact, nullptr);
+        size_t i = k * size_t(S) + size_t(j);
+        e = std::max(e, length((Vec3d(t.pos[i].xyz()) + Vec3d(t.pos[i + 1].xyz())) * 0.5 - exact));
+      }
+  }
+  return e;
+}
 
 Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std::string>& extra) {
   SceneOverrides ov;
@@ -88,19 +125,39 @@ Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std
   for (auto& e : extra) ov.set.push_back(e);
   Scene sc = loadScene(s.scene, ov);
   Pipeline p(sc, loadSceneAssets(sc));
-  if (s.metric != "image") p.selectDumps({s.metric});
-  else p.selectDumps({"none"});
+  const bool imageMetric = s.metric == "image" || s.metric == "shadow" || s.metric == "coverage";
+  const bool diagMetric = s.metric.rfind("diag.", 0) == 0, tessMetric = s.metric == "tessellation";
+  if (tessMetric) p.selectDumps({"g_HairVertexPositions", "g_StrandOffsets"});
+  else if (imageMetric || diagMetric) p.selectDumps({"none"});
+  else p.selectDumps({s.metric});
   FrameOutput f;
-  for (uint32_t fr = 0; fr < sc.frames; ++fr) f = p.runFrame(fr, s.simOnly && s.metric != "image");
+  for (uint32_t fr = 0; fr < sc.frames; ++fr) f = p.runFrame(fr, s.simOnly && !imageMetric);
   Run r;
   for (auto& t : p.stageTimes()) {
     r.stages[t.stage] = t.seconds;
     r.seconds += t.seconds;
   }
-  if (s.metric == "image") {
-    std::vector<Vec3f> px(f.image.rgb.size() / 3);
-    for (size_t i = 0; i < px.size(); ++i) px[i] = Vec3f(f.image.rgb[3 * i], f.image.rgb[3 * i + 1], f.image.rgb[3 * i + 2]);
-    r.metric = makeRawBuffer("image", "render", Layout::single("rgb", Format::R32G32B32_FLOAT), px);
+  if (imageMetric) {
+    const ImageF& im = f.image;
+    if (s.metric == "image") {
+      std::vector<Vec3f> px(im.rgb.size() / 3);
+      for (size_t i = 0; i < px.size(); ++i) px[i] = Vec3f(im.rgb[3 * i], im.rgb[3 * i + 1], im.rgb[3 * i + 2]);
+      r.metric = makeRawBuffer("image", "render", Layout::single("rgb", Format::R32G32B32_FLOAT), px);
+    } else {
+      r.metric = makeFloatBuffer(s.metric, "render", s.metric == "shadow" ? im.shadow : im.coverage);
+    }
+  } else if (diagMetric) {
+    r.scalar = diagnostic(f.sim, s.metric.substr(5), s.path);
+  } else if (tessMetric) {
+    const Buffer *pos = nullptr, *off = nullptr;
+    for (auto& b : f.buffers) {
+      if (b.name == "g_HairVertexPositions") pos = &b;
+      if (b.name == "g_StrandOffsets") off = &b;
+    }
+    if (!pos || !off || pos->layout.fields[0].format != Format::R32G32B32A32_FLOAT)
+      fail(s.path, "study.metric", "the tessellation metric needs float guide positions");
+    std::vector<uint32_t> o(off->as<uint32_t>(), off->as<uint32_t>() + off->count);
+    r.scalar = tessellationError(sc, *pos, o);
   } else {
     for (auto& b : f.buffers)
       if (b.name == s.metric) r.metric = b;
@@ -113,19 +170,24 @@ Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std
 StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::function<void(const std::string&)>& log) {
   StudyResult res;
   res.spec = s;
-  Run ref = runOnce(s, assets, s.reference);
+  const bool scalar = s.metric.rfind("diag.", 0) == 0 || s.metric == "tessellation";
+  Run ref = scalar ? Run{} : runOnce(s, assets, s.reference);
   res.referenceSeconds = ref.seconds;
   if (log) log(cat(s.name, ": reference ", ref.seconds, " s"));
   for (const std::string& v : s.values) {
     Run r = runOnce(s, assets, {s.parameter + "=" + v});
-    BufferDiff d = diffBuffers(ref.metric, r.metric, defaultTolerances().at("*"));
-    if (d.verdict == Verdict::kUnusable) fail(s.path, v, "the metric buffer changed size: " + d.message);
     StudyPoint pt;
+    if (scalar) {
+      pt.rms = pt.max = r.scalar;
+    } else {
+      BufferDiff d = diffBuffers(ref.metric, r.metric, defaultTolerances().at("*"));
+      if (d.verdict == Verdict::kUnusable) fail(s.path, v, "the metric buffer changed size: " + d.message);
+      for (auto& fd : d.fields) { pt.rms = std::max(pt.rms, fd.rms); pt.max = std::max(pt.max, fd.maxAbs); }
+    }
     pt.value = v;
     char* end = nullptr;
     pt.x = std::strtod(v.c_str(), &end);
     if (end == v.c_str()) pt.x = std::numeric_limits<double>::quiet_NaN();
-    for (auto& fd : d.fields) { pt.rms = std::max(pt.rms, fd.rms); pt.max = std::max(pt.max, fd.maxAbs); }
     pt.seconds = r.seconds;
     pt.stageSeconds = r.stages;
     res.points.push_back(pt);
@@ -135,6 +197,13 @@ StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::f
     const auto &a = res.points[i - 1], &b = res.points[i];
     if (std::isfinite(a.x) && std::abs(b.x - 2 * a.x) < 1e-9 * std::abs(b.x) && a.rms > 0 && b.rms > 0)
       res.observedOrders.push_back(std::log2(a.rms / b.rms));
+  }
+  // The knee: the first point from which every further step cuts the error by less than
+  // 25% (more time buys little accuracy there); none if the last step still cuts more.
+  for (size_t i = res.points.size(); i-- > 1;) {
+    const double a = res.points[i - 1].rms, b = res.points[i].rms;
+    if (!(a > 0) || b <= 0.75 * a) break;
+    res.knee = int(i - 1);
   }
   return res;
 }
@@ -195,7 +264,23 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
     if (r.spec.declaredOrder > 0) os << " (declared " << r.spec.declaredOrder << ")";
     os << "\n";
   }
-  os << "\n![error](" << prefix << r.spec.name << "_error.png) ![time](" << prefix << r.spec.name << "_time.png)\n\n";
+  if (r.knee >= 0) {
+    const auto& k = r.points[size_t(r.knee)];
+    os << "\nKnee: `" << r.spec.parameter << " = " << k.value << "` (RMS " << k.rms << ", " << k.seconds
+       << " s): from there on each step cuts the error by less than 25%.";
+  } else {
+    os << "\nNo knee in this range: the last step still cuts the error by 25% or more.";
+  }
+  if (!r.spec.sdkDefault.empty()) {
+    for (auto& p : r.points)
+      if (p.value == r.spec.sdkDefault) {
+        os << " The SDK 11 default (`" << r.spec.sdkDefault << "`) has RMS " << p.rms << " in " << p.seconds << " s";
+        if (r.knee >= 0 && r.points[size_t(r.knee)].rms > 0)
+          os << ": " << p.rms / r.points[size_t(r.knee)].rms << "x the knee's error at " << (r.points[size_t(r.knee)].seconds > 0 ? p.seconds / r.points[size_t(r.knee)].seconds : 0.0) << "x its time";
+        os << ".";
+      }
+  }
+  os << "\n\n![error](" << prefix << r.spec.name << "_error.png) ![time](" << prefix << r.spec.name << "_time.png)\n\n";
   return os.str();
 }
 

@@ -3,9 +3,13 @@
 // reference run (a converged solve, double precision, more samples) and the time per
 // stage, and write CSV, JSON, a markdown table and PNG plots (error vs parameter, error vs
 // time). Studies are TOML files under data/studies/ (docs/accuracy.md lists them):
-//   [study] name, scene (relative to the study file), parameter, values, metric (a buffer
-//   name or "image"), reference (overrides of the reference run), fixed (overrides of
-//   every run), frames, sim_only, declared_order (0: none)
+//   [study] name, scene (relative to the study file), parameter, values, metric, reference
+//   (overrides of the reference run), fixed (overrides of every run), frames, sim_only,
+//   declared_order (0: none), sdk_default
+// Metrics: a buffer name (RMS/max difference against the reference run), "image",
+// "shadow", "coverage" (the frame's float images), "diag.<field>" (a diagnostic of the
+// last frame itself, e.g. diag.max_rel_length_error), or "tessellation" (the tessellated
+// polyline's midpoint distance to the exact curve of the simulated guides).
 #include <functional>
 #include <map>
 #include <string>
@@ -20,6 +24,7 @@ struct StudySpec {
   int frames = 1;
   bool simOnly = true;
   double declaredOrder = 0;
+  std::string sdkDefault;  // the SDK 11 value of the parameter, placed on the curve in the report
 };
 
 StudySpec loadStudy(const std::string& path);
@@ -37,6 +42,7 @@ struct StudyResult {
   double referenceSeconds = 0;
   std::vector<StudyPoint> points;
   std::vector<double> observedOrders;  // log2(e(x) / e(2x)) between consecutive doubled values
+  int knee = -1;                       // index of the knee: past it, doubling the time buys < 25% error
 };
 
 StudyResult runStudy(const StudySpec& s, const std::string& assetsDir, const std::function<void(const std::string&)>& log = {});
