@@ -12,8 +12,8 @@ mkdir -p "$IMG"
   echo "Made by \`bash scripts/run_studies.sh\` (\`hairref converge data/studies/*.toml\`) on $(nproc) cores,"
   echo "$(date -u +%Y-%m-%d). Each study sweeps one scene key and measures the error of one buffer against a"
   echo "reference run (a converged solve, a truth mode, more samples) and the time of the measured stages."
-  echo "Error plots are log-log (RMS error against the parameter; dotted lines at decades); time plots put RMS"
-  echo "error against seconds. Grid-resolution studies (density, wind) are not here yet: their densities and"
+  echo "Error plots are log-log (RMS error against the parameter, with the range's ends labelled and dotted lines"
+  echo "at decades); time plots put RMS error against seconds. Grid-resolution studies (density, wind) are not here yet: their densities and"
   echo "velocities are in per-cell units, so resolutions are not comparable until they are normalized."
   echo
   for f in data/studies/*.toml; do

@@ -10,6 +10,11 @@
 #include <nlohmann/json.hpp>
 #include <toml++/toml.h>
 
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wunused-function"
+#include <stb_easy_font.h>
+#pragma GCC diagnostic pop
+
 #include "core/error.h"
 #include "io/image_io.h"
 #include "oracle/diff.h"
@@ -208,7 +213,28 @@ StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::f
   return res;
 }
 
-void writeLogLogPlot(const std::string& path, const std::string&, const std::vector<double>& x, const std::vector<double>& y) {
+namespace {
+// Text into the plot with stb_easy_font (its quads filled as axis-aligned rectangles).
+void drawText(std::vector<float>& img, int W, int H, float x, float y, const std::string& text) {
+  static char buf[60000];
+  int quads = stb_easy_font_print(x, y, const_cast<char*>(text.c_str()), nullptr, buf, sizeof buf);
+  const float* v = reinterpret_cast<const float*>(buf);
+  for (int q = 0; q < quads; ++q) {
+    const float* p = v + q * 16;  // 4 vertices of (x, y, z, colour)
+    int x0 = int(p[0]), y0 = int(p[1]), x1 = int(p[8]), y1 = int(p[9]);
+    for (int yy = std::max(0, y0); yy < std::min(H, y1); ++yy)
+      for (int xx = std::max(0, x0); xx < std::min(W, x1); ++xx)
+        for (int c = 0; c < 3; ++c) img[(size_t(yy) * W + size_t(xx)) * 3 + c] = 0.0f;
+  }
+}
+std::string sci(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.0e", v);
+  return b;
+}
+}  // namespace
+
+void writeLogLogPlot(const std::string& path, const std::string& xLabel, const std::vector<double>& x, const std::vector<double>& y) {
   const int W = 480, H = 320, m = 40;
   std::vector<float> img(size_t(W) * H * 3, 1.0f);
   auto put = [&](int px, int py, float r, float g, float b) {
@@ -247,6 +273,12 @@ void writeLogLogPlot(const std::string& path, const std::string&, const std::vec
     lx = px;
     ly = py;
   }
+  drawText(img, W, H, float(W / 2 - 3 * int(xLabel.size())), float(H - m + 16), xLabel + " (log)");
+  drawText(img, W, H, 4, 8, "RMS error (log)");
+  drawText(img, W, H, 2, float(H - m - 4), sci(std::pow(10.0, y0)));
+  drawText(img, W, H, 2, float(m - 4), sci(std::pow(10.0, y1)));
+  drawText(img, W, H, float(m - 10), float(H - m + 4), sci(std::pow(10.0, x0)));
+  drawText(img, W, H, float(W - m - 20), float(H - m + 4), sci(std::pow(10.0, x1)));
   writePngLinear(path, W, H, img);
 }
 
