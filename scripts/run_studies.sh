@@ -15,6 +15,8 @@ mkdir -p "$IMG"
   echo "Error plots are log-log (RMS error against the parameter, with the range's ends labelled and dotted lines"
   echo "at decades); time plots put RMS error against seconds. Grid-resolution studies (density, wind) are not here yet: their densities and"
   echo "velocities are in per-cell units, so resolutions are not comparable until they are normalized."
+  echo "The effect-* studies give each effect's cost: with an effect off its stage is absent from the stage list"
+  echo "(never constructed, zero time); their error column is the kinetic energy, for orientation only."
   echo
   for f in data/studies/*.toml; do
     "$BIN" converge "$f" --out "$IMG" 2>/dev/null | sed "s#](\([a-z0-9-]*_[a-z]*\.png\))#](images/accuracy/\1)#g"

@@ -288,8 +288,17 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
   os << "`hairref converge " << fs::path(r.spec.path).filename().string() << "`: `" << r.spec.parameter << "` against the reference (";
   for (size_t i = 0; i < r.spec.reference.size(); ++i) os << (i ? ", " : "") << "`" << r.spec.reference[i] << "`";
   os << "), metric `" << r.spec.metric << "` (RMS and max absolute error), reference time " << r.referenceSeconds << " s.\n\n";
-  os << "| " << r.spec.parameter << " | RMS error | max error | time s |\n|---|---|---|---|\n";
-  for (auto& p : r.points) os << "| " << p.value << " | " << p.rms << " | " << p.max << " | " << p.seconds << " |\n";
+  const bool stages = r.spec.simOnly;  // simulation studies list every stage's time (absent = not built)
+  os << "| " << r.spec.parameter << " | RMS error | max error | time s |" << (stages ? " stages (ms, all frames) |" : "")
+     << "\n|---|---|---|---|" << (stages ? "---|" : "") << "\n";
+  for (auto& p : r.points) {
+    os << "| " << p.value << " | " << p.rms << " | " << p.max << " | " << p.seconds << " |";
+    if (stages) {
+      for (auto& [st, sec] : p.stageSeconds) os << " " << st.substr(st.find('.') + 1) << " " << std::round(sec * 1e4) / 10;
+      os << " |";
+    }
+    os << "\n";
+  }
   if (!r.observedOrders.empty()) {
     os << "\nObserved order log2(e(x)/e(2x)):";
     for (double o : r.observedOrders) os << " " << std::round(o * 100) / 100;
