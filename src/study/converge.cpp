@@ -285,9 +285,14 @@ void writeLogLogPlot(const std::string& path, const std::string& xLabel, const s
 std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
   std::ostringstream os;
   os << "### " << (r.spec.title.empty() ? r.spec.name : r.spec.title) << "\n\n";
-  os << "`hairref converge " << fs::path(r.spec.path).filename().string() << "`: `" << r.spec.parameter << "` against the reference (";
-  for (size_t i = 0; i < r.spec.reference.size(); ++i) os << (i ? ", " : "") << "`" << r.spec.reference[i] << "`";
-  os << "), metric `" << r.spec.metric << "` (RMS and max absolute error), reference time " << r.referenceSeconds << " s.\n\n";
+  os << "`hairref converge " << fs::path(r.spec.path).filename().string() << "`: `" << r.spec.parameter << "`";
+  if (r.spec.reference.empty() || r.spec.metric.rfind("diag.", 0) == 0 || r.spec.metric == "tessellation") {
+    os << ", metric `" << r.spec.metric << "` (the value itself; no reference run).\n\n";
+  } else {
+    os << " against the reference (";
+    for (size_t i = 0; i < r.spec.reference.size(); ++i) os << (i ? ", " : "") << "`" << r.spec.reference[i] << "`";
+    os << "), metric `" << r.spec.metric << "` (RMS and max absolute error), reference time " << r.referenceSeconds << " s.\n\n";
+  }
   const bool stages = r.spec.simOnly;  // simulation studies list every stage's time (absent = not built)
   os << "| " << r.spec.parameter << " | RMS error | max error | time s |" << (stages ? " stages (ms, all frames) |" : "")
      << "\n|---|---|---|---|" << (stages ? "---|" : "") << "\n";
