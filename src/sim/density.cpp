@@ -91,16 +91,16 @@ void finishDensity(const DensityParams& p, const std::vector<Obstacle>& obstacle
           for (int u = 0; u < n; ++u) tmp[at(u)] = 0.0f;
           return;
         }
+        // Gather the line once (stride 1, n or n^2 in memory), blur it, scatter it back:
+        // the same taps in the same order as a direct stencil, so the same bits.
+        double vals[512];
+        const size_t base = at(0), stride = size_t(n > 1 ? at(1) - at(0) : 1);
+        for (int u = 0; u < n; ++u) vals[u] = double(d[base + size_t(u) * stride]);
         for (int t = 0; t < n; ++t) {
           double acc = 0;
-          for (int o = -r; o <= r; ++o) {
-            int u = t + o;
-            if (u < 0 || u >= n) continue;
-            size_t idx = axis == 0 ? g.index(u, a, b) : axis == 1 ? g.index(a, u, b) : g.index(a, b, u);
-            acc += ker[size_t(o + r)] * d[idx];
-          }
-          size_t out = axis == 0 ? g.index(t, a, b) : axis == 1 ? g.index(a, t, b) : g.index(a, b, t);
-          tmp[out] = float(acc);
+          const int lo = std::max(-r, -t), hi = std::min(r, n - 1 - t);
+          for (int o = lo; o <= hi; ++o) acc += ker[size_t(o + r)] * vals[t + o];
+          tmp[base + size_t(t) * stride] = float(acc);
         }
       });
       d.swap(tmp);

@@ -71,13 +71,18 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
   const Vec3d dir = normalize(P.direction);
   const Vec3d src = Vec3d(n * 0.5, n * 0.5, n * 0.5) - dir * (n * 0.5 - P.sourceRadius - 0.5);
   const float amount = float(P.impulse * d.impulseScale);
-  parallelFor(size_t(n) * n, [&](size_t jk) {
-    int j = int(jk % n), k = int(jk / n);
-    for (int i = 0; i < n; ++i) {
-      double r = length(Vec3d(i + 0.5, j + 0.5, k + 0.5) - src);
-      if (r < P.sourceRadius) u_[frame_.index(i, j, k)] += Vec3f(dir) * (amount * float(1.0 - r / P.sourceRadius));
-    }
-  });
+  // Only the cells within the source sphere's box can receive the impulse.
+  int lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::max(0, int(std::floor(src[a] - P.sourceRadius - 0.5)));
+    hi[a] = std::min(n - 1, int(std::ceil(src[a] + P.sourceRadius)));
+  }
+  for (int k = lo[2]; k <= hi[2]; ++k)
+    for (int j = lo[1]; j <= hi[1]; ++j)
+      for (int i = lo[0]; i <= hi[0]; ++i) {
+        double r = length(Vec3d(i + 0.5, j + 0.5, k + 0.5) - src);
+        if (r < P.sourceRadius) u_[frame_.index(i, j, k)] += Vec3f(dir) * (amount * float(1.0 - r / P.sourceRadius));
+      }
   // ---- 2. semi-Lagrangian advection
   parallelFor(size_t(n) * n, [&](size_t jk) {
     int j = int(jk % n), k = int(jk / n);
@@ -186,14 +191,20 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
   });
   std::vector<float>& div = p2_;  // scratch: the pressure solve is done with it
   divergence(&div);
+  // Per-line partial sums, then summed in line order (a fixed-order reduction: rule N4).
+  std::vector<double> lineSum(size_t(n) * n, 0.0), lineMax(size_t(n) * n, 0.0);
+  std::vector<uint32_t> lineFluid(size_t(n) * n, 0);
+  parallelFor(size_t(n) * n, [&](size_t jk) {
+    for (size_t c = jk * size_t(n); c < (jk + 1) * size_t(n); ++c) {
+      if (solid_[c]) continue;
+      lineSum[jk] += double(div[c]) * div[c];
+      lineMax[jk] = std::max(lineMax[jk], double(std::abs(div[c])));
+      ++lineFluid[jk];
+    }
+  });
   double sum = 0, mx = 0;
   uint64_t fluid = 0;
-  for (size_t c = 0; c < div.size(); ++c) {
-    if (solid_[c]) continue;
-    sum += double(div[c]) * div[c];
-    mx = std::max(mx, double(std::abs(div[c])));
-    ++fluid;
-  }
+  for (size_t l = 0; l < lineSum.size(); ++l) { sum += lineSum[l]; mx = std::max(mx, lineMax[l]); fluid += lineFluid[l]; }
   d.maxDivergence = mx;
   d.rmsDivergence = fluid ? std::sqrt(sum / double(fluid)) : 0.0;
   return d;
