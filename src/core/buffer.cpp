@@ -1,6 +1,5 @@
 #include "core/buffer.h"
 
-#include <sstream>
 
 namespace hairref {
 
@@ -34,14 +33,6 @@ Layout Layout::packed(std::vector<std::pair<std::string, Format>> fs) {
   }
   l.stride = off;
   return l;
-}
-
-std::string Layout::str() const {
-  std::ostringstream os;
-  for (size_t i = 0; i < fields.size(); ++i)
-    os << (i ? ", " : "") << fields[i].name << ":" << formatInfo(fields[i].format).name << "@" << fields[i].offset;
-  os << " (stride " << stride << ")";
-  return os.str();
 }
 
 Buffer makeFloat4Buffer(const std::string& name, const std::string& stage, const std::vector<Vec4f>& v) {

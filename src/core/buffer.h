@@ -57,7 +57,6 @@ struct Layout {
   static Layout single(const std::string& field, Format f) { return Layout{{{field, f, 0}}, uint32_t(formatBytes(f))}; }
   // Fields packed in order.
   static Layout packed(std::vector<std::pair<std::string, Format>> fs);
-  std::string str() const;
 };
 
 struct Buffer {

@@ -2,7 +2,6 @@
 
 #include <Eigen/Dense>
 #include <cmath>
-#include <sstream>
 
 namespace hairref {
 
@@ -72,16 +71,6 @@ bool Mat4::isFinite() const {
     for (double v : row)
       if (!std::isfinite(v)) return false;
   return true;
-}
-
-std::string Mat4::str() const {
-  std::ostringstream os;
-  os.precision(9);
-  for (int i = 0; i < 4; ++i) {
-    os << (i ? " | " : "");
-    for (int j = 0; j < 4; ++j) os << (j ? " " : "") << m[i][j];
-  }
-  return os.str();
 }
 
 }  // namespace hairref

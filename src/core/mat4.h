@@ -35,7 +35,6 @@ struct Mat4 {
             T((double(v.x) * m[0][1] + double(v.y) * m[1][1]) + double(v.z) * m[2][1]),
             T((double(v.x) * m[0][2] + double(v.y) * m[1][2]) + double(v.z) * m[2][2])};
   }
-  std::string str() const;
 };
 
 }  // namespace hairref

@@ -6,6 +6,7 @@
 // (rule N4/N8): dot(a, b) = (a.x*b.x + a.y*b.y) + a.z*b.z, always.
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 namespace hairref {
 
@@ -70,5 +71,20 @@ using Vec4f = Vec4<float>;
 using Vec4d = Vec4<double>;
 
 struct Vec2f { float x{}, y{}; };
+
+// Axis-aligned bounds in double (min/max only: exact, order-free).
+struct Bounds3d {
+  Vec3d lo{1e30, 1e30, 1e30}, hi{-1e30, -1e30, -1e30};
+  void grow(const Vec3f& p) {
+    for (int a = 0; a < 3; ++a) {
+      const double v = double(p[a]);
+      if (v < lo[a]) lo[a] = v;  // same choice as std::min / std::max on ties
+      if (hi[a] < v) hi[a] = v;
+    }
+  }
+  void grow(const std::vector<Vec4f>& ps) {
+    for (auto& p : ps) grow(p.xyz());
+  }
+};
 
 }  // namespace hairref

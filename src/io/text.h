@@ -17,7 +17,6 @@ class LineReader {
   static LineReader open(const std::string& path) { return LineReader(path, readWholeFile(path)); }
   // Next line without its terminator (CR LF or LF); false at end.
   bool next(std::string_view* line);
-  int lineNo() const { return line_; }
   const std::string& path() const { return path_; }
   [[noreturn]] void fail(const std::string& what) const;
 

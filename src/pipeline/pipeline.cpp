@@ -307,9 +307,9 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   I.hairTexture = std::move(la.hairTexture);
   Scene& s = I.scene;
   if (s.cameraAuto) {
-    Vec3d lo(1e30, 1e30, 1e30), hi(-1e30, -1e30, -1e30);
-    for (auto& p : I.asset.positions)
-      for (int a = 0; a < 3; ++a) { lo[a] = std::min(lo[a], double(p.xyz()[a])); hi[a] = std::max(hi[a], double(p.xyz()[a])); }
+    Bounds3d box;
+    box.grow(I.asset.positions);
+    const Vec3d lo = box.lo, hi = box.hi;
     Vec3d c = (lo + hi) * 0.5;
     double radius = length(hi - lo) * 0.5;
     double dist = radius / std::tan(s.render.camera.fovYDeg * 3.14159265358979323846 / 360.0) * 1.05;
@@ -341,23 +341,18 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   const SimConfig& sim = s.sim;
   const uint64_t nv = I.asset.vertexCount(), ng = I.asset.strandCount();
   I.stages.push_back({"sim.head", I.animation ? cat(I.animation->frames.size(), " transforms, ", I.animation->source, " (loops)")
-                                              : std::string("identity (no animation): roots at rest"), {}});
-  if (sim.density) I.stages.push_back({"sim.density", sim.density->str(), {"g_HairDensity", "g_HairDensityGradient", "g_InterHairForce"}});
-  if (sim.wind) I.stages.push_back({"sim.wind", sim.wind->str(), {"g_WindVelocity", "g_WindPressure", "g_WindForce"}});
+                                              : std::string("identity (no animation): roots at rest")});
+  if (sim.density) I.stages.push_back({"sim.density", sim.density->str()});
+  if (sim.wind) I.stages.push_back({"sim.wind", sim.wind->str()});
   I.stages.push_back({"sim.integrate", sim.integrate.str() + cat(" stiffness=", la.rootStiffness.empty() ? cat(sim.stiffness) : std::string("map"),
-                                                                  " tip_scale=", sim.tipStiffnessScale),
-                      {"g_HairVertexPositions.after_integrate", "g_HairStiffness"}});
+                                                                  " tip_scale=", sim.tipStiffnessScale)});
   std::string collide = sim.collisions ? cat(" collisions=", I.asset.obstacles.size(), " implicits") : " collisions=off";
   if (sim.collisions && sim.meshSdf && !I.asset.meshes.empty()) collide += " + mesh SDF (" + sim.meshSdf->str() + ")";
-  I.stages.push_back({"sim.constraints", sim.distance.str() + " " + sim.shape.str() + collide,
-                      {"g_StrandOffsets", "g_HairVertexPositions", "g_HairVertexPositionsPrev", "g_HairRestLengths"}});
-  I.stages.push_back({"geom.tessellate", s.tessellate.str(),
-                      {"g_TessellatedStrandOffsets", "g_TessellatedMasterStrand", "g_TessellatedTangents", "g_TessellatedCoordFrameY",
-                       "g_TessellatedCoordFrameZ", "g_TessellatedLengthsToRoots"}});
-  I.stages.push_back({"geom.interpolate", s.interpolate.str(),
-                      {"g_InterpolatedStrandOffsets", "g_InterpolatedPositionAndWidth", "g_InterpolatedTangent", "g_InterpolatedIdAlphaTex"}});
-  I.stages.push_back({"render.ribbons", "camera-facing strips, 2 vertices per strand vertex", {"g_RibbonVertices"}});
-  I.stages.push_back({"render.trace", s.render.str(), {}});
+  I.stages.push_back({"sim.constraints", sim.distance.str() + " " + sim.shape.str() + collide});
+  I.stages.push_back({"geom.tessellate", s.tessellate.str()});
+  I.stages.push_back({"geom.interpolate", s.interpolate.str()});
+  I.stages.push_back({"render.ribbons", "camera-facing strips, 2 vertices per strand vertex"});
+  I.stages.push_back({"render.trace", s.render.str()});
 
   // Buffer catalog (sizes known before running: they follow from the asset and params).
   const Format f4 = s.precision == "double" ? Format::X_R64G64B64A64_FLOAT : Format::R32G32B32A32_FLOAT;

@@ -29,10 +29,9 @@ struct LoadedAssets {
 };
 LoadedAssets loadSceneAssets(const Scene& sc);
 
-struct StageInfo {
+struct StageInfo {  // the buffers a stage produces are in the catalog (BufferInfo::stage)
   std::string name;    // "sim.integrate", "geom.tessellate", ...
   std::string params;  // printable parameters
-  std::vector<std::string> buffers;  // buffers it produces
 };
 
 struct BufferInfo {

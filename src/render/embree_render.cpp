@@ -38,6 +38,21 @@ void attachTriangles(RTCDevice dev, RTCScene scene, unsigned id, const std::vect
   rtcReleaseGeometry(g);
 }
 
+// Every mesh concatenated into one triangle geometry (a padded float4 copy: Embree reads 16 bytes).
+struct MergedMesh {
+  std::vector<Vec4f> vertices;
+  std::vector<std::array<uint32_t, 3>> triangles;
+};
+MergedMesh mergeMeshes(const std::vector<TriMesh>& meshes) {
+  MergedMesh out;
+  for (auto& m : meshes) {
+    const uint32_t base = uint32_t(out.vertices.size());
+    for (auto& v : m.positions) out.vertices.push_back(Vec4f(v, 0.0f));
+    for (auto& t : m.triangles) out.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  }
+  return out;
+}
+
 RTCRayHit makeRay(const Vec3d& o, const Vec3d& d, float tnear = 0.0f) {
   RTCRayHit rh{};
   rh.ray.org_x = float(o.x); rh.ray.org_y = float(o.y); rh.ray.org_z = float(o.z);
@@ -132,38 +147,17 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
       rtcAttachGeometryByID(d.scene, g, 0);
       rtcReleaseGeometry(g);
     }
-  } else if (!rb.triangles.empty()) {
-    RTCGeometry g = rtcNewGeometry(d.dev, RTC_GEOMETRY_TYPE_TRIANGLE);
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, rb.vertices.data(), 0, sizeof(Vec4f),
-                               rb.vertices.size());
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, rb.triangles.data(), 0,
-                               sizeof(std::array<uint32_t, 3>), rb.triangles.size());
-    rtcCommitGeometry(g);
-    rtcAttachGeometryByID(d.scene, g, 0);
-    rtcReleaseGeometry(g);
+  } else {
+    attachTriangles(d.dev, d.scene, 0, rb.vertices, rb.triangles);
   }
   // A hair hit's strand vertex (the segment's first) and its parameter along the segment.
   auto segVertex = [&](unsigned prim) { return curves ? curveSegVertex[prim] : rb.segmentVertex[prim / 2]; };
   auto segParam = [&](unsigned prim, float hu, float hv) {
     return curves ? double(hu) : ((prim % 2 == 0) ? double(hv) : double(hu) + double(hv));
   };
-  // Geometry 1: every mesh concatenated (padded float4 copy: Embree reads 16 bytes).
-  std::vector<Vec4f> mv;
-  std::vector<std::array<uint32_t, 3>> mt;
-  for (auto& m : meshes) {
-    uint32_t base = uint32_t(mv.size());
-    for (auto& v : m.positions) mv.push_back(Vec4f(v, 0.0f));
-    for (auto& t : m.triangles) mt.push_back({t[0] + base, t[1] + base, t[2] + base});
-  }
-  if (!mt.empty()) {
-    RTCGeometry g = rtcNewGeometry(d.dev, RTC_GEOMETRY_TYPE_TRIANGLE);
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, mv.data(), 0, sizeof(Vec4f), mv.size());
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, mt.data(), 0, sizeof(std::array<uint32_t, 3>),
-                               mt.size());
-    rtcCommitGeometry(g);
-    rtcAttachGeometryByID(d.scene, g, 1);
-    rtcReleaseGeometry(g);
-  }
+  // Geometry 1: every mesh.
+  const MergedMesh merged = mergeMeshes(meshes);
+  attachTriangles(d.dev, d.scene, 1, merged.vertices, merged.triangles);
   rtcCommitScene(d.scene);
   check(d.dev, "scene build");
 
@@ -378,8 +372,7 @@ struct LightView::Impl {
   const std::vector<Vec4f>& attr;
   Device d;
   Ribbons ribbons;
-  std::vector<Vec4f> mv;
-  std::vector<std::array<uint32_t, 3>> mt;
+  MergedMesh meshes;
   ShadowMap smap;
   Impl(const ShadowParams& s, const Vec3d& l, const std::vector<Vec4f>& a) : sp(s), Ld(normalize(l)), attr(a) {}
 };
@@ -393,17 +386,11 @@ LightView::LightView(const ShadowParams& sp, const Vec3d& towardLight, const std
   std::string cfg = "verbose=0" + (isa.empty() || isa == "native" ? std::string() : ",isa=" + isa);
   I.d.dev = rtcNewDevice(cfg.c_str());
   if (!I.d.dev) throw Error("embree: cannot create a device with config '" + cfg + "'");
-  for (auto& m : meshes) {
-    uint32_t base = uint32_t(I.mv.size());
-    for (auto& v : m.positions) I.mv.push_back(Vec4f(v, 0.0f));
-    for (auto& t : m.triangles) I.mt.push_back({t[0] + base, t[1] + base, t[2] + base});
-  }
-  Vec3d lo(1e30, 1e30, 1e30), hi(-1e30, -1e30, -1e30);
-  auto grow = [&](const Vec4f& v) {
-    for (int a = 0; a < 3; ++a) { lo[a] = std::min(lo[a], double(v.xyz()[a])); hi[a] = std::max(hi[a], double(v.xyz()[a])); }
-  };
-  for (auto& v : posWidth) grow(v);
-  for (auto& v : I.mv) grow(v);
+  I.meshes = mergeMeshes(meshes);
+  Bounds3d box;
+  box.grow(posWidth);
+  box.grow(I.meshes.vertices);
+  const Vec3d lo = box.lo, hi = box.hi;
   const Vec3d centre = (lo + hi) * 0.5;
   const double radius = std::max(length(hi - lo) * 0.5, 1e-6) * 1.01;
   expandRibbons(posWidth, tan, offsets, centre + Ld * (radius * 1e6), &I.ribbons);
@@ -411,7 +398,7 @@ LightView::LightView(const ShadowParams& sp, const Vec3d& towardLight, const std
   rtcSetSceneFlags(I.d.scene, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
   rtcSetSceneBuildQuality(I.d.scene, RTC_BUILD_QUALITY_MEDIUM);
   attachTriangles(I.d.dev, I.d.scene, 0, I.ribbons.vertices, I.ribbons.triangles);
-  attachTriangles(I.d.dev, I.d.scene, 1, I.mv, I.mt);
+  attachTriangles(I.d.dev, I.d.scene, 1, I.meshes.vertices, I.meshes.triangles);
   rtcCommitScene(I.d.scene);
   check(I.d.dev, "light scene build");
   if (!buildDepthMap) return;

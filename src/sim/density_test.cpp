@@ -179,5 +179,7 @@ TEST(Wind, SolidCellsHaveZeroVelocity) {
   WindDiagnostics d = f.step(0, {0, 0, 0}, {ball}, nullptr);
   EXPECT_GT(d.solidCells, 0u);
   for (size_t c = 0; c < f.solid().size(); ++c)
-    if (f.solid()[c]) ASSERT_EQ(f.velocity()[c], Vec3f(0, 0, 0));
+    if (f.solid()[c]) {
+      ASSERT_EQ(f.velocity()[c], Vec3f(0, 0, 0));
+    }
 }

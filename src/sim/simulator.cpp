@@ -9,12 +9,6 @@
 namespace hairref {
 
 namespace {
-void bounds(const std::vector<Vec4f>& p, Vec3d* lo, Vec3d* hi) {
-  *lo = Vec3d(1e30, 1e30, 1e30);
-  *hi = Vec3d(-1e30, -1e30, -1e30);
-  for (auto& v : p)
-    for (int a = 0; a < 3; ++a) { (*lo)[a] = std::min((*lo)[a], double(v.xyz()[a])); (*hi)[a] = std::max((*hi)[a], double(v.xyz()[a])); }
-}
 template <class T> uint64_t vb(const std::vector<T>& v) { return v.size() * sizeof(T); }
 template <class Real> bool sameBits(const std::vector<Vec4<Real>>& a, const std::vector<Vec4<Real>>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec4<Real>)) == 0;
@@ -42,8 +36,9 @@ Simulator<Real>::Simulator(const SimConfig& cfg, const HairAsset& asset, const s
     }
   }
   if (cfg.shape.method != ShapeMethod::kNone) shapeRest_ = hairref::shapeRest<Real>(rp, off_);
-  Vec3d lo, hi;
-  bounds(rp, &lo, &hi);
+  Bounds3d box;
+  box.grow(rp);
+  const Vec3d lo = box.lo, hi = box.hi;
   if (cfg.density) {
     density_.emplace();
     density_->frame = GridFrame::around(cfg.density->grid, lo, hi, cfg.density->pad);
