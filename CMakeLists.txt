@@ -11,8 +11,10 @@ endif()
 # Floating-point rule N2: no fast-math, no implicit contraction. Rule N8: baseline ISA only.
 set(HAIRREF_FP_FLAGS "-ffp-contract=off -fno-fast-math")
 set(CMAKE_CXX_FLAGS "${CMAKE_CXX_FLAGS} ${HAIRREF_FP_FLAGS} -Wall -Wextra -Wpedantic -Wno-missing-field-initializers")
-set(CMAKE_CXX_FLAGS_RELEASE "-O2")
-set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g")
+# -O3 adds vectorization of independent per-element loops; without fast-math GCC never
+# reassociates, so the bits are those of -O2 (docs/floating-point.md, rule N2).
+set(CMAKE_CXX_FLAGS_RELEASE "-O3")
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 -g")
 
 find_package(Eigen3 3.4 CONFIG REQUIRED)
 find_package(TBB 2021 CONFIG REQUIRED)

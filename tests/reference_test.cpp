@@ -16,11 +16,18 @@ TEST(Reference, DefaultSmallRegeneratesWithinItsTolerances) {
   ASSERT_TRUE(std::filesystem::exists(ref + "/frame_0001/manifest.json"));
   auto gen = nlohmann::json::parse(hairref::test::readFile(ref + "/GENERATED.json"));
   std::string args;
-  for (auto& a : gen["set"]) args += " " + a.get<std::string>();
+  for (auto& a : gen["set"]) {
+    args += ' ';
+    args += a.get<std::string>();
+  }
   std::string out = hairref::test::tempDir("reference_default_small");
   std::string log;
-  ASSERT_EQ(hairref::test::runCli("run " + hairref::test::sourceDir() + "/" + gen["scene"].get<std::string>() + " --out " + out +
-                                      " --quiet --threads 2" + args, &log), 0) << log;
+  // Appended piece by piece: GCC 12 at -O3 warns falsely (-Wrestrict) on "literal" + std::string&&.
+  std::string cmd = "run ";
+  for (const std::string& piece : {hairref::test::sourceDir(), std::string("/"), gen["scene"].get<std::string>(), std::string(" --out "),
+                                   out, std::string(" --quiet --threads 2"), args})
+    cmd += piece;
+  ASSERT_EQ(hairref::test::runCli(cmd, &log), 0) << log;
   RunDiff d = diffPaths(ref + "/frame_0001", out + "/default/frame_0001", loadTolerances(ref + "/tolerances.json"));
   std::printf("%s", diffTable(d).c_str());
   EXPECT_GT(d.buffers.size(), 20u);

@@ -75,9 +75,10 @@ struct Vec2f { float x{}, y{}; };
 // Axis-aligned bounds in double (min/max only: exact, order-free).
 struct Bounds3d {
   Vec3d lo{1e30, 1e30, 1e30}, hi{-1e30, -1e30, -1e30};
-  void grow(const Vec3f& p) {
+  void grow(const Vec3f& p) { grow(Vec3d(p)); }
+  void grow(const Vec3d& p) {
     for (int a = 0; a < 3; ++a) {
-      const double v = double(p[a]);
+      const double v = p[a];
       if (v < lo[a]) lo[a] = v;  // same choice as std::min / std::max on ties
       if (hi[a] < v) hi[a] = v;
     }

@@ -61,20 +61,10 @@ void finishDensity(const DensityParams& p, const std::vector<Obstacle>& obstacle
   std::vector<float> d(g.cells());
   for (size_t c = 0; c < d.size(); ++c) d[c] = float(double(f->fixedMass[c]) / double(kSplatOne));
   if (p.obstacles && !obstacles.empty()) {
-    std::vector<std::pair<Vec3d, double>> bound;
-    for (auto& o : obstacles) bound.push_back({o.boundCentre(), o.boundRadius() * o.boundRadius()});
-    parallelFor(size_t(n) * n, [&](size_t jk) {
-      int j = int(jk % n), k = int(jk / n);
-      for (int i = 0; i < n; ++i) {
-        Vec3d c = g.origin + f->shift + Vec3d(i + 0.5, j + 0.5, k + 0.5) * g.cell;
-        for (size_t oi = 0; oi < obstacles.size(); ++oi) {
-          Vec3d dc = c - bound[oi].first;
-          if (dot(dc, dc) > bound[oi].second) continue;
-          Vec3d q = obstacles[oi].toObject.transformPoint(c);
-          if (dot(q, q) < 1.0) { d[g.index(i, j, k)] += float(p.obstacleDensity); break; }
-        }
-      }
-    });
+    std::vector<uint8_t> inside(g.cells(), 0);
+    markObstacleCells(g, f->shift, obstacles, &inside);
+    for (size_t c = 0; c < d.size(); ++c)
+      if (inside[c]) d[c] += float(p.obstacleDensity);
   }
   if (p.blurRadius > 0) {
     const std::vector<double> ker = gaussianKernel(p.blurRadius, p.blurSigma);
@@ -109,19 +99,19 @@ void finishDensity(const DensityParams& p, const std::vector<Obstacle>& obstacle
   f->density = std::move(d);
   f->gradient.resize(g.cells());
   const float inv2h = float(0.5 / g.cell), invh = float(1.0 / g.cell);
+  const size_t stride[3] = {1, size_t(n), size_t(n) * size_t(n)};
   parallelFor(size_t(n) * n, [&](size_t jk) {
-    int j = int(jk % n), k = int(jk / n);
+    const int at[3] = {0, int(jk % n), int(jk / n)};
     for (int i = 0; i < n; ++i) {
-      int c[3] = {i, j, k};
+      const size_t c = jk * size_t(n) + size_t(i);
       Vec3f grad;
       for (int a = 0; a < 3; ++a) {
-        int lo[3] = {i, j, k}, hi[3] = {i, j, k};
-        lo[a] = std::max(0, c[a] - 1);
-        hi[a] = std::min(n - 1, c[a] + 1);
-        float diff = f->density[g.index(hi[0], hi[1], hi[2])] - f->density[g.index(lo[0], lo[1], lo[2])];
-        grad[a] = diff * ((hi[a] - lo[a]) == 2 ? inv2h : invh);
+        const int x = a == 0 ? i : at[a];
+        const size_t lo = x > 0 ? c - stride[a] : c, hi = x < n - 1 ? c + stride[a] : c;
+        const float diff = f->density[hi] - f->density[lo];
+        grad[a] = diff * (x > 0 && x < n - 1 ? inv2h : invh);
       }
-      f->gradient[g.index(i, j, k)] = grad;
+      f->gradient[c] = grad;
     }
   });
 }

@@ -26,6 +26,12 @@ WindFluid::WindFluid(const WindParams& p, const GridFrame& frame) : p_params_(p)
   p2_.assign(c, 0.0f);
   div_.assign(c, 0.0f);
   solid_.assign(c, 0);
+  self_.assign(c, 0);
+  solidNbr_.assign(c, 0);
+  clean_.assign(size_t(frame.n) * size_t(frame.n), 0);
+  const size_t n = size_t(frame.n);
+  const size_t off[6] = {1, 1, n, n, n * n, n * n};
+  std::copy(off, off + 6, off_);
 }
 
 double WindFluid::noise(uint64_t f) const {
@@ -38,31 +44,40 @@ double WindFluid::noise(uint64_t f) const {
   return s / m;
 }
 
-void WindFluid::divergence(std::vector<float>* out) const {
-  // Central differences; a wall neighbour repeats the cell's own velocity (open
-  // boundary), a solid neighbour contributes zero velocity. Uses the neighbour table.
-  const int n = frame_.n;
-  out->resize(frame_.cells());
-  parallelFor(size_t(n) * n, [&](size_t jk) {
-    const size_t base = jk * size_t(n);
-    for (size_t c = base; c < base + size_t(n); ++c) {
-      if (solid_[c]) { (*out)[c] = 0.0f; continue; }
-      const uint32_t* q = &nbr_[6 * c];
-      float dv = 0;
-      for (int a = 0; a < 3; ++a) {
-        uint32_t lo = q[2 * a], hi = q[2 * a + 1];
-        float ul = (lo & kSolidBit) ? 0.0f : u_[lo & kIndexMask][a], uh = (hi & kSolidBit) ? 0.0f : u_[hi & kIndexMask][a];
-        dv += 0.5f * (uh - ul);
-      }
-      (*out)[c] = dv;
-    }
-  });
+// Neighbour q of a cell (q = 2a for -axis a, 2a + 1 for +axis a): the cell itself when
+// bit q of its mask is set (a wall, or for the pressure a solid: Neumann), else c + offset.
+namespace {
+inline size_t neighbour(size_t c, uint8_t mask, int q, const size_t off[6]) {
+  return (mask >> q) & 1u ? c : (q & 1 ? c + off[q] : c - off[q]);
+}
+}  // namespace
+
+// Central-difference divergence at fluid cell c: a wall neighbour repeats the cell's own
+// velocity (open boundary), a solid neighbour contributes zero velocity. Solid neighbours
+// are never read (their velocity may be being zeroed by another line's task).
+float WindFluid::divergenceAt(size_t c) const {
+  const uint8_t self = self_[c], sol = solidNbr_[c];
+  float dv = 0;
+  if (!self) {  // an inner cell with six fluid neighbours (most cells): direct indices
+    dv += 0.5f * (u_[c + off_[1]].x - u_[c - off_[0]].x);
+    dv += 0.5f * (u_[c + off_[3]].y - u_[c - off_[2]].y);
+    dv += 0.5f * (u_[c + off_[5]].z - u_[c - off_[4]].z);
+    return dv;
+  }
+  for (int a = 0; a < 3; ++a) {
+    const int ql = 2 * a, qh = 2 * a + 1;
+    float ul = (sol >> ql) & 1u ? 0.0f : u_[neighbour(c, self, ql, off_)][a];
+    float uh = (sol >> qh) & 1u ? 0.0f : u_[neighbour(c, self, qh, off_)][a];
+    dv += 0.5f * (uh - ul);
+  }
+  return dv;
 }
 
 WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vector<Obstacle>& obstacles,
                                 const std::vector<int64_t>* hairMass) {
   const WindParams& P = p_params_;
   const int n = frame_.n;
+  const size_t lines = size_t(n) * size_t(n);
   const float dt = float(P.timeStep);
   shift_ = shift;
   WindDiagnostics d;
@@ -84,90 +99,123 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
         if (r < P.sourceRadius) u_[frame_.index(i, j, k)] += Vec3f(dir) * (amount * float(1.0 - r / P.sourceRadius));
       }
   // ---- 2. semi-Lagrangian advection
-  parallelFor(size_t(n) * n, [&](size_t jk) {
-    int j = int(jk % n), k = int(jk / n);
+  // The trilinear lookup of grid.h, unrolled for this grid: the coordinates are clamped
+  // to [0, n-1], so truncation is floor; the same lerps in the same order (same bits).
+  parallelFor(lines, [&](size_t jk) {
+    const int j = int(jk % n), k = int(jk / n);
+    const size_t base = jk * size_t(n), nn = size_t(n);
+    const float top = float(n - 1);
+    const int maxLo = std::max(0, n - 2);
     for (int i = 0; i < n; ++i) {
-      size_t c = frame_.index(i, j, k);
-      Vec3f back = Vec3f(float(i), float(j), float(k)) - u_[c] * dt;
-      for (int a = 0; a < 3; ++a) back[a] = std::clamp(back[a], 0.0f, float(n - 1));
-      tmp_[c] = trilinear(u_, n, back);
+      const size_t c = base + size_t(i);
+      const Vec3f back = Vec3f(float(i), float(j), float(k)) - u_[c] * dt;
+      int i0[3], i1[3];
+      float w[3];
+      for (int a = 0; a < 3; ++a) {
+        const float x = std::isnan(back[a]) ? 0.0f : std::clamp(back[a], 0.0f, top);
+        i0[a] = std::min(int(x), maxLo);
+        i1[a] = std::min(i0[a] + 1, n - 1);
+        w[a] = x - float(i0[a]);
+      }
+      const Vec3f* r00 = &u_[(size_t(i0[2]) * nn + size_t(i0[1])) * nn];
+      const Vec3f* r10 = &u_[(size_t(i0[2]) * nn + size_t(i1[1])) * nn];
+      const Vec3f* r01 = &u_[(size_t(i1[2]) * nn + size_t(i0[1])) * nn];
+      const Vec3f* r11 = &u_[(size_t(i1[2]) * nn + size_t(i1[1])) * nn];
+      auto lx = [&](const Vec3f* row) { const Vec3f& a = row[i0[0]]; const Vec3f& b = row[i1[0]]; return a + (b - a) * w[0]; };
+      const Vec3f y0 = lx(r00), y1 = lx(r10);
+      const Vec3f z0 = y0 + (y1 - y0) * w[1];
+      const Vec3f y2 = lx(r01), y3 = lx(r11);
+      const Vec3f z1 = y2 + (y3 - y2) * w[1];
+      tmp_[c] = z0 + (z1 - z0) * w[2];
     }
   });
   u_.swap(tmp_);
-  // ---- 3. obstacles
-  std::vector<std::pair<Vec3d, double>> bound;
-  for (auto& o : obstacles) bound.push_back({o.boundCentre(), o.boundRadius() * o.boundRadius()});
-  parallelFor(size_t(n) * n, [&](size_t jk) {
-    int j = int(jk % n), k = int(jk / n);
-    for (int i = 0; i < n; ++i) {
-      size_t c = frame_.index(i, j, k);
-      uint8_t s = 0;
-      if (hairMass && P.hairObstacles && double((*hairMass)[c]) > P.hairObstacleDensity * double(kSplatOne)) s = 1;
-      if (!s && P.implicitObstacles) {
-        Vec3d w = frame_.origin + shift_ + Vec3d(i + 0.5, j + 0.5, k + 0.5) * frame_.cell;
-        for (size_t oi = 0; oi < obstacles.size(); ++oi) {
-          Vec3d dc = w - bound[oi].first;
-          if (dot(dc, dc) > bound[oi].second) continue;
-          Vec3d q = obstacles[oi].toObject.transformPoint(w);
-          if (dot(q, q) < 1.0) { s = 1; break; }
-        }
-      }
-      solid_[c] = s;
-      if (s) u_[c] = Vec3f(0, 0, 0);
-    }
+  // ---- 3. obstacles: hair above the density threshold, then the implicits' cells
+  parallelFor(lines, [&](size_t jk) {
+    for (size_t c = jk * size_t(n); c < (jk + 1) * size_t(n); ++c)
+      solid_[c] = hairMass && P.hairObstacles && double((*hairMass)[c]) > P.hairObstacleDensity * double(kSplatOne);
   });
-  for (uint8_t s : solid_) d.solidCells += s;
-  // ---- 4. pressure: lap(p) = div, Neumann at walls and solids (neighbour := self).
-  // Each fluid cell's six neighbour indices, with "self" standing in for walls and
-  // solids, are built once per frame so the sweeps are branch-free.
-  nbr_.resize(frame_.cells() * 6);
-  parallelFor(size_t(n) * n, [&](size_t jk) {
-    int j = int(jk % n), k = int(jk / n);
+  if (P.implicitObstacles) markObstacleCells(frame_, shift_, obstacles, &solid_);
+  // ---- 4. neighbour masks, solid velocities to zero, divergence (one pass). For the
+  // pressure, walls and solids stand in as "self" (Neumann), so the sweeps are branch-free.
+  std::vector<uint32_t> lineSolid(lines, 0);
+  const std::vector<uint8_t> noSolids(size_t(n), 0);
+  parallelFor(lines, [&](size_t jk) {
+    const int j = int(jk % n), k = int(jk / n);
+    const size_t base = jk * size_t(n);
+    // This line's solid flags and its four neighbour lines' (a wall: none, and a wall bit).
+    const uint8_t* row = &solid_[base];
+    const uint8_t* ym = j > 0 ? row - off_[2] : noSolids.data();
+    const uint8_t* yp = j < n - 1 ? row + off_[3] : noSolids.data();
+    const uint8_t* zm = k > 0 ? row - off_[4] : noSolids.data();
+    const uint8_t* zp = k < n - 1 ? row + off_[5] : noSolids.data();
+    const uint8_t walls = uint8_t((j == 0 ? 4u : 0u) | (j == n - 1 ? 8u : 0u) | (k == 0 ? 16u : 0u) | (k == n - 1 ? 32u : 0u));
     for (int i = 0; i < n; ++i) {
-      size_t c = frame_.index(i, j, k);
-      const int di[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
-      for (int q = 0; q < 6; ++q) {
-        int a = i + di[q][0], b = j + di[q][1], e = k + di[q][2];
-        uint32_t idx = uint32_t(c);
-        if (a >= 0 && b >= 0 && e >= 0 && a < n && b < n && e < n) {
-          size_t o = frame_.index(a, b, e);
-          idx = solid_[o] ? (uint32_t(c) | kSolidBit) : uint32_t(o);
-        }
-        nbr_[6 * c + size_t(q)] = idx;
+      const size_t c = base + size_t(i);
+      const uint8_t sol = uint8_t((i > 0 ? row[i - 1] : 0u) | (i < n - 1 ? row[i + 1] << 1 : 0u) | (ym[i] << 2) | (yp[i] << 3) |
+                                  (zm[i] << 4) | (zp[i] << 5));
+      self_[c] = uint8_t(sol | walls | (i == 0 ? 1u : 0u) | (i == n - 1 ? 2u : 0u));
+      solidNbr_[c] = sol;
+      if (row[i]) {
+        u_[c] = Vec3f(0, 0, 0);
+        div_[c] = 0.0f;
+        ++lineSolid[jk];
       }
     }
+    bool clean = j > 0 && j < n - 1 && k > 0 && k < n - 1;
+    for (int i = 1; i < n - 1 && clean; ++i) clean = self_[base + size_t(i)] == 0 && !row[i];
+    clean_[jk] = clean;
+    for (size_t c = base; c < base + size_t(n); ++c)
+      if (!solid_[c]) div_[c] = divergenceAt(c);
   });
-  divergence(&div_);
+  for (uint32_t s : lineSolid) d.solidCells += s;
+  // ---- 5. pressure: lap(p) = div by Jacobi sweeps from p = 0
   auto nbsum = [&](const std::vector<float>& p, size_t c) {
-    const uint32_t* q = &nbr_[6 * c];
-    return ((p[q[0] & kIndexMask] + p[q[1] & kIndexMask]) + (p[q[2] & kIndexMask] + p[q[3] & kIndexMask])) +
-           (p[q[4] & kIndexMask] + p[q[5] & kIndexMask]);
+    const uint8_t m = self_[c];
+    if (!m) return ((p[c - off_[0]] + p[c + off_[1]]) + (p[c - off_[2]] + p[c + off_[3]])) + (p[c - off_[4]] + p[c + off_[5]]);
+    return ((p[neighbour(c, m, 0, off_)] + p[neighbour(c, m, 1, off_)]) +
+            (p[neighbour(c, m, 2, off_)] + p[neighbour(c, m, 3, off_)])) +
+           (p[neighbour(c, m, 4, off_)] + p[neighbour(c, m, 5, off_)]);
   };
   auto sweep = [&](const std::vector<float>& in, std::vector<float>& out) {
-    parallelFor(size_t(n) * n, [&](size_t jk) {
-      const size_t base = jk * size_t(n);
-      for (size_t c = base; c < base + size_t(n); ++c) out[c] = solid_[c] ? 0.0f : (nbsum(in, c) - div_[c]) * (1.0f / 6.0f);
+    parallelFor(lines, [&](size_t jk) {
+      const size_t base = jk * size_t(n), end = base + size_t(n);
+      auto cell = [&](size_t c) { out[c] = solid_[c] ? 0.0f : (nbsum(in, c) - div_[c]) * (1.0f / 6.0f); };
+      if (!clean_[jk] || n < 3) {
+        for (size_t c = base; c < end; ++c) cell(c);
+        return;
+      }
+      // A clean line (inner, no solid in or beside it): the inner cells' stencil is
+      // direct, in a loop the compiler vectorizes (the same operations per cell).
+      cell(base);
+      const float* __restrict pi = in.data();
+      const float* __restrict dv = div_.data();
+      float* __restrict po = out.data();
+      const size_t sy = off_[2], sz = off_[4];
+      for (size_t c = base + 1; c + 1 < end; ++c)
+        po[c] = ((((pi[c - 1] + pi[c + 1]) + (pi[c - sy] + pi[c + sy])) + (pi[c - sz] + pi[c + sz])) - dv[c]) * (1.0f / 6.0f);
+      cell(end - 1);
     });
   };
-  auto residual = [&](const std::vector<float>& p) {
-    std::vector<float> rowMax(size_t(n) * n, 0.0f);
-    parallelFor(size_t(n) * n, [&](size_t jk) {
-      const size_t base = jk * size_t(n);
-      for (size_t c = base; c < base + size_t(n); ++c)
-        if (!solid_[c]) rowMax[jk] = std::max(rowMax[jk], std::abs((nbsum(p, c) - 6.0f * p[c]) - div_[c]));
-    });
-    float m = 0;
-    for (float v : rowMax) m = std::max(m, v);
-    return double(m);
-  };
+  auto residualAt = [&](const std::vector<float>& p, size_t c) { return std::abs((nbsum(p, c) - 6.0f * p[c]) - div_[c]); };
   std::fill(p_.begin(), p_.end(), 0.0f);
   int its = 0;
   if (P.pressureTolerance > 0) {
+    std::vector<float> lineMax(lines);
     while (its < P.maxPressureIterations) {
       sweep(p_, p2_);
       p_.swap(p2_);
       ++its;
-      if (its % 16 == 0 && residual(p_) < P.pressureTolerance) break;
+      if (its % 16) continue;
+      parallelFor(lines, [&](size_t jk) {
+        float m = 0;
+        for (size_t c = jk * size_t(n); c < (jk + 1) * size_t(n); ++c)
+          if (!solid_[c]) m = std::max(m, residualAt(p_, c));
+        lineMax[jk] = m;
+      });
+      float m = 0;
+      for (float v : lineMax) m = std::max(m, v);
+      if (double(m) < P.pressureTolerance) break;
     }
   } else {
     for (; its < P.jacobiIterations; ++its) {
@@ -176,35 +224,38 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
     }
   }
   d.pressureIterations = its;
-  d.pressureResidual = residual(p_);
-  // ---- 5. projection
-  parallelFor(size_t(n) * n, [&](size_t jk) {
-    int j = int(jk % n), k = int(jk / n);
-    for (int i = 0; i < n; ++i) {
-      size_t c = frame_.index(i, j, k);
-      if (solid_[c]) continue;
-      const uint32_t* q = &nbr_[6 * c];
-      Vec3f g(0.5f * (p_[q[1] & kIndexMask] - p_[q[0] & kIndexMask]), 0.5f * (p_[q[3] & kIndexMask] - p_[q[2] & kIndexMask]),
-              0.5f * (p_[q[5] & kIndexMask] - p_[q[4] & kIndexMask]));
-      u_[c] -= g;
-    }
-  });
-  std::vector<float>& div = p2_;  // scratch: the pressure solve is done with it
-  divergence(&div);
-  // Per-line partial sums, then summed in line order (a fixed-order reduction: rule N4).
-  std::vector<double> lineSum(size_t(n) * n, 0.0), lineMax(size_t(n) * n, 0.0);
-  std::vector<uint32_t> lineFluid(size_t(n) * n, 0);
-  parallelFor(size_t(n) * n, [&](size_t jk) {
+  // ---- 6. projection u -= grad(p), with the pressure residual of the same neighbours
+  std::vector<float> lineResidual(lines, 0.0f);
+  parallelFor(lines, [&](size_t jk) {
+    float m = 0;
     for (size_t c = jk * size_t(n); c < (jk + 1) * size_t(n); ++c) {
       if (solid_[c]) continue;
-      lineSum[jk] += double(div[c]) * div[c];
-      lineMax[jk] = std::max(lineMax[jk], double(std::abs(div[c])));
+      m = std::max(m, residualAt(p_, c));
+      size_t nb[6];
+      for (int q = 0; q < 6; ++q) nb[q] = neighbour(c, self_[c], q, off_);
+      u_[c] -= Vec3f(0.5f * (p_[nb[1]] - p_[nb[0]]), 0.5f * (p_[nb[3]] - p_[nb[2]]), 0.5f * (p_[nb[5]] - p_[nb[4]]));
+    }
+    lineResidual[jk] = m;
+  });
+  float res = 0;
+  for (float v : lineResidual) res = std::max(res, v);
+  d.pressureResidual = double(res);
+  // ---- 7. the divergence left after projection: per-line partial sums, then summed in
+  // line order (a fixed-order reduction: rule N4).
+  std::vector<double> lineSum(lines, 0.0), lineMax(lines, 0.0);
+  std::vector<uint32_t> lineFluid(lines, 0);
+  parallelFor(lines, [&](size_t jk) {
+    for (size_t c = jk * size_t(n); c < (jk + 1) * size_t(n); ++c) {
+      if (solid_[c]) continue;
+      const float dv = divergenceAt(c);
+      lineSum[jk] += double(dv) * dv;
+      lineMax[jk] = std::max(lineMax[jk], double(std::abs(dv)));
       ++lineFluid[jk];
     }
   });
   double sum = 0, mx = 0;
   uint64_t fluid = 0;
-  for (size_t l = 0; l < lineSum.size(); ++l) { sum += lineSum[l]; mx = std::max(mx, lineMax[l]); fluid += lineFluid[l]; }
+  for (size_t l = 0; l < lines; ++l) { sum += lineSum[l]; mx = std::max(mx, lineMax[l]); fluid += lineFluid[l]; }
   d.maxDivergence = mx;
   d.rmsDivergence = fluid ? std::sqrt(sum / double(fluid)) : 0.0;
   return d;

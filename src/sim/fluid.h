@@ -72,9 +72,10 @@ class WindFluid {
   const std::vector<float>& pressure() const { return p_; }   // g_WindPressure
   const std::vector<uint8_t>& solid() const { return solid_; }
   std::vector<Vec3f>& mutableVelocity() { return u_; }
-  uint64_t bytes() const { return (u_.size() + tmp_.size()) * sizeof(Vec3f) + (p_.size() + p2_.size() + div_.size()) * 4 + solid_.size() + nbr_.size() * 4; }
-  // Divergence of the current velocity (central differences, solid neighbours = 0).
-  void divergence(std::vector<float>* out) const;
+  uint64_t bytes() const {
+    return (u_.size() + tmp_.size()) * sizeof(Vec3f) + (p_.size() + p2_.size() + div_.size()) * 4 + solid_.size() +
+           self_.size() + solidNbr_.size() + clean_.size();
+  }
 
  private:
   WindParams p_params_;
@@ -83,8 +84,12 @@ class WindFluid {
   std::vector<Vec3f> u_, tmp_;
   std::vector<float> p_, p2_, div_;
   std::vector<uint8_t> solid_;
-  std::vector<uint32_t> nbr_;  // 6 neighbour indices per cell (self for walls, self | kSolidBit for solids)
-  static constexpr uint32_t kSolidBit = 0x80000000u, kIndexMask = 0x7FFFFFFFu;
+  // Per cell, bit q for neighbour q (-x, +x, -y, +y, -z, +z): self_ = a wall or a solid
+  // (the pressure's Neumann "self"), solidNbr_ = a solid. Built once per step.
+  std::vector<uint8_t> self_, solidNbr_;
+  std::vector<uint8_t> clean_;  // per line: inner, no solid in it or its four neighbour lines
+  size_t off_[6] = {};  // index offsets of the six neighbours
+  float divergenceAt(size_t c) const;
 };
 
 }  // namespace hairref

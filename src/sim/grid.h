@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/vec.h"
+#include "io/asset.h"
 
 namespace hairref {
 
@@ -29,6 +30,14 @@ struct GridFrame {
     return c;
   }
 };
+
+// Sets inside[c] = 1 for every cell whose centre lies strictly inside the unit sphere of
+// an obstacle's object space (the grids' obstacle rule; cylinders and capsules are
+// voxelized by their unit sphere too, as the GPU's voxelizer does). Only the cells of
+// each obstacle's bounding box are visited; cells outside every obstacle keep their
+// value. Shared by the density grid and the wind fluid; parallel over the box's lines.
+void markObstacleCells(const GridFrame& g, const Vec3d& shift, const std::vector<Obstacle>& obstacles,
+                       std::vector<uint8_t>* inside);
 
 // Trilinear interpolation of a cell-centred field at continuous cell coordinates c
 // (clamped to [0, n-1] by the caller). Nested lerps in a fixed order: x, then y, then z.

@@ -668,9 +668,24 @@ void solveConstraints(const DistanceParams& p, const std::vector<Real>& rest, co
   d->iterationsUsed = it;
 }
 
+namespace {
+double bendAngle(const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+  Vec3d u = normalize(b - a), w = normalize(c - b);
+  return std::atan2(length(cross(u, w)), dot(u, w));
+}
+}  // namespace
+
+std::vector<double> restBendAngles(const std::vector<Vec4f>& rp, const std::vector<uint32_t>& off) {
+  std::vector<double> bend(rp.size(), 0.0);
+  for (size_t st = 0; st + 1 < off.size(); ++st)
+    for (uint32_t i = off[st] + 1; i + 1 < off[st + 1]; ++i)
+      bend[i] = bendAngle(Vec3d(rp[i - 1].xyz()), Vec3d(rp[i].xyz()), Vec3d(rp[i + 1].xyz()));
+  return bend;
+}
+
 template <class Real>
 void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::vector<uint32_t>& off, const SimState<Real>& s,
-             SimDiagnostics* d, const std::vector<Vec4f>* restPos, double dt) {
+             SimDiagnostics* d, const std::vector<double>* restBend, double dt) {
   // Per-strand partial results, then summed in strand order (a fixed-order reduction: N4).
   const size_t ns = off.size() - 1;
   struct Part { double sumSq = 0, maxE = 0, maxA = 0, maxPen = 0, ke = 0; uint64_t segs = 0, pen = 0, bad = 0; };
@@ -685,6 +700,22 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
       }
   parallelFor(ns, [&](size_t st) {
     Part& pt = parts[st];
+    // Strand-level cull as in collideStrand: only obstacles whose bounding sphere meets
+    // the strand's box are tested per vertex (a pure speed-up).
+    std::vector<uint32_t> near;
+    if (!solidObs.empty()) {
+      Bounds3d box;
+      for (uint32_t i = off[st]; i < off[st + 1]; ++i) box.grow(Vec3d(s.pos[i].xyz()));
+      for (uint32_t oi = 0; oi < solidObs.size(); ++oi) {
+        double d2 = 0;
+        for (int a = 0; a < 3; ++a) {
+          const double c = solidBound[oi].first[a];
+          const double e = c < box.lo[a] ? box.lo[a] - c : (c > box.hi[a] ? c - box.hi[a] : 0.0);
+          d2 += e * e;
+        }
+        if (!(d2 > solidBound[oi].second)) near.push_back(oi);
+      }
+    }
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
       Vec3d p(s.pos[i].xyz());
       if (!isFinite(p)) { ++pt.bad; continue; }
@@ -697,17 +728,12 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
         if (std::isfinite(e)) { pt.sumSq += e * e; pt.maxE = std::max(pt.maxE, e); }
         ++pt.segs;
       }
-      if (restPos && i > off[st] && i + 1 < off[st + 1]) {
-        auto bend = [](const Vec3d& a, const Vec3d& b, const Vec3d& c) {
-          Vec3d u = normalize(b - a), w = normalize(c - b);
-          return std::atan2(length(cross(u, w)), dot(u, w));
-        };
-        double now = bend(Vec3d(s.pos[i - 1].xyz()), p, Vec3d(s.pos[i + 1].xyz()));
-        double was = bend(Vec3d((*restPos)[i - 1].xyz()), Vec3d((*restPos)[i].xyz()), Vec3d((*restPos)[i + 1].xyz()));
-        if (std::isfinite(now)) pt.maxA = std::max(pt.maxA, std::abs(now - was));
+      if (restBend && i > off[st] && i + 1 < off[st + 1]) {
+        double now = bendAngle(Vec3d(s.pos[i - 1].xyz()), p, Vec3d(s.pos[i + 1].xyz()));
+        if (std::isfinite(now)) pt.maxA = std::max(pt.maxA, std::abs(now - (*restBend)[i]));
       }
       if (obs && isFree(float(s.pos[i].w))) {
-        for (size_t oi = 0; oi < solidObs.size(); ++oi) {
+        for (uint32_t oi : near) {
           const Obstacle& o = *solidObs[oi];
           Vec3d dc = p - solidBound[oi].first;
           if (dot(dc, dc) > solidBound[oi].second) continue;
@@ -768,7 +794,7 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
   template void solveConstraints<Real>(const DistanceParams&, const std::vector<Real>&, const ConstraintInputs<Real>&,  \
                                        const std::vector<uint32_t>&, SimState<Real>&, SimDiagnostics*);               \
   template void measure<Real>(const std::vector<Real>&, const ObstacleSet*, const std::vector<uint32_t>&,              \
-                              const SimState<Real>&, SimDiagnostics*, const std::vector<Vec4f>*, double);
+                              const SimState<Real>&, SimDiagnostics*, const std::vector<double>*, double);
 HAIRREF_INSTANTIATE(float)
 HAIRREF_INSTANTIATE(double)
 #undef HAIRREF_INSTANTIATE

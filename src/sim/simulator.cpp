@@ -21,6 +21,7 @@ Simulator<Real>::Simulator(const SimConfig& cfg, const HairAsset& asset, const s
   const auto& rp = asset.positions;
   state_ = initialState<Real>(rp);
   rest_ = restLengths<Real>(rp, off_);
+  restBend_ = restBendAngles(rp, off_);
   obstacles_ = asset.obstacles;
   // Per-vertex stiffness: root value blended toward tipScale x root along the rest length.
   stiffness_.assign(rp.size(), Real(0));
@@ -71,7 +72,7 @@ Simulator<Real>::Simulator(const SimConfig& cfg, const HairAsset& asset, const s
 template <class Real>
 uint64_t Simulator<Real>::heldBytes(const std::string& stage) const {
   uint64_t integ = vb(state_.pos) + vb(state_.prev) + vb(stiffness_) + vb(restWorld_) + vb(before_.pos) + vb(before_.prev);
-  uint64_t cons = vb(rest_) + vb(shapeRest_.localDir) + vb(shapeRest_.rootY) + vb(shapeRest_.springRest) + vb(frames_) +
+  uint64_t cons = vb(rest_) + vb(restBend_) + vb(shapeRest_.localDir) + vb(shapeRest_.rootY) + vb(shapeRest_.springRest) + vb(frames_) +
                   (sdf_ ? vb(sdf_->phi) : 0);
   uint64_t dens = density_ ? density_->bytes() + vb(hairAccel_) : 0;
   uint64_t wind = wind_ ? wind_->bytes() + vb(windAccel_) : 0;
@@ -209,7 +210,7 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
     Stopwatch sw;
     if (cfg_.updateFrames) updateFrames(cfg_.shape.frameBlend, off_, state_, &frames_);
     uint64_t reset = containNonFinite();
-    measure(rest_, cfg_.collisions ? &set : nullptr, off_, state_, &d, &asset_.positions, ip.dt);
+    measure(rest_, cfg_.collisions ? &set : nullptr, off_, state_, &d, &restBend_, ip.dt);
     d.strandsReset += reset;
     time("sim.measure", sw);
   }
