@@ -1,6 +1,7 @@
 #include "study/converge.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -57,6 +58,11 @@ StudySpec loadStudy(const std::string& path) {
   s.metric = str("metric", true);
   s.fixed = list("fixed");
   s.reference = list("reference");
+  s.also = list("also");
+  for (auto& a : s.also)
+    if (a.rfind("diag.", 0) != 0) fail(path, "study.also", cat("'", a, "': only diag.* metrics can be reported alongside"));
+  s.simulatedTime = (*st)["simulated_time"].value<double>().value_or(0.0);
+  if (s.simulatedTime < 0) fail(path, "study.simulated_time", "must be positive (or absent)");
   s.frames = int((*st)["frames"].value<int64_t>().value_or(1));
   s.simOnly = (*st)["sim_only"].value<bool>().value_or(true);
   s.declaredOrder = (*st)["declared_order"].value<double>().value_or(0.0);
@@ -68,13 +74,17 @@ StudySpec loadStudy(const std::string& path) {
     std::ostringstream os;
     if (v.is_string()) os << '"' << v.value<std::string>().value() << '"';
     else if (v.is_integer()) os << v.value<int64_t>().value();
-    else if (v.is_floating_point()) { os.precision(17); os << v.value<double>().value(); }
+    else if (v.is_floating_point()) {
+      char b[32];  // the shortest text that reads back as the same double (0.1, not 0.10000000000000001)
+      auto r = std::to_chars(b, b + sizeof b, v.value<double>().value());
+      os << std::string(b, r.ptr);
+    }
     else if (v.is_boolean()) os << (v.value<bool>().value() ? "true" : "false");
     else fail(path, "study", "values must be strings, numbers or booleans");
     s.values.push_back(os.str());
   }
   for (auto&& [k, v] : *st) {
-    static const std::vector<std::string> known{"name", "title", "scene", "parameter", "metric", "fixed", "reference", "frames", "sim_only", "declared_order", "values", "sdk_default"};
+    static const std::vector<std::string> known{"name", "title", "scene", "parameter", "metric", "fixed", "reference", "frames", "sim_only", "declared_order", "values", "sdk_default", "also", "simulated_time"};
     if (std::find(known.begin(), known.end(), std::string(k.str())) == known.end())
       fail(path, cat(v.source().begin.line, ":", v.source().begin.column), cat("key 'study.", k.str(), "': unknown key"));
   }
@@ -87,15 +97,22 @@ struct Run {
   double scalar = std::numeric_limits<double>::quiet_NaN();  // diag.* and tessellation metrics
   double seconds = 0;
   std::map<std::string, double> stages;
+  std::vector<double> also;
+  int frames = 0;
 };
 
-double diagnostic(const SimDiagnostics& d, const std::string& name, const std::string& where) {
+double diagnostic(const FrameOutput& f, const std::string& name, const std::string& where) {
+  const SimDiagnostics& d = f.sim;
+  if (name == "wind_rms_divergence") return f.wind.rmsDivergence;
+  if (name == "wind_max_divergence") return f.wind.maxDivergence;
+  if (name == "wind_pressure_residual") return f.wind.pressureResidual;
   if (name == "max_rel_length_error") return d.maxRelLengthError;
   if (name == "rms_rel_length_error") return d.rmsRelLengthError;
   if (name == "max_angle_error") return d.maxAngleError;
   if (name == "max_penetration") return d.maxPenetration;
   if (name == "kinetic_energy") return d.kineticEnergy;
-  fail(where, "study.metric", "unknown diagnostic '" + name + "' (max_rel_length_error, rms_rel_length_error, max_angle_error, max_penetration, kinetic_energy)");
+  fail(where, "study.metric", "unknown diagnostic '" + name + "' (max_rel_length_error, rms_rel_length_error, max_angle_error, max_penetration, kinetic_energy, "
+       "wind_rms_divergence, wind_max_divergence, wind_pressure_residual)");
 }
 
 // Max distance between each tessellated segment's midpoint and the exact curve there.
@@ -129,6 +146,11 @@ Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std
   ov.set = s.fixed;
   for (auto& e : extra) ov.set.push_back(e);
   Scene sc = loadScene(s.scene, ov);
+  if (s.simulatedTime > 0) {
+    const double steps = s.simulatedTime / sc.sim.integrate.dt;
+    if (!(steps >= 0.5 && steps <= 1e6)) fail(s.path, "study.simulated_time", cat(s.simulatedTime, " / sim.dt ", sc.sim.integrate.dt, " is not a usable frame count"));
+    sc.frames = uint32_t(std::lround(steps));
+  }
   Pipeline p(sc, loadSceneAssets(sc));
   const bool imageMetric = s.metric == "image" || s.metric == "shadow" || s.metric == "coverage";
   const bool diagMetric = s.metric.rfind("diag.", 0) == 0, tessMetric = s.metric == "tessellation";
@@ -138,6 +160,8 @@ Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std
   FrameOutput f;
   for (uint32_t fr = 0; fr < sc.frames; ++fr) f = p.runFrame(fr, s.simOnly && !imageMetric);
   Run r;
+  r.frames = int(sc.frames);
+  for (auto& a : s.also) r.also.push_back(diagnostic(f, a.substr(5), s.path));
   for (auto& t : p.stageTimes()) {
     r.stages[t.stage] = t.seconds;
     r.seconds += t.seconds;
@@ -152,7 +176,7 @@ Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std
       r.metric = makeFloatBuffer(s.metric, "render", s.metric == "shadow" ? im.shadow : im.coverage);
     }
   } else if (diagMetric) {
-    r.scalar = diagnostic(f.sim, s.metric.substr(5), s.path);
+    r.scalar = diagnostic(f, s.metric.substr(5), s.path);
   } else if (tessMetric) {
     const Buffer *pos = nullptr, *off = nullptr;
     for (auto& b : f.buffers) {
@@ -195,12 +219,16 @@ StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::f
     if (end == v.c_str()) pt.x = std::numeric_limits<double>::quiet_NaN();
     pt.seconds = r.seconds;
     pt.stageSeconds = r.stages;
+    pt.also = r.also;
+    pt.frames = r.frames;
     res.points.push_back(pt);
     if (log) log(cat(s.name, ": ", s.parameter, " = ", v, "  rms ", pt.rms, "  max ", pt.max, "  ", r.seconds, " s"));
   }
   for (size_t i = 1; i < res.points.size(); ++i) {
     const auto &a = res.points[i - 1], &b = res.points[i];
-    if (std::isfinite(a.x) && std::abs(b.x - 2 * a.x) < 1e-9 * std::abs(b.x) && a.rms > 0 && b.rms > 0)
+    // The parameter doubles (iterations, segments) or halves (a time step) between them.
+    const bool doubles = std::abs(b.x - 2 * a.x) < 1e-9 * std::abs(b.x), halves = std::abs(a.x - 2 * b.x) < 1e-9 * std::abs(a.x);
+    if (std::isfinite(a.x) && (doubles || halves) && a.rms > 0 && b.rms > 0)
       res.observedOrders.push_back(std::log2(a.rms / b.rms));
   }
   // The knee: the first point from which every further step cuts the error by less than
@@ -294,10 +322,17 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
     os << "), metric `" << r.spec.metric << "` (RMS and max absolute error), reference time " << r.referenceSeconds << " s.\n\n";
   }
   const bool stages = r.spec.simOnly;  // simulation studies list every stage's time (absent = not built)
-  os << "| " << r.spec.parameter << " | RMS error | max error | time s |" << (stages ? " stages (ms, all frames) |" : "")
-     << "\n|---|---|---|---|" << (stages ? "---|" : "") << "\n";
+  if (r.spec.simulatedTime > 0) os << "Every run ends at simulated time " << r.spec.simulatedTime << " (frames = time / sim.dt).\n\n";
+  os << "| " << r.spec.parameter << " | RMS error | max error |";
+  for (auto& a : r.spec.also) os << " " << a << " |";
+  os << (r.spec.simulatedTime > 0 ? " frames |" : "") << " time s |" << (stages ? " stages (ms, all frames) |" : "") << "\n|---|---|---|";
+  for (size_t i = 0; i < r.spec.also.size(); ++i) os << "---|";
+  os << (r.spec.simulatedTime > 0 ? "---|" : "") << "---|" << (stages ? "---|" : "") << "\n";
   for (auto& p : r.points) {
-    os << "| " << p.value << " | " << p.rms << " | " << p.max << " | " << p.seconds << " |";
+    os << "| " << p.value << " | " << p.rms << " | " << p.max << " |";
+    for (double a : p.also) os << " " << a << " |";
+    if (r.spec.simulatedTime > 0) os << " " << p.frames << " |";
+    os << " " << p.seconds << " |";
     if (stages) {
       for (auto& [st, sec] : p.stageSeconds) os << " " << st.substr(st.find('.') + 1) << " " << std::round(sec * 1e4) / 10;
       os << " |";
@@ -305,7 +340,7 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
     os << "\n";
   }
   if (!r.observedOrders.empty()) {
-    os << "\nObserved order log2(e(x)/e(2x)):";
+    os << "\nObserved order (log2 of the error ratio as the parameter doubles or halves):";
     for (double o : r.observedOrders) os << " " << std::round(o * 100) / 100;
     if (r.spec.declaredOrder > 0) os << " (declared " << r.spec.declaredOrder << ")";
     os << "\n";
@@ -334,7 +369,9 @@ void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
   fs::create_directories(dir);
   const std::string base = (fs::path(dir) / r.spec.name).string();
   std::ofstream csv(base + ".csv");
-  csv << "value,x,rms_error,max_error,seconds\n";
+  csv << "value,x,rms_error,max_error,seconds,frames";
+  for (auto& a : r.spec.also) csv << "," << a;
+  csv << "\n";
   nlohmann::json j;
   j["study"] = r.spec.name;
   j["parameter"] = r.spec.parameter;
@@ -342,10 +379,17 @@ void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
   j["reference"] = r.spec.reference;
   j["reference_seconds"] = r.referenceSeconds;
   j["observed_orders"] = r.observedOrders;
+  j["also"] = r.spec.also;
+  if (r.spec.simulatedTime > 0) j["simulated_time"] = r.spec.simulatedTime;
   std::vector<double> xs, es, ts;
   for (auto& p : r.points) {
-    csv << p.value << "," << p.x << "," << p.rms << "," << p.max << "," << p.seconds << "\n";
-    j["points"].push_back({{"value", p.value}, {"rms_error", p.rms}, {"max_error", p.max}, {"seconds", p.seconds}, {"stages", p.stageSeconds}});
+    csv << p.value << "," << p.x << "," << p.rms << "," << p.max << "," << p.seconds << "," << p.frames;
+    for (double a : p.also) csv << "," << a;
+    csv << "\n";
+    nlohmann::json also;
+    for (size_t i = 0; i < p.also.size(); ++i) also[r.spec.also[i]] = p.also[i];
+    j["points"].push_back({{"value", p.value}, {"rms_error", p.rms}, {"max_error", p.max}, {"seconds", p.seconds}, {"frames", p.frames},
+                           {"also", also}, {"stages", p.stageSeconds}});
     xs.push_back(p.x);
     es.push_back(p.rms);
     ts.push_back(p.seconds);

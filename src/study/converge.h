@@ -5,10 +5,12 @@
 // time). Studies are TOML files under data/studies/ (docs/accuracy.md lists them):
 //   [study] name, scene (relative to the study file), parameter, values, metric, reference
 //   (overrides of the reference run), fixed (overrides of every run), frames, sim_only,
-//   declared_order (0: none), sdk_default
+//   declared_order (0: none), sdk_default, also (further diag.* metrics of the same runs,
+//   reported as extra columns), simulated_time (> 0: each run's frame count is
+//   round(simulated_time / sim.dt) of that run, so a time-step sweep ends at one time)
 // Metrics: a buffer name (RMS/max difference against the reference run), "image",
 // "shadow", "coverage" (the frame's float images), "diag.<field>" (a diagnostic of the
-// last frame itself, e.g. diag.max_rel_length_error), or "tessellation" (the tessellated
+// last frame itself, e.g. diag.max_rel_length_error or diag.wind_rms_divergence), or "tessellation" (the tessellated
 // polyline's midpoint distance to the exact curve of the simulated guides).
 #include <functional>
 #include <map>
@@ -20,8 +22,9 @@ namespace hairref {
 struct StudySpec {
   std::string path, name, title, scene, parameter, metric;
   std::vector<std::string> values;  // TOML values as written, e.g. "8" or "\"bspline\""
-  std::vector<std::string> fixed, reference;
+  std::vector<std::string> fixed, reference, also;
   int frames = 1;
+  double simulatedTime = 0;
   bool simOnly = true;
   double declaredOrder = 0;
   std::string sdkDefault;  // the SDK 11 value of the parameter, placed on the curve in the report
@@ -35,13 +38,15 @@ struct StudyPoint {
   double rms = 0, max = 0;
   double seconds = 0;     // wall time of the measured stages over all frames
   std::map<std::string, double> stageSeconds;
+  std::vector<double> also;  // the values of spec.also, in order
+  int frames = 0;
 };
 
 struct StudyResult {
   StudySpec spec;
   double referenceSeconds = 0;
   std::vector<StudyPoint> points;
-  std::vector<double> observedOrders;  // log2(e(x) / e(2x)) between consecutive doubled values
+  std::vector<double> observedOrders;  // log2(e(a) / e(b)) between consecutive values where b = 2a or a = 2b
   int knee = -1;                       // index of the knee: past it, doubling the time buys < 25% error
 };
 
