@@ -27,6 +27,8 @@ namespace {
 
 template <class Real> constexpr Format kF4 = Format::R32G32B32A32_FLOAT;
 template <> constexpr Format kF4<double> = Format::X_R64G64B64A64_FLOAT;
+template <class Real> constexpr Format kF3 = Format::R32G32B32_FLOAT;
+template <> constexpr Format kF3<double> = Format::X_R64G64B64_FLOAT;
 template <class Real> constexpr Format kF1 = Format::R32_FLOAT;
 template <> constexpr Format kF1<double> = Format::X_R64_FLOAT;
 
@@ -172,15 +174,16 @@ struct EngineT : Engine {
       out.buffers.push_back(buf("g_HairSpringRestLengths", "sim", kF1<Real>, sim.shapeRest().springRest, "rest length of the i -> i+2 spring", ix));
     if (dump("g_HairVertexFrames"))
       out.buffers.push_back(buf("g_HairVertexFrames", "sim", kF4<Real>, sim.frames(), "3 per vertex: x, y, z axes (SDK 11 frames)", ""));
-    if (const DensityField* dn = sim.density()) {
-      if (dump("g_HairDensity")) out.buffers.push_back(buf("g_HairDensity", "sim.density", Format::R32_FLOAT, dn->density, cat("vertices per cell, ", dn->frame.n, "^3, x fastest")));
-      if (dump("g_HairDensityGradient")) out.buffers.push_back(buf("g_HairDensityGradient", "sim.density", Format::R32G32B32_FLOAT, dn->gradient, "density gradient per hair unit"));
-      if (dump("g_InterHairForce")) out.buffers.push_back(buf("g_InterHairForce", "sim.density", Format::R32G32B32_FLOAT, asFloat3(sim.interHairAccel()), "inter-hair acceleration per vertex", ix));
+    if (const DensityFieldT<Real>* dn = sim.density()) {
+      const char* units = sc.sim.density->worldUnits ? "vertices per unit volume, " : "vertices per cell, ";
+      if (dump("g_HairDensity")) out.buffers.push_back(buf("g_HairDensity", "sim.density", kF1<Real>, dn->density, cat(units, dn->frame.n, "^3, x fastest")));
+      if (dump("g_HairDensityGradient")) out.buffers.push_back(buf("g_HairDensityGradient", "sim.density", kF3<Real>, dn->gradient, "density gradient per hair unit"));
+      if (dump("g_InterHairForce")) out.buffers.push_back(buf("g_InterHairForce", "sim.density", kF3<Real>, sim.interHairAccel(), "inter-hair acceleration per vertex", ix));
     }
-    if (const WindFluid* w = sim.wind()) {
-      if (dump("g_WindVelocity")) out.buffers.push_back(buf("g_WindVelocity", "sim.wind", Format::R32G32B32_FLOAT, w->velocity(), cat("cells per time unit at cell centres, ", w->frame().n, "^3, x fastest")));
-      if (dump("g_WindPressure")) out.buffers.push_back(buf("g_WindPressure", "sim.wind", Format::R32_FLOAT, w->pressure(), "pressure after the solve"));
-      if (dump("g_WindForce")) out.buffers.push_back(buf("g_WindForce", "sim.wind", Format::R32G32B32_FLOAT, asFloat3(sim.windAccel()), "wind acceleration per vertex (before the per-vertex wind rule)", ix));
+    if (const WindFluidT<Real>* w = sim.wind()) {
+      if (dump("g_WindVelocity")) out.buffers.push_back(buf("g_WindVelocity", "sim.wind", kF3<Real>, w->velocity(), cat("cells per time unit at cell centres, ", w->frame().n, "^3, x fastest")));
+      if (dump("g_WindPressure")) out.buffers.push_back(buf("g_WindPressure", "sim.wind", kF1<Real>, w->pressure(), "pressure after the solve"));
+      if (dump("g_WindForce")) out.buffers.push_back(buf("g_WindForce", "sim.wind", kF3<Real>, sim.windAccel(), "wind acceleration per vertex (before the per-vertex wind rule)", ix));
     }
     out.wind = sim.wind() ? sim.windDiagnostics() : WindDiagnostics{};
     if (simOnly) return out;
@@ -280,17 +283,26 @@ struct EngineT : Engine {
   }
 
   std::vector<DenseGridView> grids() const override {
+    // OpenVDB grids are float: a double run writes float copies of its grids.
     std::vector<DenseGridView> g;
-    if (const DensityField* d = sim.density()) {
+    if (const DensityFieldT<Real>* d = sim.density()) {
       const GridFrame& f = d->frame;
-      g.push_back({"density", f.n, f.n, f.n, f.origin + d->shift, f.cell, d->density.data(), nullptr});
+      const float* v = nullptr;
+      if constexpr (std::is_same_v<Real, float>) v = d->density.data();
+      else v = (vdbScalar = std::vector<float>(d->density.begin(), d->density.end())).data();
+      g.push_back({"density", f.n, f.n, f.n, f.origin + d->shift, f.cell, v, nullptr});
     }
-    if (const WindFluid* w = sim.wind()) {
+    if (const WindFluidT<Real>* w = sim.wind()) {
       const GridFrame& f = w->frame();
-      g.push_back({"velocity", f.n, f.n, f.n, f.origin, f.cell, nullptr, w->velocity().data()});
+      const Vec3f* v = nullptr;
+      if constexpr (std::is_same_v<Real, float>) v = w->velocity().data();
+      else v = (vdbVector = asFloat3(w->velocity())).data();
+      g.push_back({"velocity", f.n, f.n, f.n, f.origin, f.cell, nullptr, v});
     }
     return g;
   }
+  mutable std::vector<float> vdbScalar;
+  mutable std::vector<Vec3f> vdbVector;
 };
 
 }  // namespace
@@ -357,6 +369,7 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   // Buffer catalog (sizes known before running: they follow from the asset and params).
   const Format f4 = s.precision == "double" ? Format::X_R64G64B64A64_FLOAT : Format::R32G32B32A32_FLOAT;
   const Format f1 = s.precision == "double" ? Format::X_R64_FLOAT : Format::R32_FLOAT;
+  const Format f3 = s.precision == "double" ? Format::X_R64G64B64_FLOAT : Format::R32G32B32_FLOAT;
   uint64_t nt = 0;
   for (uint32_t g = 0; g < ng; ++g) nt += uint64_t(I.asset.strandSize(g) - 1) * uint64_t(s.tessellate.segments) + 1;
   auto add = [&](const std::string& n, const std::string& st, Format f, uint64_t count) {
@@ -364,15 +377,15 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   };
   if (sim.density) {
     uint64_t c = uint64_t(sim.density->grid) * sim.density->grid * sim.density->grid;
-    add("g_HairDensity", "sim.density", Format::R32_FLOAT, c);
-    add("g_HairDensityGradient", "sim.density", Format::R32G32B32_FLOAT, c);
-    add("g_InterHairForce", "sim.density", Format::R32G32B32_FLOAT, nv);
+    add("g_HairDensity", "sim.density", f1, c);
+    add("g_HairDensityGradient", "sim.density", f3, c);
+    add("g_InterHairForce", "sim.density", f3, nv);
   }
   if (sim.wind) {
     uint64_t c = uint64_t(sim.wind->grid) * sim.wind->grid * sim.wind->grid;
-    add("g_WindVelocity", "sim.wind", Format::R32G32B32_FLOAT, c);
-    add("g_WindPressure", "sim.wind", Format::R32_FLOAT, c);
-    add("g_WindForce", "sim.wind", Format::R32G32B32_FLOAT, nv);
+    add("g_WindVelocity", "sim.wind", f3, c);
+    add("g_WindPressure", "sim.wind", f1, c);
+    add("g_WindForce", "sim.wind", f3, nv);
   }
   add("g_HairVertexPositions.after_integrate", "sim.integrate", f4, nv);
   add("g_StrandOffsets", "sim", Format::R32_UINT, ng + 1);

@@ -381,6 +381,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
       d.force = f == "gradient" ? DensityForce::kGradient : f == "bertails" ? DensityForce::kBertails : DensityForce::kOff;
       d.obstacles = s.boolean("obstacles", false);
       d.obstacleDensity = s.number("obstacle_density", 20.0, 0.0, 1e9);
+      d.worldUnits = s.string("units", "cell", {"cell", "world"}) == "world";
       if (interhairOn) sim.density = d;
     }
     s.finish();
@@ -399,7 +400,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
       w.impulse = s.number("impulse", 0.08, 0.0, 1e6);
       w.variation = s.number("variation", 0.5, 0.0, 10.0);
       w.smoothFrames = int(s.integer("smooth_frames", 15, 1, 100000));
-      w.sourceRadius = s.number("source_radius", 4.0, 0.5, 1e3);
+      w.sourceRadius = s.number("source_radius", 4.0, 1e-3, 1e3);
       w.timeStep = s.number("time_step", 2.0, 0.0, 1e3, true);
       w.jacobiIterations = int(s.integer("jacobi_iterations", 6, 0, 1000000));
       w.pressureTolerance = s.number("pressure_tolerance", 0.0, 0.0, 1e3);
@@ -408,6 +409,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
       w.hairObstacleDensity = s.number("hair_obstacle_density", 4.0, 0.0, 1e9);
       w.implicitObstacles = s.boolean("implicit_obstacles", true);
       w.strength = s.number("strength", 1.0, 0.0, 1e6);
+      w.worldUnits = s.string("units", "cell", {"cell", "world"}) == "world";
       w.seed = sc.seed;
       if (windOn) sim.wind = w;
     }

@@ -13,8 +13,13 @@ std::string DensityParams::str() const {
   os << "grid=" << grid << "^3 blur=" << blurRadius << "/" << blurSigma << " threshold=" << threshold
      << " strength=" << strength << " force="
      << (force == DensityForce::kGradient ? "gradient" : force == DensityForce::kBertails ? "bertails" : "off (grid built, SDK 11)")
-     << (obstacles ? " +obstacles" : "");
+     << (obstacles ? " +obstacles" : "") << (worldUnits ? " units=world (per volume, sigma in hair units)" : "");
   return os.str();
+}
+
+int DensityParams::blurRadiusCells(double cell) const {
+  if (blurRadius <= 0) return 0;
+  return worldUnits ? std::clamp(int(std::ceil(3.0 * blurSigma / cell)), 1, 255) : blurRadius;
 }
 
 std::vector<double> gaussianKernel(int r, double sigma) {
@@ -25,8 +30,8 @@ std::vector<double> gaussianKernel(int r, double sigma) {
   return k;
 }
 
-template <class Real>
-void splatDensity(const std::vector<Vec4<Real>>& pos, DensityField* f) {
+template <class Real, class Grid>
+void splatDensity(const std::vector<Vec4<Real>>& pos, DensityFieldT<Grid>* f) {
   const GridFrame& g = f->frame;
   f->fixedMass.assign(g.cells(), 0);
   std::vector<uint8_t> clamped(pos.size(), 0);
@@ -55,30 +60,35 @@ void splatDensity(const std::vector<Vec4<Real>>& pos, DensityField* f) {
   for (uint8_t c : clamped) f->clamped += c;
 }
 
-void finishDensity(const DensityParams& p, const std::vector<Obstacle>& obstacles, DensityField* f) {
+template <class Grid>
+void finishDensity(const DensityParams& p, const std::vector<Obstacle>& obstacles, DensityFieldT<Grid>* f) {
   const GridFrame& g = f->frame;
   const int n = g.n;
-  std::vector<float> d(g.cells());
-  for (size_t c = 0; c < d.size(); ++c) d[c] = float(double(f->fixedMass[c]) / double(kSplatOne));
+  std::vector<Grid> d(g.cells());
+  if (p.worldUnits) {
+    const double perVolume = 1.0 / (g.cell * g.cell * g.cell);
+    for (size_t c = 0; c < d.size(); ++c) d[c] = Grid(double(f->fixedMass[c]) / double(kSplatOne) * perVolume);
+  } else {
+    for (size_t c = 0; c < d.size(); ++c) d[c] = Grid(double(f->fixedMass[c]) / double(kSplatOne));
+  }
   if (p.obstacles && !obstacles.empty()) {
     std::vector<uint8_t> inside(g.cells(), 0);
     markObstacleCells(g, f->shift, obstacles, &inside);
     for (size_t c = 0; c < d.size(); ++c)
-      if (inside[c]) d[c] += float(p.obstacleDensity);
+      if (inside[c]) d[c] += Grid(p.obstacleDensity);
   }
-  if (p.blurRadius > 0) {
-    const std::vector<double> ker = gaussianKernel(p.blurRadius, p.blurSigma);
-    const int r = p.blurRadius;
-    std::vector<float> tmp(d.size());
+  if (const int r = p.blurRadiusCells(g.cell); r > 0) {
+    const std::vector<double> ker = gaussianKernel(r, p.blurSigmaCells(g.cell));
+    std::vector<Grid> tmp(d.size());
     for (int axis = 0; axis < 3; ++axis) {
       // Each line is independent: parallel over lines, taps summed in a fixed order.
       parallelFor(size_t(n) * n, [&](size_t line) {
         int a = int(line % n), b = int(line / n);
         auto at = [&](int u) { return axis == 0 ? g.index(u, a, b) : axis == 1 ? g.index(a, u, b) : g.index(a, b, u); };
         bool empty = true;
-        for (int u = 0; u < n && empty; ++u) empty = d[at(u)] == 0.0f;
+        for (int u = 0; u < n && empty; ++u) empty = d[at(u)] == Grid(0);
         if (empty) {  // most lines of a hair grid are empty: their blur is exactly zero
-          for (int u = 0; u < n; ++u) tmp[at(u)] = 0.0f;
+          for (int u = 0; u < n; ++u) tmp[at(u)] = Grid(0);
           return;
         }
         // Gather the line once (stride 1, n or n^2 in memory), blur it, scatter it back:
@@ -90,7 +100,7 @@ void finishDensity(const DensityParams& p, const std::vector<Obstacle>& obstacle
           double acc = 0;
           const int lo = std::max(-r, -t), hi = std::min(r, n - 1 - t);
           for (int o = lo; o <= hi; ++o) acc += ker[size_t(o + r)] * vals[t + o];
-          tmp[base + size_t(t) * stride] = float(acc);
+          tmp[base + size_t(t) * stride] = Grid(acc);
         }
       });
       d.swap(tmp);
@@ -98,17 +108,17 @@ void finishDensity(const DensityParams& p, const std::vector<Obstacle>& obstacle
   }
   f->density = std::move(d);
   f->gradient.resize(g.cells());
-  const float inv2h = float(0.5 / g.cell), invh = float(1.0 / g.cell);
+  const Grid inv2h = Grid(0.5 / g.cell), invh = Grid(1.0 / g.cell);
   const size_t stride[3] = {1, size_t(n), size_t(n) * size_t(n)};
   parallelFor(size_t(n) * n, [&](size_t jk) {
     const int at[3] = {0, int(jk % n), int(jk / n)};
     for (int i = 0; i < n; ++i) {
       const size_t c = jk * size_t(n) + size_t(i);
-      Vec3f grad;
+      Vec3<Grid> grad;
       for (int a = 0; a < 3; ++a) {
         const int x = a == 0 ? i : at[a];
         const size_t lo = x > 0 ? c - stride[a] : c, hi = x < n - 1 ? c + stride[a] : c;
-        const float diff = f->density[hi] - f->density[lo];
+        const Grid diff = f->density[hi] - f->density[lo];
         grad[a] = diff * (x > 0 && x < n - 1 ? inv2h : invh);
       }
       f->gradient[c] = grad;
@@ -117,7 +127,7 @@ void finishDensity(const DensityParams& p, const std::vector<Obstacle>& obstacle
 }
 
 template <class Real>
-void densityForce(const DensityParams& p, const DensityField& f, const std::vector<Vec4<Real>>& pos,
+void densityForce(const DensityParams& p, const DensityFieldT<Real>& f, const std::vector<Vec4<Real>>& pos,
                   std::vector<Vec3<Real>>* accel) {
   accel->assign(pos.size(), Vec3<Real>(0, 0, 0));
   if (p.force == DensityForce::kOff) return;
@@ -136,9 +146,11 @@ void densityForce(const DensityParams& p, const DensityField& f, const std::vect
   }, 256);
 }
 
-template void splatDensity<float>(const std::vector<Vec4f>&, DensityField*);
-template void splatDensity<double>(const std::vector<Vec4d>&, DensityField*);
-template void densityForce<float>(const DensityParams&, const DensityField&, const std::vector<Vec4f>&, std::vector<Vec3f>*);
-template void densityForce<double>(const DensityParams&, const DensityField&, const std::vector<Vec4d>&, std::vector<Vec3d>*);
+template void splatDensity<float, float>(const std::vector<Vec4f>&, DensityFieldT<float>*);
+template void splatDensity<double, double>(const std::vector<Vec4d>&, DensityFieldT<double>*);
+template void finishDensity<float>(const DensityParams&, const std::vector<Obstacle>&, DensityFieldT<float>*);
+template void finishDensity<double>(const DensityParams&, const std::vector<Obstacle>&, DensityFieldT<double>*);
+template void densityForce<float>(const DensityParams&, const DensityFieldT<float>&, const std::vector<Vec4f>&, std::vector<Vec3f>*);
+template void densityForce<double>(const DensityParams&, const DensityFieldT<double>&, const std::vector<Vec4d>&, std::vector<Vec3d>*);
 
 }  // namespace hairref

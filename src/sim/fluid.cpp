@@ -14,17 +14,31 @@ std::string WindParams::str() const {
   os << "grid=" << grid << "^3 impulse=" << impulse << " dir=(" << direction.x << "," << direction.y << "," << direction.z
      << ") variation=" << variation << "/" << smoothFrames << "f dt=" << timeStep << " pressure="
      << (pressureTolerance > 0 ? "to residual " + std::to_string(pressureTolerance) : std::to_string(jacobiIterations) + " Jacobi")
-     << " strength=" << strength << (hairObstacles ? " +hair obstacles" : "");
+     << " strength=" << strength << (hairObstacles ? " +hair obstacles" : "") << (worldUnits ? " units=world" : "");
   return os.str();
 }
 
-WindFluid::WindFluid(const WindParams& p, const GridFrame& frame) : p_params_(p), frame_(frame) {
+WindParams WindParams::inGridUnits(double cell) const {
+  WindParams g = *this;
+  if (!worldUnits) return g;
+  g.worldUnits = false;
+  g.ambient = ambient / cell;
+  g.impulse = impulse / cell;
+  g.sourceRadius = sourceRadius / cell;
+  g.hairObstacleDensity = hairObstacleDensity * cell * cell * cell;
+  g.strength = strength * cell;  // force = velocity in hair units x strength
+  return g;
+}
+
+template <class G>
+WindFluidT<G>::WindFluidT(const WindParams& params, const GridFrame& frame) : p_params_(params.inGridUnits(frame.cell)), frame_(frame) {
+  const WindParams& p = p_params_;
   const size_t c = frame.cells();
-  u_.assign(c, Vec3f(p.ambient));
-  tmp_.assign(c, Vec3f(0, 0, 0));
-  p_.assign(c, 0.0f);
-  p2_.assign(c, 0.0f);
-  div_.assign(c, 0.0f);
+  u_.assign(c, Vec3<G>(p.ambient));
+  tmp_.assign(c, Vec3<G>(0, 0, 0));
+  p_.assign(c, G(0));
+  p2_.assign(c, G(0));
+  div_.assign(c, G(0));
   solid_.assign(c, 0);
   self_.assign(c, 0);
   solidNbr_.assign(c, 0);
@@ -34,7 +48,8 @@ WindFluid::WindFluid(const WindParams& p, const GridFrame& frame) : p_params_(p)
   std::copy(off, off + 6, off_);
 }
 
-double WindFluid::noise(uint64_t f) const {
+template <class G>
+double WindFluidT<G>::noise(uint64_t f) const {
   const int m = std::max(1, p_params_.smoothFrames);
   double s = 0;
   for (int j = 0; j < m; ++j) {
@@ -55,37 +70,39 @@ inline size_t neighbour(size_t c, uint8_t mask, int q, const size_t off[6]) {
 // Central-difference divergence at fluid cell c: a wall neighbour repeats the cell's own
 // velocity (open boundary), a solid neighbour contributes zero velocity. Solid neighbours
 // are never read (their velocity may be being zeroed by another line's task).
-float WindFluid::divergenceAt(size_t c) const {
+template <class G>
+G WindFluidT<G>::divergenceAt(size_t c) const {
   const uint8_t self = self_[c], sol = solidNbr_[c];
-  float dv = 0;
+  G dv = 0;
   if (!self) {  // an inner cell with six fluid neighbours (most cells): direct indices
-    dv += 0.5f * (u_[c + off_[1]].x - u_[c - off_[0]].x);
-    dv += 0.5f * (u_[c + off_[3]].y - u_[c - off_[2]].y);
-    dv += 0.5f * (u_[c + off_[5]].z - u_[c - off_[4]].z);
+    dv += G(0.5) * (u_[c + off_[1]].x - u_[c - off_[0]].x);
+    dv += G(0.5) * (u_[c + off_[3]].y - u_[c - off_[2]].y);
+    dv += G(0.5) * (u_[c + off_[5]].z - u_[c - off_[4]].z);
     return dv;
   }
   for (int a = 0; a < 3; ++a) {
     const int ql = 2 * a, qh = 2 * a + 1;
-    float ul = (sol >> ql) & 1u ? 0.0f : u_[neighbour(c, self, ql, off_)][a];
-    float uh = (sol >> qh) & 1u ? 0.0f : u_[neighbour(c, self, qh, off_)][a];
-    dv += 0.5f * (uh - ul);
+    G ul = (sol >> ql) & 1u ? G(0) : u_[neighbour(c, self, ql, off_)][a];
+    G uh = (sol >> qh) & 1u ? G(0) : u_[neighbour(c, self, qh, off_)][a];
+    dv += G(0.5) * (uh - ul);
   }
   return dv;
 }
 
-WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vector<Obstacle>& obstacles,
+template <class G>
+WindDiagnostics WindFluidT<G>::step(uint64_t f, const Vec3d& shift, const std::vector<Obstacle>& obstacles,
                                 const std::vector<int64_t>* hairMass) {
   const WindParams& P = p_params_;
   const int n = frame_.n;
   const size_t lines = size_t(n) * size_t(n);
-  const float dt = float(P.timeStep);
+  const G dt = G(P.timeStep);
   shift_ = shift;
   WindDiagnostics d;
   // ---- 1. impulse
   d.impulseScale = 1.0 + P.variation * noise(f);
   const Vec3d dir = normalize(P.direction);
   const Vec3d src = Vec3d(n * 0.5, n * 0.5, n * 0.5) - dir * (n * 0.5 - P.sourceRadius - 0.5);
-  const float amount = float(P.impulse * d.impulseScale);
+  const G amount = G(P.impulse * d.impulseScale);
   // Only the cells within the source sphere's box can receive the impulse.
   int lo[3], hi[3];
   for (int a = 0; a < 3; ++a) {
@@ -96,7 +113,7 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
     for (int j = lo[1]; j <= hi[1]; ++j)
       for (int i = lo[0]; i <= hi[0]; ++i) {
         double r = length(Vec3d(i + 0.5, j + 0.5, k + 0.5) - src);
-        if (r < P.sourceRadius) u_[frame_.index(i, j, k)] += Vec3f(dir) * (amount * float(1.0 - r / P.sourceRadius));
+        if (r < P.sourceRadius) u_[frame_.index(i, j, k)] += Vec3<G>(dir) * (amount * G(1.0 - r / P.sourceRadius));
       }
   // ---- 2. semi-Lagrangian advection
   // The trilinear lookup of grid.h, unrolled for this grid: the coordinates are clamped
@@ -104,28 +121,28 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
   parallelFor(lines, [&](size_t jk) {
     const int j = int(jk % n), k = int(jk / n);
     const size_t base = jk * size_t(n), nn = size_t(n);
-    const float top = float(n - 1);
+    const G top = G(n - 1);
     const int maxLo = std::max(0, n - 2);
     for (int i = 0; i < n; ++i) {
       const size_t c = base + size_t(i);
-      const Vec3f back = Vec3f(float(i), float(j), float(k)) - u_[c] * dt;
+      const Vec3<G> back = Vec3<G>(G(i), G(j), G(k)) - u_[c] * dt;
       int i0[3], i1[3];
-      float w[3];
+      G w[3];
       for (int a = 0; a < 3; ++a) {
-        const float x = std::isnan(back[a]) ? 0.0f : std::clamp(back[a], 0.0f, top);
+        const G x = std::isnan(back[a]) ? G(0) : std::clamp(back[a], G(0), top);
         i0[a] = std::min(int(x), maxLo);
         i1[a] = std::min(i0[a] + 1, n - 1);
-        w[a] = x - float(i0[a]);
+        w[a] = x - G(i0[a]);
       }
-      const Vec3f* r00 = &u_[(size_t(i0[2]) * nn + size_t(i0[1])) * nn];
-      const Vec3f* r10 = &u_[(size_t(i0[2]) * nn + size_t(i1[1])) * nn];
-      const Vec3f* r01 = &u_[(size_t(i1[2]) * nn + size_t(i0[1])) * nn];
-      const Vec3f* r11 = &u_[(size_t(i1[2]) * nn + size_t(i1[1])) * nn];
-      auto lx = [&](const Vec3f* row) { const Vec3f& a = row[i0[0]]; const Vec3f& b = row[i1[0]]; return a + (b - a) * w[0]; };
-      const Vec3f y0 = lx(r00), y1 = lx(r10);
-      const Vec3f z0 = y0 + (y1 - y0) * w[1];
-      const Vec3f y2 = lx(r01), y3 = lx(r11);
-      const Vec3f z1 = y2 + (y3 - y2) * w[1];
+      const Vec3<G>* r00 = &u_[(size_t(i0[2]) * nn + size_t(i0[1])) * nn];
+      const Vec3<G>* r10 = &u_[(size_t(i0[2]) * nn + size_t(i1[1])) * nn];
+      const Vec3<G>* r01 = &u_[(size_t(i1[2]) * nn + size_t(i0[1])) * nn];
+      const Vec3<G>* r11 = &u_[(size_t(i1[2]) * nn + size_t(i1[1])) * nn];
+      auto lx = [&](const Vec3<G>* row) { const Vec3<G>& a = row[i0[0]]; const Vec3<G>& b = row[i1[0]]; return a + (b - a) * w[0]; };
+      const Vec3<G> y0 = lx(r00), y1 = lx(r10);
+      const Vec3<G> z0 = y0 + (y1 - y0) * w[1];
+      const Vec3<G> y2 = lx(r01), y3 = lx(r11);
+      const Vec3<G> z1 = y2 + (y3 - y2) * w[1];
       tmp_[c] = z0 + (z1 - z0) * w[2];
     }
   });
@@ -157,8 +174,8 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
       self_[c] = uint8_t(sol | walls | (i == 0 ? 1u : 0u) | (i == n - 1 ? 2u : 0u));
       solidNbr_[c] = sol;
       if (row[i]) {
-        u_[c] = Vec3f(0, 0, 0);
-        div_[c] = 0.0f;
+        u_[c] = Vec3<G>(0, 0, 0);
+        div_[c] = G(0);
         ++lineSolid[jk];
       }
     }
@@ -170,17 +187,17 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
   });
   for (uint32_t s : lineSolid) d.solidCells += s;
   // ---- 5. pressure: lap(p) = div by Jacobi sweeps from p = 0
-  auto nbsum = [&](const std::vector<float>& p, size_t c) {
+  auto nbsum = [&](const std::vector<G>& p, size_t c) {
     const uint8_t m = self_[c];
     if (!m) return ((p[c - off_[0]] + p[c + off_[1]]) + (p[c - off_[2]] + p[c + off_[3]])) + (p[c - off_[4]] + p[c + off_[5]]);
     return ((p[neighbour(c, m, 0, off_)] + p[neighbour(c, m, 1, off_)]) +
             (p[neighbour(c, m, 2, off_)] + p[neighbour(c, m, 3, off_)])) +
            (p[neighbour(c, m, 4, off_)] + p[neighbour(c, m, 5, off_)]);
   };
-  auto sweep = [&](const std::vector<float>& in, std::vector<float>& out) {
+  auto sweep = [&](const std::vector<G>& in, std::vector<G>& out) {
     parallelFor(lines, [&](size_t jk) {
       const size_t base = jk * size_t(n), end = base + size_t(n);
-      auto cell = [&](size_t c) { out[c] = solid_[c] ? 0.0f : (nbsum(in, c) - div_[c]) * (1.0f / 6.0f); };
+      auto cell = [&](size_t c) { out[c] = solid_[c] ? G(0) : (nbsum(in, c) - div_[c]) * (G(1) / G(6)); };
       if (!clean_[jk] || n < 3) {
         for (size_t c = base; c < end; ++c) cell(c);
         return;
@@ -188,33 +205,33 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
       // A clean line (inner, no solid in or beside it): the inner cells' stencil is
       // direct, in a loop the compiler vectorizes (the same operations per cell).
       cell(base);
-      const float* __restrict pi = in.data();
-      const float* __restrict dv = div_.data();
-      float* __restrict po = out.data();
+      const G* __restrict pi = in.data();
+      const G* __restrict dv = div_.data();
+      G* __restrict po = out.data();
       const size_t sy = off_[2], sz = off_[4];
       for (size_t c = base + 1; c + 1 < end; ++c)
-        po[c] = ((((pi[c - 1] + pi[c + 1]) + (pi[c - sy] + pi[c + sy])) + (pi[c - sz] + pi[c + sz])) - dv[c]) * (1.0f / 6.0f);
+        po[c] = ((((pi[c - 1] + pi[c + 1]) + (pi[c - sy] + pi[c + sy])) + (pi[c - sz] + pi[c + sz])) - dv[c]) * (G(1) / G(6));
       cell(end - 1);
     });
   };
-  auto residualAt = [&](const std::vector<float>& p, size_t c) { return std::abs((nbsum(p, c) - 6.0f * p[c]) - div_[c]); };
-  std::fill(p_.begin(), p_.end(), 0.0f);
+  auto residualAt = [&](const std::vector<G>& p, size_t c) { return std::abs((nbsum(p, c) - G(6) * p[c]) - div_[c]); };
+  std::fill(p_.begin(), p_.end(), G(0));
   int its = 0;
   if (P.pressureTolerance > 0) {
-    std::vector<float> lineMax(lines);
+    std::vector<G> lineMax(lines);
     while (its < P.maxPressureIterations) {
       sweep(p_, p2_);
       p_.swap(p2_);
       ++its;
       if (its % 16) continue;
       parallelFor(lines, [&](size_t jk) {
-        float m = 0;
+        G m = 0;
         for (size_t c = jk * size_t(n); c < (jk + 1) * size_t(n); ++c)
           if (!solid_[c]) m = std::max(m, residualAt(p_, c));
         lineMax[jk] = m;
       });
-      float m = 0;
-      for (float v : lineMax) m = std::max(m, v);
+      G m = 0;
+      for (G v : lineMax) m = std::max(m, v);
       if (double(m) < P.pressureTolerance) break;
     }
   } else {
@@ -225,20 +242,20 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
   }
   d.pressureIterations = its;
   // ---- 6. projection u -= grad(p), with the pressure residual of the same neighbours
-  std::vector<float> lineResidual(lines, 0.0f);
+  std::vector<G> lineResidual(lines, G(0));
   parallelFor(lines, [&](size_t jk) {
-    float m = 0;
+    G m = 0;
     for (size_t c = jk * size_t(n); c < (jk + 1) * size_t(n); ++c) {
       if (solid_[c]) continue;
       m = std::max(m, residualAt(p_, c));
       size_t nb[6];
       for (int q = 0; q < 6; ++q) nb[q] = neighbour(c, self_[c], q, off_);
-      u_[c] -= Vec3f(0.5f * (p_[nb[1]] - p_[nb[0]]), 0.5f * (p_[nb[3]] - p_[nb[2]]), 0.5f * (p_[nb[5]] - p_[nb[4]]));
+      u_[c] -= Vec3<G>(G(0.5) * (p_[nb[1]] - p_[nb[0]]), G(0.5) * (p_[nb[3]] - p_[nb[2]]), G(0.5) * (p_[nb[5]] - p_[nb[4]]));
     }
     lineResidual[jk] = m;
   });
-  float res = 0;
-  for (float v : lineResidual) res = std::max(res, v);
+  G res = 0;
+  for (G v : lineResidual) res = std::max(res, v);
   d.pressureResidual = double(res);
   // ---- 7. the divergence left after projection: per-line partial sums, then summed in
   // line order (a fixed-order reduction: rule N4).
@@ -247,7 +264,7 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
   parallelFor(lines, [&](size_t jk) {
     for (size_t c = jk * size_t(n); c < (jk + 1) * size_t(n); ++c) {
       if (solid_[c]) continue;
-      const float dv = divergenceAt(c);
+      const G dv = divergenceAt(c);
       lineSum[jk] += double(dv) * dv;
       lineMax[jk] = std::max(lineMax[jk], double(std::abs(dv)));
       ++lineFluid[jk];
@@ -261,17 +278,17 @@ WindDiagnostics WindFluid::step(uint64_t f, const Vec3d& shift, const std::vecto
   return d;
 }
 
-template <class Real>
-void WindFluid::sample(const std::vector<Vec4<Real>>& pos, std::vector<Vec3<Real>>* accel) const {
-  accel->assign(pos.size(), Vec3<Real>(0, 0, 0));
-  const Real s = Real(p_params_.strength);
+template <class G>
+void WindFluidT<G>::sample(const std::vector<Vec4<G>>& pos, std::vector<Vec3<G>>* accel) const {
+  accel->assign(pos.size(), Vec3<G>(0, 0, 0));
+  const G s = G(p_params_.strength);
   parallelFor(pos.size(), [&](size_t v) {
     if (!isFree(float(pos[v].w)) || !isFinite(pos[v].xyz())) return;
-    (*accel)[v] = Vec3<Real>(trilinear(u_, frame_.n, frame_.coords(pos[v].xyz(), shift_))) * s;
+    (*accel)[v] = trilinear(u_, frame_.n, frame_.coords(pos[v].xyz(), shift_)) * s;
   }, 256);
 }
 
-template void WindFluid::sample<float>(const std::vector<Vec4f>&, std::vector<Vec3f>*) const;
-template void WindFluid::sample<double>(const std::vector<Vec4d>&, std::vector<Vec3d>*) const;
+template class WindFluidT<float>;
+template class WindFluidT<double>;
 
 }  // namespace hairref

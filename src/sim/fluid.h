@@ -10,7 +10,9 @@
 //      a stated residual (truth mode)
 //   5. projection: u <- u - grad(p)
 // Collocated, cell-centred, grid units (cells per time unit); dt is the internal time
-// step (SDK 11: 2.0). Central differences for div and grad with the 7-point Laplacian
+// step (SDK 11: 2.0). With `units = "world"` the ambient velocity, impulse, source radius,
+// hair-obstacle density (per unit volume) and force are given in hair units and converted
+// to grid units once, so the same scene means the same wind at every grid resolution. Central differences for div and grad with the 7-point Laplacian
 // leave an O(h^2) divergence even for an exact pressure, as on the GPU; the diagnostics
 // report both the pressure-equation residual and the remaining divergence.
 // Hair samples the velocity trilinearly; the force is velocity x strength (scaled per
@@ -44,7 +46,10 @@ struct WindParams {
   bool implicitObstacles = true;
   double strength = 1.0;           // force = velocity x strength (hair units)
   uint64_t seed = 1;
+  bool worldUnits = false;         // see above
   std::string str() const;
+  // These parameters in grid units for a grid of this cell size (identity for "cell").
+  WindParams inGridUnits(double cell) const;
 };
 
 struct WindDiagnostics {
@@ -56,24 +61,25 @@ struct WindDiagnostics {
   double impulseScale = 1.0;       // 1 + variation * noise(frame)
 };
 
-class WindFluid {
+// G: the grid's scalar (float as on the GPU; double in a double-precision run).
+template <class G>
+class WindFluidT {
  public:
-  WindFluid(const WindParams& p, const GridFrame& frame);
+  WindFluidT(const WindParams& p, const GridFrame& frame);
   // One fluid step for frame f; hairFixedMass (may be null) marks hair obstacles.
   WindDiagnostics step(uint64_t frame, const Vec3d& shift, const std::vector<Obstacle>& obstacles,
                        const std::vector<int64_t>* hairFixedMass);
-  template <class Real>
-  void sample(const std::vector<Vec4<Real>>& pos, std::vector<Vec3<Real>>* accel) const;
+  void sample(const std::vector<Vec4<G>>& pos, std::vector<Vec3<G>>* accel) const;
   // Noise term of frame f in [-1, 1]: the mean over the last smoothFrames frames.
   double noise(uint64_t frame) const;
 
   const GridFrame& frame() const { return frame_; }
-  const std::vector<Vec3f>& velocity() const { return u_; }   // g_WindVelocity
-  const std::vector<float>& pressure() const { return p_; }   // g_WindPressure
+  const std::vector<Vec3<G>>& velocity() const { return u_; }   // g_WindVelocity
+  const std::vector<G>& pressure() const { return p_; }   // g_WindPressure
   const std::vector<uint8_t>& solid() const { return solid_; }
-  std::vector<Vec3f>& mutableVelocity() { return u_; }
+  std::vector<Vec3<G>>& mutableVelocity() { return u_; }
   uint64_t bytes() const {
-    return (u_.size() + tmp_.size()) * sizeof(Vec3f) + (p_.size() + p2_.size() + div_.size()) * 4 + solid_.size() +
+    return (u_.size() + tmp_.size()) * sizeof(Vec3<G>) + (p_.size() + p2_.size() + div_.size()) * sizeof(G) + solid_.size() +
            self_.size() + solidNbr_.size() + clean_.size();
   }
 
@@ -81,15 +87,19 @@ class WindFluid {
   WindParams p_params_;
   GridFrame frame_;
   Vec3d shift_{0, 0, 0};
-  std::vector<Vec3f> u_, tmp_;
-  std::vector<float> p_, p2_, div_;
+  std::vector<Vec3<G>> u_, tmp_;
+  std::vector<G> p_, p2_, div_;
   std::vector<uint8_t> solid_;
   // Per cell, bit q for neighbour q (-x, +x, -y, +y, -z, +z): self_ = a wall or a solid
   // (the pressure's Neumann "self"), solidNbr_ = a solid. Built once per step.
   std::vector<uint8_t> self_, solidNbr_;
   std::vector<uint8_t> clean_;  // per line: inner, no solid in it or its four neighbour lines
   size_t off_[6] = {};  // index offsets of the six neighbours
-  float divergenceAt(size_t c) const;
+  G divergenceAt(size_t c) const;
 };
+
+using WindFluid = WindFluidT<float>;
+extern template class WindFluidT<float>;
+extern template class WindFluidT<double>;
 
 }  // namespace hairref

@@ -44,10 +44,10 @@ Simulator<Real>::Simulator(const SimConfig& cfg, const HairAsset& asset, const s
     density_.emplace();
     density_->frame = GridFrame::around(cfg.density->grid, lo, hi, cfg.density->pad);
     density_->fixedMass.assign(density_->frame.cells(), 0);
-    density_->density.assign(density_->frame.cells(), 0.0f);
-    density_->gradient.assign(density_->frame.cells(), Vec3f(0, 0, 0));
+    density_->density.assign(density_->frame.cells(), Real(0));
+    density_->gradient.assign(density_->frame.cells(), Vec3<Real>(0, 0, 0));
   }
-  if (cfg.wind) wind_ = std::make_unique<WindFluid>(*cfg.wind, GridFrame::around(cfg.wind->grid, lo, hi, cfg.wind->pad));
+  if (cfg.wind) wind_ = std::make_unique<WindFluidT<Real>>(*cfg.wind, GridFrame::around(cfg.wind->grid, lo, hi, cfg.wind->pad));
   if (cfg.meshSdf && !asset.meshes.empty()) sdf_ = buildMeshSdf(asset.meshes[0], *cfg.meshSdf);
   if (cfg.initialProjection > 0 && cfg.collisions) {
     ObstacleSet set;
@@ -156,7 +156,7 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
       if (density_ && density_->frame.n == wind_->frame().n) {
         mass = &density_->fixedMass;
       } else {
-        DensityField tmp;
+        DensityFieldT<Real> tmp;
         tmp.frame = wind_->frame();
         tmp.shift = shift;
         splatDensity(state_.pos, &tmp);

@@ -62,8 +62,9 @@ class Simulator {
   const std::vector<Real>& stiffness() const { return stiffness_; }
   const std::vector<Vec4<Real>>& frames() const { return frames_; }
   const ShapeRest<Real>& shapeRest() const { return shapeRest_; }
-  const DensityField* density() const { return density_ ? &*density_ : nullptr; }
-  const WindFluid* wind() const { return wind_.get(); }
+  // The grids hold Real: float as on the GPU, double in a double-precision run.
+  const DensityFieldT<Real>* density() const { return density_ ? &*density_ : nullptr; }
+  const WindFluidT<Real>* wind() const { return wind_.get(); }
   const SdfField* sdf() const { return sdf_ ? &*sdf_ : nullptr; }
   const std::vector<Vec3<Real>>& interHairAccel() const { return hairAccel_; }
   const std::vector<Vec3<Real>>& windAccel() const { return windAccel_; }
@@ -86,8 +87,8 @@ class Simulator {
   ShapeRest<Real> shapeRest_;
   std::vector<Vec4<Real>> restWorld_, frames_;
   std::vector<Obstacle> obstacles_;
-  std::optional<DensityField> density_;
-  std::unique_ptr<WindFluid> wind_;
+  std::optional<DensityFieldT<Real>> density_;
+  std::unique_ptr<WindFluidT<Real>> wind_;
   std::optional<SdfField> sdf_;
   std::vector<Vec3<Real>> hairAccel_, windAccel_;
   WindDiagnostics windDiag_;
