@@ -2,6 +2,8 @@
 // the theory predicts.
 #include <gtest/gtest.h>
 
+#include <iostream>
+
 #include "study/converge.h"
 #include "test_util.h"
 
@@ -27,6 +29,62 @@ TEST(Studies, ConstraintIterationsConvergeForEveryOrder) {
     StudyResult r = runStudy(s, "");
     ASSERT_EQ(r.points.size(), 3u);
     expectDecreasing(r);
+  }
+}
+
+TEST(Studies, LengthResidualReportedAlongsideFallsWithIterations) {
+  StudySpec s = fromFile("sim-iterations-even-odd", {"4", "16", "64"});
+  s.reference = {"sim.tolerance=1e-6"};
+  s.fixed.push_back("assets.procedural.guides=40");
+  ASSERT_EQ(s.also.front(), "diag.max_rel_length_error");
+  StudyResult r = runStudy(s, "");
+  for (size_t i = 1; i < r.points.size(); ++i) EXPECT_LT(r.points[i].also[0], r.points[i - 1].also[0]);
+}
+
+TEST(Studies, TimeStepAtFixedSimulatedTimeConvergesAtFirstOrder) {
+  StudySpec s = fromFile("sim-dt", {"0.1", "0.05", "0.025"});
+  s.reference = {"sim.dt=0.00625"};
+  s.fixed.push_back("assets.procedural.guides=40");
+  StudyResult r = runStudy(s, "");
+  expectDecreasing(r);
+  ASSERT_EQ(r.points.size(), 3u);
+  EXPECT_EQ(r.points[0].frames, 4);  // 0.4 / 0.1
+  EXPECT_EQ(r.points[2].frames, 16);
+  ASSERT_EQ(r.observedOrders.size(), 2u);
+  std::cout << "sim-dt observed orders: " << r.observedOrders[0] << " " << r.observedOrders[1] << "\n";
+  // Declared order 1; measured 0.94 and 1.08 here (40 guides, reference at dt / 4 of the
+  // finest run). The bounds leave room for the reference's own error at this small size.
+  for (double o : r.observedOrders) {
+    EXPECT_GT(o, 0.5);
+    EXPECT_LT(o, 1.5);
+  }
+}
+
+TEST(Studies, GridResolutionsInWorldUnitsConverge) {
+  StudySpec d = fromFile("density-grid", {"8", "16", "32"});
+  d.reference = {"interhair.grid=64"};
+  d.fixed.push_back("assets.procedural.guides=40");
+  StudyResult rd = runStudy(d, "");
+  expectDecreasing(rd);
+  ASSERT_EQ(rd.observedOrders.size(), 2u);
+  std::cout << "density-grid observed orders: " << rd.observedOrders[0] << " " << rd.observedOrders[1] << "\n";
+  EXPECT_GT(rd.observedOrders.back(), 1.5);  // declared 2; measured 1.91 here, 1.66 (16 -> 32) at full size
+  StudySpec w = fromFile("wind-grid", {"8", "16"});
+  w.reference = {"wind.grid=32"};
+  w.frames = 2;
+  w.fixed.push_back("assets.procedural.guides=40");
+  expectDecreasing(runStudy(w, ""));
+}
+
+TEST(Studies, Float32ErrorOfEachStageIsAtRoundingLevel) {
+  for (const char* name : {"precision-density", "precision-wind", "precision-tessellate", "precision-interpolate"}) {
+    StudySpec s = fromFile(name, {"\"float\"", "\"double\""});
+    s.fixed.push_back("assets.procedural.guides=40");
+    StudyResult r = runStudy(s, "");
+    ASSERT_EQ(r.points.size(), 2u);
+    EXPECT_GT(r.points[0].max, 0.0) << name;   // float and double really differ
+    EXPECT_LT(r.points[0].max, 1e-5) << name;  // by rounding only (magnitudes are O(1)-O(10))
+    EXPECT_EQ(r.points[1].max, 0.0) << name;   // the double run is the reference itself
   }
 }
 

@@ -345,6 +345,12 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
     if (r.spec.declaredOrder > 0) os << " (declared " << r.spec.declaredOrder << ")";
     os << "\n";
   }
+  bool numeric = false;
+  for (auto& p : r.points) numeric |= std::isfinite(p.x);
+  if (!numeric) {  // a choice between named variants (float or double): no curve, no knee
+    os << "\n";
+    return os.str();
+  }
   if (r.knee >= 0) {
     const auto& k = r.points[size_t(r.knee)];
     os << "\nKnee: `" << r.spec.parameter << " = " << k.value << "` (RMS " << k.rms << ", " << k.seconds
@@ -380,6 +386,10 @@ void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
   j["reference_seconds"] = r.referenceSeconds;
   j["observed_orders"] = r.observedOrders;
   j["also"] = r.spec.also;
+  j["title"] = r.spec.title.empty() ? r.spec.name : r.spec.title;
+  j["knee"] = r.knee;  // index into points, -1: none in the range
+  j["sdk_default"] = r.spec.sdkDefault;
+  j["declared_order"] = r.spec.declaredOrder;
   if (r.spec.simulatedTime > 0) j["simulated_time"] = r.spec.simulatedTime;
   std::vector<double> xs, es, ts;
   for (auto& p : r.points) {
@@ -396,6 +406,7 @@ void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
   }
   std::ofstream(base + ".json") << j.dump(2);
   std::ofstream(base + ".md") << studyMarkdown(r, "");
+  if (std::none_of(xs.begin(), xs.end(), [](double x) { return std::isfinite(x); })) return;  // named variants: no plot
   writeLogLogPlot(base + "_error.png", r.spec.parameter, xs, es);
   writeLogLogPlot(base + "_time.png", "seconds", ts, es);
 }
