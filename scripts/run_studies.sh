@@ -47,28 +47,49 @@ cp "$OUT"/*.png "$IMG"/
   echo "## Summary: knees and the SDK 11 defaults"
   echo
   /usr/bin/python3 - "$OUT" <<'PY'
-import glob, json, os, sys
+import json, math, os, sys
 out = sys.argv[1]
-print("| study | knee | SDK 11 default | default's error / knee's | default's time / knee's |")
-print("|---|---|---|---|---|")
-for path in sorted(glob.glob(os.path.join(out, "*.json"))):
-    j = json.load(open(path))
-    pts = j["points"]
-    if not pts or all(p["value"].startswith('"') for p in pts):
-        continue  # named variants (float / double): no curve
+def num(v):
+    try:
+        return float(v)
+    except ValueError:
+        return None  # "float", true, ...: named variants
+order = [line.rstrip("\n").split("|") for line in open(os.path.join(out, "index"))]
+order.sort(key=lambda e: e[0])  # stable: file order within a stage
+print("| stage | study | knee | SDK 11 default | default's error / knee's | default's time / knee's |")
+print("|---|---|---|---|---|---|")
+for stage, name in order:
+    j = json.load(open(os.path.join(out, name + ".json")))
+    pts = [p for p in j["points"] if num(p["value"]) is not None]
+    if len(pts) < 2:
+        continue  # no curve: float / double, effect on / off
     k = j["knee"]
-    knee = f'`{pts[k]["value"]}` (RMS {pts[k]["rms_error"]:.3g})' if k >= 0 else "none in range"
-    sdk = j.get("sdk_default") or ""
-    row = [p for p in pts if p["value"] == sdk]
-    if sdk and row:
-        d = row[0]
-        if k >= 0 and pts[k]["rms_error"] > 0 and pts[k]["seconds"] > 0:
-            ratio = f'{d["rms_error"] / pts[k]["rms_error"]:.3g}x', f'{d["seconds"] / pts[k]["seconds"]:.3g}x'
-        else:
-            ratio = (f'RMS {d["rms_error"]:.3g}', f'{d["seconds"]:.3g} s')
-        print(f'| {j["title"]} | {knee} | `{sdk}` | {ratio[0]} | {ratio[1]} |')
+    if k >= 0:
+        knee = f'`{pts[k]["value"]}` (RMS {pts[k]["rms_error"]:.3g})'
     else:
-        print(f'| {j["title"]} | {knee} | - | | |')
+        orders = j.get("observed_orders") or []
+        knee = "none in range" + (f" (still falling, last observed order {orders[-1]:.2f})" if orders else "")
+    sdk, cells = j.get("sdk_default") or "", ["-", "", ""]
+    if sdk and num(sdk) is not None:
+        x = num(sdk)
+        row = [p for p in pts if num(p["value"]) == x]
+        if row:
+            e, t, how = row[0]["rms_error"], row[0]["seconds"], ""
+        else:  # between two measured values: log-log interpolation of error and time
+            lo = [p for p in pts if num(p["value"]) < x]
+            hi = [p for p in pts if num(p["value"]) > x]
+            e = t = None
+            if lo and hi:
+                a = max(lo, key=lambda p: num(p["value"])); b = min(hi, key=lambda p: num(p["value"]))
+                w = math.log(x / num(a["value"])) / math.log(num(b["value"]) / num(a["value"]))
+                lerp = lambda u, v: math.exp((1 - w) * math.log(u) + w * math.log(v)) if u > 0 and v > 0 else float("nan")
+                e, t, how = lerp(a["rms_error"], b["rms_error"]), lerp(a["seconds"], b["seconds"]), " (interpolated)"
+        if e is not None:
+            if k >= 0 and pts[k]["rms_error"] > 0 and pts[k]["seconds"] > 0:
+                cells = [f"`{sdk}`{how}", f'{e / pts[k]["rms_error"]:.3g}x', f'{t / pts[k]["seconds"]:.3g}x']
+            else:
+                cells = [f"`{sdk}`{how}", f"RMS {e:.3g}", f"{t:.3g} s"]
+    print(f'| {stage.split(" ", 1)[1]} | {j["title"]} | {knee} | {cells[0]} | {cells[1]} | {cells[2]} |')
 PY
   echo
   current=""

@@ -15,6 +15,18 @@ StudySpec fromFile(const std::string& name, std::vector<std::string> values) {
   s.values = std::move(values);
   return s;
 }
+// A study file at CI size: the given values, a cheaper reference where given, 40 guides.
+StudySpec small(const std::string& name, std::vector<std::string> values, std::vector<std::string> reference = {}) {
+  StudySpec s = fromFile(name, std::move(values));
+  if (!reference.empty()) s.reference = std::move(reference);
+  s.fixed.push_back("assets.procedural.guides=40");
+  return s;
+}
+void printOrders(const StudyResult& r) {
+  std::cout << r.spec.name << " observed orders:";
+  for (double o : r.observedOrders) std::cout << " " << o;
+  std::cout << "\n";
+}
 void expectDecreasing(const StudyResult& r) {
   for (size_t i = 1; i < r.points.size(); ++i)
     EXPECT_LT(r.points[i].rms, r.points[i - 1].rms) << r.spec.name << " at " << r.points[i].value;
@@ -23,9 +35,9 @@ void expectDecreasing(const StudyResult& r) {
 
 TEST(Studies, ConstraintIterationsConvergeForEveryOrder) {
   for (const char* name : {"sim-iterations-even-odd", "sim-iterations-gauss-seidel", "sim-iterations-jacobi", "sim-iterations-xpbd"}) {
-    StudySpec s = fromFile(name, {"4", "16", "64"});
-    s.reference = {"sim.tolerance=1e-6"};
-    s.fixed.push_back("assets.procedural.guides=40");
+    // A looser solve than the files' 1e-7 for speed; XPBD keeps its 1024-iteration reference
+    // (a compliant chain never reaches a length tolerance).
+    StudySpec s = small(name, {"4", "16", "64"}, std::string(name) == "sim-iterations-xpbd" ? std::vector<std::string>{} : std::vector<std::string>{"sim.tolerance=1e-6"});
     StudyResult r = runStudy(s, "");
     ASSERT_EQ(r.points.size(), 3u);
     expectDecreasing(r);
@@ -33,25 +45,20 @@ TEST(Studies, ConstraintIterationsConvergeForEveryOrder) {
 }
 
 TEST(Studies, LengthResidualReportedAlongsideFallsWithIterations) {
-  StudySpec s = fromFile("sim-iterations-even-odd", {"4", "16", "64"});
-  s.reference = {"sim.tolerance=1e-6"};
-  s.fixed.push_back("assets.procedural.guides=40");
+  StudySpec s = small("sim-iterations-even-odd", {"4", "16", "64"}, {"sim.tolerance=1e-6"});
   ASSERT_EQ(s.also.front(), "diag.max_rel_length_error");
   StudyResult r = runStudy(s, "");
   for (size_t i = 1; i < r.points.size(); ++i) EXPECT_LT(r.points[i].also[0], r.points[i - 1].also[0]);
 }
 
 TEST(Studies, TimeStepAtFixedSimulatedTimeConvergesAtFirstOrder) {
-  StudySpec s = fromFile("sim-dt", {"0.1", "0.05", "0.025"});
-  s.reference = {"sim.dt=0.00625"};
-  s.fixed.push_back("assets.procedural.guides=40");
-  StudyResult r = runStudy(s, "");
+  StudyResult r = runStudy(small("sim-dt", {"0.1", "0.05", "0.025"}, {"sim.dt=0.00625"}), "");
   expectDecreasing(r);
   ASSERT_EQ(r.points.size(), 3u);
   EXPECT_EQ(r.points[0].frames, 4);  // 0.4 / 0.1
   EXPECT_EQ(r.points[2].frames, 16);
   ASSERT_EQ(r.observedOrders.size(), 2u);
-  std::cout << "sim-dt observed orders: " << r.observedOrders[0] << " " << r.observedOrders[1] << "\n";
+  printOrders(r);
   // Declared order 1; measured 0.94 and 1.08 here (40 guides, reference at dt / 4 of the
   // finest run). The bounds leave room for the reference's own error at this small size.
   for (double o : r.observedOrders) {
@@ -61,26 +68,19 @@ TEST(Studies, TimeStepAtFixedSimulatedTimeConvergesAtFirstOrder) {
 }
 
 TEST(Studies, GridResolutionsInWorldUnitsConverge) {
-  StudySpec d = fromFile("density-grid", {"8", "16", "32"});
-  d.reference = {"interhair.grid=64"};
-  d.fixed.push_back("assets.procedural.guides=40");
-  StudyResult rd = runStudy(d, "");
+  StudyResult rd = runStudy(small("density-grid", {"8", "16", "32"}, {"interhair.grid=64"}), "");
   expectDecreasing(rd);
   ASSERT_EQ(rd.observedOrders.size(), 2u);
-  std::cout << "density-grid observed orders: " << rd.observedOrders[0] << " " << rd.observedOrders[1] << "\n";
+  printOrders(rd);
   EXPECT_GT(rd.observedOrders.back(), 1.5);  // declared 2; measured 1.91 here, 1.66 (16 -> 32) at full size
-  StudySpec w = fromFile("wind-grid", {"8", "16"});
-  w.reference = {"wind.grid=32"};
+  StudySpec w = small("wind-grid", {"8", "16"}, {"wind.grid=32"});
   w.frames = 2;
-  w.fixed.push_back("assets.procedural.guides=40");
   expectDecreasing(runStudy(w, ""));
 }
 
 TEST(Studies, Float32ErrorOfEachStageIsAtRoundingLevel) {
   for (const char* name : {"precision-density", "precision-wind", "precision-tessellate", "precision-interpolate"}) {
-    StudySpec s = fromFile(name, {"\"float\"", "\"double\""});
-    s.fixed.push_back("assets.procedural.guides=40");
-    StudyResult r = runStudy(s, "");
+    StudyResult r = runStudy(small(name, {"\"float\"", "\"double\""}), "");
     ASSERT_EQ(r.points.size(), 2u);
     EXPECT_GT(r.points[0].max, 0.0) << name;   // float and double really differ
     EXPECT_LT(r.points[0].max, 1e-5) << name;  // by rounding only (magnitudes are O(1)-O(10))

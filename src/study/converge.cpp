@@ -26,6 +26,15 @@ namespace fs = std::filesystem;
 
 namespace hairref {
 
+namespace {
+// The shortest text that reads back as the same double (0.1, not 0.10000000000000001).
+std::string shortestText(double v) {
+  char b[32];
+  auto r = std::to_chars(b, b + sizeof b, v);
+  return std::string(b, r.ptr);
+}
+}  // namespace
+
 StudySpec loadStudy(const std::string& path) {
   toml::table t;
   try {
@@ -66,19 +75,17 @@ StudySpec loadStudy(const std::string& path) {
   s.frames = int((*st)["frames"].value<int64_t>().value_or(1));
   s.simOnly = (*st)["sim_only"].value<bool>().value_or(true);
   s.declaredOrder = (*st)["declared_order"].value<double>().value_or(0.0);
-  if (auto d = (*st)["sdk_default"].value<int64_t>()) s.sdkDefault = std::to_string(*d);
-  else if (auto d2 = (*st)["sdk_default"].value<std::string>()) s.sdkDefault = "\"" + *d2 + "\"";
+  const toml::node_view<const toml::node> sdk = (*st)["sdk_default"];
+  if (sdk.is_integer()) s.sdkDefault = std::to_string(sdk.value<int64_t>().value());
+  else if (sdk.is_floating_point()) s.sdkDefault = shortestText(sdk.value<double>().value());
+  else if (auto d2 = sdk.value<std::string>()) s.sdkDefault = "\"" + *d2 + "\"";
   const toml::array* vals = (*st)["values"].as_array();
   if (!vals || vals->empty()) fail(path, "study", "key 'study.values' (a non-empty array) is required");
   for (auto& v : *vals) {
     std::ostringstream os;
     if (v.is_string()) os << '"' << v.value<std::string>().value() << '"';
     else if (v.is_integer()) os << v.value<int64_t>().value();
-    else if (v.is_floating_point()) {
-      char b[32];  // the shortest text that reads back as the same double (0.1, not 0.10000000000000001)
-      auto r = std::to_chars(b, b + sizeof b, v.value<double>().value());
-      os << std::string(b, r.ptr);
-    }
+    else if (v.is_floating_point()) os << shortestText(v.value<double>().value());
     else if (v.is_boolean()) os << (v.value<bool>().value() ? "true" : "false");
     else fail(path, "study", "values must be strings, numbers or booleans");
     s.values.push_back(os.str());
