@@ -211,3 +211,44 @@ TEST(Grid, ObstacleCellsOverBoundingBoxesMatchEveryCellTested) {
   EXPECT_GT(marked, 100u);
   EXPECT_EQ(fast, slow);
 }
+
+TEST(Density, WorldUnitsArePerVolumeWithTheBlurInHairUnits) {
+  std::vector<Vec4f> pts = cloud(400, 9);
+  DensityField cellF = field(16), worldF = field(16);
+  splatDensity(pts, &cellF);
+  splatDensity(pts, &worldF);
+  DensityParams c;
+  c.blurRadius = 0;
+  DensityParams w = c;
+  w.worldUnits = true;
+  finishDensity(c, {}, &cellF);
+  finishDensity(w, {}, &worldF);
+  const double vol = cellF.frame.cell * cellF.frame.cell * cellF.frame.cell;
+  for (size_t i = 0; i < cellF.density.size(); ++i) ASSERT_NEAR(worldF.density[i], cellF.density[i] / vol, 1e-6 * (1 + cellF.density[i] / vol));
+  // Sigma in hair units: 0.3 units on cells of h is sigma 0.3 / h cells, radius ceil(3 sigma / h).
+  w.blurRadius = 1;
+  w.blurSigma = 0.3;
+  const double h = cellF.frame.cell;
+  EXPECT_DOUBLE_EQ(w.blurSigmaCells(h), 0.3 / h);
+  EXPECT_EQ(w.blurRadiusCells(h), int(std::ceil(0.9 / h)));
+  EXPECT_EQ(c.blurRadiusCells(h), 0);  // radius 0: no blur in either unit
+}
+
+TEST(Wind, WorldUnitsConvertOnceToGridUnits) {
+  WindParams p;
+  p.worldUnits = true;
+  p.ambient = {0.2, 0, 0};
+  p.impulse = 0.5;
+  p.sourceRadius = 1.0;
+  p.hairObstacleDensity = 8.0;
+  p.strength = 2.0;
+  WindParams g = p.inGridUnits(0.25);
+  EXPECT_FALSE(g.worldUnits);
+  EXPECT_DOUBLE_EQ(g.ambient.x, 0.8);  // 0.2 units per time = 0.8 cells per time
+  EXPECT_DOUBLE_EQ(g.impulse, 2.0);
+  EXPECT_DOUBLE_EQ(g.sourceRadius, 4.0);
+  EXPECT_DOUBLE_EQ(g.hairObstacleDensity, 8.0 * 0.25 * 0.25 * 0.25);  // per volume -> per cell
+  EXPECT_DOUBLE_EQ(g.strength, 0.5);   // force = (cells per time x 0.25) x 2
+  WindParams same = WindParams{}.inGridUnits(0.25);
+  EXPECT_EQ(same.impulse, WindParams{}.impulse);  // cell units pass through unchanged
+}

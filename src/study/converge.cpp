@@ -201,17 +201,31 @@ Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std
   }
   return r;
 }
+// Runs are deterministic, so the metric is the first run's; a run shorter than half a
+// second is timed twice more and keeps the median time (its stage times with it): single
+// short runs carry cache, page-fault and scheduling noise of tens of percent.
+Run timedRun(const StudySpec& s, const std::string& assets, const std::vector<std::string>& extra) {
+  Run first = runOnce(s, assets, extra);
+  if (first.seconds >= 0.5) return first;
+  std::vector<Run> runs;
+  runs.push_back(first);
+  for (int i = 0; i < 2; ++i) runs.push_back(runOnce(s, assets, extra));
+  std::sort(runs.begin(), runs.end(), [](const Run& a, const Run& b) { return a.seconds < b.seconds; });
+  first.seconds = runs[1].seconds;
+  first.stages = runs[1].stages;
+  return first;
+}
 }  // namespace
 
 StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::function<void(const std::string&)>& log) {
   StudyResult res;
   res.spec = s;
   const bool scalar = s.metric.rfind("diag.", 0) == 0 || s.metric == "tessellation";
-  Run ref = scalar ? Run{} : runOnce(s, assets, s.reference);
+  Run ref = scalar ? Run{} : timedRun(s, assets, s.reference);
   res.referenceSeconds = ref.seconds;
   if (log) log(cat(s.name, ": reference ", ref.seconds, " s"));
   for (const std::string& v : s.values) {
-    Run r = runOnce(s, assets, {s.parameter + "=" + v});
+    Run r = timedRun(s, assets, {s.parameter + "=" + v});
     StudyPoint pt;
     if (scalar) {
       pt.rms = pt.max = r.scalar;
@@ -262,9 +276,9 @@ void drawText(std::vector<float>& img, int W, int H, float x, float y, const std
         for (int c = 0; c < 3; ++c) img[(size_t(yy) * W + size_t(xx)) * 3 + c] = 0.0f;
   }
 }
-std::string sci(double v) {
+std::string axisLabel(double v) {
   char b[32];
-  std::snprintf(b, sizeof b, "%.0e", v);
+  std::snprintf(b, sizeof b, "%.2g", v);  // 64, 0.012, 3e-07
   return b;
 }
 }  // namespace
@@ -310,10 +324,10 @@ void writeLogLogPlot(const std::string& path, const std::string& xLabel, const s
   }
   drawText(img, W, H, float(W / 2 - 3 * int(xLabel.size())), float(H - m + 16), xLabel + " (log)");
   drawText(img, W, H, 4, 8, "RMS error (log)");
-  drawText(img, W, H, 2, float(H - m - 4), sci(std::pow(10.0, y0)));
-  drawText(img, W, H, 2, float(m - 4), sci(std::pow(10.0, y1)));
-  drawText(img, W, H, float(m - 10), float(H - m + 4), sci(std::pow(10.0, x0)));
-  drawText(img, W, H, float(W - m - 20), float(H - m + 4), sci(std::pow(10.0, x1)));
+  drawText(img, W, H, 2, float(H - m - 4), axisLabel(std::pow(10.0, y0)));
+  drawText(img, W, H, 2, float(m - 4), axisLabel(std::pow(10.0, y1)));
+  drawText(img, W, H, float(m - 10), float(H - m + 4), axisLabel(std::pow(10.0, x0)));
+  drawText(img, W, H, float(W - m - 20), float(H - m + 4), axisLabel(std::pow(10.0, x1)));
   writePngLinear(path, W, H, img);
 }
 
