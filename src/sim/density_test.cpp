@@ -186,11 +186,13 @@ TEST(Wind, SolidCellsHaveZeroVelocity) {
 
 TEST(Grid, ObstacleCellsOverBoundingBoxesMatchEveryCellTested) {
   // markObstacleCells visits only each implicit's bounding box; a brute-force test of
-  // every cell centre must mark exactly the same cells (rotated, scaled, shifted, and
-  // partly outside the grid).
+  // every cell centre must mark exactly the same cells (a sphere, a cylinder and a
+  // capsule; rotated, scaled, shifted, and partly outside the grid).
   GridFrame g = GridFrame::around(20, {-2, -1, -3}, {3, 2, 1}, 0.1);
   const Vec3d shift(0.3, -0.2, 0.1);
   std::vector<Obstacle> obs(3);
+  obs[1].kind = Obstacle::Kind::kCylinder;
+  obs[2].kind = Obstacle::Kind::kCapsule;
   obs[0].toHair = Mat4::scale(1.5, 0.7, 1.1) * Mat4::rotationY(0.6) * Mat4::translation(0.5, 0.4, -1.0);
   obs[1].toHair = Mat4::scale(0.4, 0.4, 0.4) * Mat4::translation(2.9, 1.9, 0.9);     // mostly outside
   obs[2].toHair = Mat4::scale(2.0, 0.3, 0.5) * Mat4::rotationX(1.1) * Mat4::translation(-1.0, 0.0, -2.0);
@@ -202,10 +204,8 @@ TEST(Grid, ObstacleCellsOverBoundingBoxesMatchEveryCellTested) {
     for (int j = 0; j < g.n; ++j)
       for (int i = 0; i < g.n; ++i) {
         Vec3d w = g.origin + shift + Vec3d(i + 0.5, j + 0.5, k + 0.5) * g.cell;
-        for (auto& o : obs) {
-          Vec3d q = o.toObject.transformPoint(w);
-          if (dot(q, q) < 1.0) slow[g.index(i, j, k)] = 1;
-        }
+        for (auto& o : obs)
+          if (o.contains(w)) slow[g.index(i, j, k)] = 1;
         marked += slow[g.index(i, j, k)];
       }
   EXPECT_GT(marked, 100u);

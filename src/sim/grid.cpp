@@ -42,8 +42,7 @@ void markObstacleCells(const GridFrame& g, const Vec3d& shift, const std::vector
         const Vec3d w = g.origin + shift + Vec3d(i + 0.5, j + 0.5, k + 0.5) * g.cell;
         const Vec3d dc = w - bc;
         if (dot(dc, dc) > br2) continue;
-        const Vec3d q = o.toObject.transformPoint(w);
-        if (dot(q, q) < 1.0) (*inside)[g.index(i, j, k)] = 1;
+        if (o.contains(w)) (*inside)[g.index(i, j, k)] = 1;
       }
     }, 4);
   }

@@ -31,11 +31,10 @@ struct GridFrame {
   }
 };
 
-// Sets inside[c] = 1 for every cell whose centre lies strictly inside the unit sphere of
-// an obstacle's object space (the grids' obstacle rule; cylinders and capsules are
-// voxelized by their unit sphere too, as the GPU's voxelizer does). Only the cells of
-// each obstacle's bounding box are visited; cells outside every obstacle keep their
-// value. Shared by the density grid and the wind fluid; parallel over the box's lines.
+// Sets inside[c] = 1 for every cell whose centre lies strictly inside an obstacle
+// (Obstacle::contains: sphere, cylinder or capsule). Only the cells of each obstacle's
+// bounding box are visited; cells outside every obstacle keep their value. Shared by the
+// density grid and the wind fluid; parallel over the box's lines.
 void markObstacleCells(const GridFrame& g, const Vec3d& shift, const std::vector<Obstacle>& obstacles,
                        std::vector<uint8_t>* inside);
 

@@ -201,6 +201,7 @@ Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std
   }
   return r;
 }
+
 // Runs are deterministic, so the metric is the first run's; a run shorter than half a
 // second is timed twice more and keeps the median time (its stage times with it): single
 // short runs carry cache, page-fault and scheduling noise of tens of percent.
