@@ -750,7 +750,7 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
         }
       }
     }
-  });
+  }, 4);
   Part t;
   for (auto& pt : parts) {
     t.sumSq += pt.sumSq; t.maxE = std::max(t.maxE, pt.maxE); t.maxA = std::max(t.maxA, pt.maxA);
