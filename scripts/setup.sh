@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages hairref needs, only those missing. Safe to re-run.
 set -euo pipefail
-PACKAGES=(cmake g++ make libeigen3-dev libembree-dev libopenvdb-dev libboost-iostreams-dev zlib1g-dev
+PACKAGES=(cmake g++ make python3 libeigen3-dev libembree-dev libopenvdb-dev libboost-iostreams-dev zlib1g-dev
           libtbb-dev libstb-dev libgtest-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
           libbenchmark-dev libopenexr-dev)
 missing=()

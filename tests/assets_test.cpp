@@ -12,9 +12,7 @@ using namespace hairref;
 
 namespace {
 LoadedAssets loadShipped(const std::string& scene, const std::string& dir) {
-  SceneOverrides ov;
-  ov.assetsDir = dir;
-  return loadSceneAssets(loadScene(hairref::test::sourceDir() + "/data/scenes/" + scene + ".toml", ov));
+  return loadSceneAssets(hairref::test::shippedScene(scene, dir));
 }
 }  // namespace
 
@@ -81,9 +79,7 @@ TEST(RealAssets, PonytailIs4933By16WithEveryStrandKept) {
 
 TEST(RealAssets, NvidiaLonghairRendersAFrame) {
   HAIRREF_REQUIRE_DATA(dir, "nvidia-longhair");
-  SceneOverrides ov;
-  ov.assetsDir = dir;
-  Scene sc = loadScene(hairref::test::sourceDir() + "/data/scenes/nvidia-longhair.toml", ov);
+  Scene sc = hairref::test::shippedScene("nvidia-longhair", dir);
   sc.render.width = 120;
   sc.render.height = 75;
   Pipeline p(sc, loadSceneAssets(sc));

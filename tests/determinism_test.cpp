@@ -54,9 +54,7 @@ TEST(Determinism, WindAndDoublePrecisionBitIdenticalAcrossThreads) {
 
 TEST(Determinism, NvidiaLonghairBitIdenticalAcrossThreads) {
   HAIRREF_REQUIRE_DATA(dir, "nvidia-longhair");
-  SceneOverrides ov;
-  ov.assetsDir = dir;
-  Scene sc = loadScene(hairref::test::sourceDir() + "/data/scenes/nvidia-longhair.toml", ov);
+  Scene sc = hairref::test::shippedScene("nvidia-longhair", dir);
   sc.render.width = 96;
   sc.render.height = 60;
   sc.interpolate.strandsPerGuide = 8;

@@ -301,9 +301,7 @@ TEST(SimStability, NanInjectedIntoOneVertexIsReportedAndContained) {
 
 TEST(SimStability, TenThousandFrameSoakOnRecordedTransforms) {
   HAIRREF_REQUIRE_DATA(dir, "nvidia-longhair");
-  SceneOverrides ov;
-  ov.assetsDir = dir;
-  Scene sc = loadScene(hairref::test::sourceDir() + "/data/scenes/nvidia-longhair-sdk11.toml", ov);
+  Scene sc = hairref::test::shippedScene("nvidia-longhair-sdk11", dir);
   LoadedAssets la = loadSceneAssets(sc);
   Simulator<float> sim(sc.sim, la.hair, la.rootStiffness);
   double maxKe = 0, maxRms = 0;

@@ -17,6 +17,12 @@ std::string sharedData(const std::string& name) {
   return fs::is_directory(p) ? p.string() : std::string();
 }
 
+Scene shippedScene(const std::string& name, const std::string& assetsDir) {
+  SceneOverrides ov;
+  ov.assetsDir = assetsDir;
+  return loadScene(sourceDir() + "/data/scenes/" + name + ".toml", ov);
+}
+
 std::string tempDir(const std::string& name) {
   fs::path p = fs::temp_directory_path() / ("hairref_test_" + std::to_string(::getpid())) / name;
   fs::remove_all(p);

@@ -4,11 +4,15 @@
 
 #include <string>
 
+#include "pipeline/scene.h"
+
 namespace hairref::test {
 
 std::string sourceDir();
 // ../shared/data/<name> beside the repository, or "" when it is not there.
 std::string sharedData(const std::string& name);
+// data/scenes/<name>.toml of this repository, its assets read from assetsDir.
+Scene shippedScene(const std::string& name, const std::string& assetsDir);
 // A fresh empty folder under the build tree for one test.
 std::string tempDir(const std::string& name);
 void writeFile(const std::string& path, const std::string& bytes);

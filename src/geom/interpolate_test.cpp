@@ -17,6 +17,16 @@ std::vector<Vec4d> helixGuide(int n, double phase = 0) {
   }
   return v;
 }
+// Straight guides hanging down (-y, 0.5 apart) from each root.
+std::vector<std::vector<Vec4d>> hangingGuides(const std::vector<Vec3d>& roots, int vertices) {
+  std::vector<std::vector<Vec4d>> guides;
+  for (auto& r : roots) {
+    std::vector<Vec4d> g;
+    for (int i = 0; i < vertices; ++i) g.push_back(Vec4d(r + Vec3d(0, -0.5 * i, 0), 0));
+    guides.push_back(g);
+  }
+  return guides;
+}
 TessellatedGuides<double> tess(const std::vector<std::vector<Vec4d>>& guides, TessellateParams p) {
   std::vector<Vec4d> all;
   std::vector<uint32_t> off{0};
@@ -127,14 +137,7 @@ TEST(Tables, BarycentricWeightsAreNonNegativeAndSumToOne) {
 }
 
 TEST(Multi, StraightParallelGuidesGiveStraightStrandsInsideTheTriangle) {
-  std::vector<std::vector<Vec4d>> guides;
-  Vec3d roots[3] = {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}};
-  for (auto& r : roots) {
-    std::vector<Vec4d> g;
-    for (int i = 0; i < 8; ++i) g.push_back(Vec4d(r + Vec3d(0, -0.5 * i, 0), 0));
-    guides.push_back(g);
-  }
-  auto t = tess(guides, TessellateParams{});
+  auto t = tess(hangingGuides({{0, 0, 0}, {1, 0, 0}, {0, 0, 1}}, 8), TessellateParams{});
   InterpolateParams p;
   p.method = InterpMethod::kMulti;
   p.strandsPerTriangle = 200;
@@ -155,14 +158,7 @@ TEST(Multi, StraightParallelGuidesGiveStraightStrandsInsideTheTriangle) {
 
 TEST(Multi, CollisionFixBlendsTowardTheClumpStrandAndReducesPenetration) {
   // Three guides around an obstacle: the barycentric strands pass through it.
-  std::vector<std::vector<Vec4d>> guides;
-  Vec3d roots[3] = {{-2, 0, -1}, {2, 0, -1}, {0, 0, 2}};
-  for (auto& r : roots) {
-    std::vector<Vec4d> g;
-    for (int i = 0; i < 12; ++i) g.push_back(Vec4d(r + Vec3d(0, -0.5 * i, 0), 0));
-    guides.push_back(g);
-  }
-  auto t = tess(guides, TessellateParams{});
+  auto t = tess(hangingGuides({{-2, 0, -1}, {2, 0, -1}, {0, 0, 2}}, 12), TessellateParams{});
   Obstacle ball;
   ball.labels = {"barycentricObstacle"};
   ball.toHair = Mat4::scale(0.9, 0.9, 0.9) * Mat4::translation(0, -3, 0);

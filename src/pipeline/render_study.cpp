@@ -69,62 +69,70 @@ std::vector<RenderErrorRow> renderErrorStudy(const RenderStudyOptions& o) {
     writePngLinear(path, im.width, im.height, im.rgb);
     return path;
   };
-  auto run = [&](const std::string& group, const std::string& truthName, const Rendered& truth, const std::string& name,
-                 const std::vector<std::string>& keys) {
-    Rendered r = renderWith(o, keys);
-    RenderErrorRow row{group, name, truthName};
-    compare(truth.image, r.image, &row);
+  // One family of variants against its truth: `base` keys apply to the truth and to every
+  // variant; the truth is rendered, saved and listed first.
+  struct Family {
+    std::string group, truthName;
+    std::vector<std::string> base;
+    Rendered truth;
+    std::vector<std::string> with(std::vector<std::string> k) const {
+      k.insert(k.begin(), base.begin(), base.end());
+      return k;
+    }
+  };
+  auto family = [&](const std::string& group, const std::string& truthName, const std::string& truthLabel,
+                    std::vector<std::string> base, const std::string& truthKey) {
+    Family f{group, truthName, std::move(base), {}};
+    f.truth = renderWith(o, f.with({truthKey}));
+    save(f.truth.image, group + "-truth");
+    rows.push_back({group, truthLabel + " (truth)", "-", 0, 0, 0, f.truth.seconds, ""});
+    return f;
+  };
+  auto run = [&](const Family& f, const std::string& name, const std::vector<std::string>& keys) {
+    Rendered r = renderWith(o, f.with(keys));
+    RenderErrorRow row{f.group, name, f.truthName};
+    compare(f.truth.image, r.image, &row);
     row.seconds = r.seconds;
-    std::string file = group + "-" + name;
+    std::string file = f.group + "-" + name;
     for (char& c : file)
       if (c == ' ' || c == '=') c = '_';
     row.png = save(r.image, file);
     rows.push_back(row);
   };
+  auto sweep = [&](const Family& f, const std::string& label, const std::string& key, const std::vector<int>& values,
+                   const std::string& extra) {
+    for (int v : values) {
+      std::vector<std::string> keys{key + "=" + std::to_string(v)};
+      if (!extra.empty()) keys.insert(keys.begin(), extra);
+      run(f, label + "=" + std::to_string(v), keys);
+    }
+  };
   // ---- shadows against ray-traced transmittance (1 sample, opaque hair)
   {
-    const std::vector<std::string> base{"render.samples=1", "render.transparency=\"opaque\""};
-    auto with = [&](std::vector<std::string> k) { k.insert(k.begin(), base.begin(), base.end()); return k; };
-    Rendered truth = renderWith(o, with({"shadows.method=\"transmittance\""}));
-    save(truth.image, "shadows-truth");
-    rows.push_back({"shadows", "transmittance (truth)", "-", 0, 0, 0, truth.seconds, ""});
-    std::vector<int> taps = o.quick ? std::vector<int>{1, 36} : std::vector<int>{1, 4, 16, 36};
-    for (int t : taps) run("shadows", "transmittance", truth, "pcf taps=" + std::to_string(t), with({"shadows.method=\"pcf\"", "shadows.pcf_taps=" + std::to_string(t)}));
-    std::vector<int> slices = o.quick ? std::vector<int>{4, 32} : std::vector<int>{4, 8, 16, 32};
-    for (int k : slices) run("shadows", "transmittance", truth, "osm slices=" + std::to_string(k), with({"shadows.method=\"osm\"", "shadows.osm_slices=" + std::to_string(k)}));
-    std::vector<int> layers = o.quick ? std::vector<int>{1, 4} : std::vector<int>{1, 2, 3, 4};
-    for (int k : layers) run("shadows", "transmittance", truth, "dom layers=" + std::to_string(k), with({"shadows.method=\"dom\"", "shadows.dom_layers=" + std::to_string(k)}));
+    Family f = family("shadows", "transmittance", "transmittance", {"render.samples=1", "render.transparency=\"opaque\""},
+                      "shadows.method=\"transmittance\"");
+    sweep(f, "pcf taps", "shadows.pcf_taps", o.quick ? std::vector<int>{1, 36} : std::vector<int>{1, 4, 16, 36}, "shadows.method=\"pcf\"");
+    sweep(f, "osm slices", "shadows.osm_slices", o.quick ? std::vector<int>{4, 32} : std::vector<int>{4, 8, 16, 32}, "shadows.method=\"osm\"");
+    sweep(f, "dom layers", "shadows.dom_layers", o.quick ? std::vector<int>{1, 4} : std::vector<int>{1, 2, 3, 4}, "shadows.method=\"dom\"");
   }
   // ---- transparency against exact compositing (8 samples, alpha 0.5, no shadows)
   {
-    const std::vector<std::string> base{"render.samples=8", "render.hair_alpha=0.5", "shadows.method=\"none\""};
-    auto with = [&](std::vector<std::string> k) { k.insert(k.begin(), base.begin(), base.end()); return k; };
-    Rendered truth = renderWith(o, with({"render.transparency=\"exact\""}));
-    save(truth.image, "transparency-truth");
-    rows.push_back({"transparency", "exact (truth)", "-", 0, 0, 0, truth.seconds, ""});
-    std::vector<int> layers = o.quick ? std::vector<int>{1, 4} : std::vector<int>{1, 2, 4, 8};
-    for (int k : layers) run("transparency", "exact", truth, "peel layers=" + std::to_string(k), with({"render.transparency=\"peel\"", "render.peel_layers=" + std::to_string(k)}));
-    run("transparency", "exact", truth, "alpha-to-coverage", with({"render.transparency=\"a2c\""}));
-    run("transparency", "exact", truth, "opaque", with({"render.transparency=\"opaque\""}));
+    Family f = family("transparency", "exact", "exact", {"render.samples=8", "render.hair_alpha=0.5", "shadows.method=\"none\""},
+                      "render.transparency=\"exact\"");
+    sweep(f, "peel layers", "render.peel_layers", o.quick ? std::vector<int>{1, 4} : std::vector<int>{1, 2, 4, 8}, "render.transparency=\"peel\"");
+    run(f, "alpha-to-coverage", {"render.transparency=\"a2c\""});
+    run(f, "opaque", {"render.transparency=\"opaque\""});
   }
   // ---- camera-facing ribbons against Embree's smooth flat Catmull-Rom curves
   {
-    const std::vector<std::string> base{"render.transparency=\"opaque\"", "shadows.method=\"none\"", "render.samples=8"};
-    auto with = [&](std::vector<std::string> k) { k.insert(k.begin(), base.begin(), base.end()); return k; };
-    Rendered truth = renderWith(o, with({"render.geometry=\"curves\""}));
-    save(truth.image, "geometry-truth");
-    rows.push_back({"geometry", "flat Catmull-Rom curves (truth)", "-", 0, 0, 0, truth.seconds, ""});
-    run("geometry", "curves", truth, "ribbons", with({"render.geometry=\"ribbons\""}));
+    Family f = family("geometry", "curves", "flat Catmull-Rom curves",
+                      {"render.transparency=\"opaque\"", "shadows.method=\"none\"", "render.samples=8"}, "render.geometry=\"curves\"");
+    run(f, "ribbons", {"render.geometry=\"ribbons\""});
   }
   // ---- samples against 16 (opaque, no shadows)
   {
-    const std::vector<std::string> base{"render.transparency=\"opaque\"", "shadows.method=\"none\""};
-    auto with = [&](std::vector<std::string> k) { k.insert(k.begin(), base.begin(), base.end()); return k; };
-    Rendered truth = renderWith(o, with({"render.samples=16"}));
-    save(truth.image, "samples-truth");
-    rows.push_back({"samples", "16 (truth)", "-", 0, 0, 0, truth.seconds, ""});
-    std::vector<int> counts = o.quick ? std::vector<int>{1, 8} : std::vector<int>{1, 2, 4, 8};
-    for (int k : counts) run("samples", "16 samples", truth, "samples=" + std::to_string(k), with({"render.samples=" + std::to_string(k)}));
+    Family f = family("samples", "16 samples", "16", {"render.transparency=\"opaque\"", "shadows.method=\"none\""}, "render.samples=16");
+    sweep(f, "samples", "render.samples", o.quick ? std::vector<int>{1, 8} : std::vector<int>{1, 2, 4, 8}, "");
   }
   if (!o.outDir.empty()) std::ofstream(fs::path(o.outDir) / "render_errors.md") << renderErrorTable(rows);
   return rows;

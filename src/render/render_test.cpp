@@ -10,6 +10,19 @@
 
 using namespace hairref;
 
+namespace {
+// A camera at z = -10 looking at the origin, one image size and sample count.
+RenderParams frontView(int width, int height, int samples) {
+  RenderParams p;
+  p.width = width;
+  p.height = height;
+  p.samples = samples;
+  p.camera.eye = {0, 0, -10};
+  p.camera.target = {0, 0, 0};
+  return p;
+}
+}  // namespace
+
 TEST(KajiyaKay, DiffuseVanishesWhenLightIsParallelToTangentAndIgnoresFlips) {
   Vec3d T = normalize(Vec3d(0.3, -1, 0.2));
   EXPECT_NEAR(kajiyaKay(T, T, Vec3d(0, 0, 1), 30).diffuse, 0.0, 1e-7);
@@ -65,12 +78,7 @@ TEST(Ribbons, WidthAndOrientationAreExact) {
 }
 
 TEST(Trace, EmptySceneIsBackgroundAndARibbonCoversItsPixels) {
-  RenderParams p;
-  p.width = 64;
-  p.height = 48;
-  p.samples = 1;
-  p.camera.eye = {0, 0, -10};
-  p.camera.target = {0, 0, 0};
+  RenderParams p = frontView(64, 48, 1);
   p.camera.fovYDeg = 40;
   p.shading.background = {0.25, 0.5, 0.75};
   RenderDiagnostics d;
@@ -224,12 +232,7 @@ TEST(Compositing, SameColourForAnyInputOrderAndTheAnalyticLayerSum) {
 TEST(Trace, ExactTransparencyShowsTheBackgroundThroughAlphaLayers) {
   // Three stacked ribbons of alpha 0.5 in front of the camera: the centre pixel is
   // background x 1/8 + hair x 7/8 (hair shading varies, so compare the coverage).
-  RenderParams p;
-  p.width = 16;
-  p.height = 16;
-  p.samples = 1;
-  p.camera.eye = {0, 0, -10};
-  p.camera.target = {0, 0, 0};
+  RenderParams p = frontView(16, 16, 1);
   p.transparency = Transparency::kExact;
   p.hairAlpha = 0.5;
   std::vector<Vec4f> pw, tan, attr;
@@ -291,12 +294,7 @@ TEST(Shadows, OpacityMapsCountTheStrandsAboveAPoint) {
 }
 
 TEST(Trace, FlatCatmullRomCurvesCoverTheSameWidthAsRibbons) {
-  RenderParams p;
-  p.width = 64;
-  p.height = 48;
-  p.samples = 16;
-  p.camera.eye = {0, 0, -10};
-  p.camera.target = {0, 0, 0};
+  RenderParams p = frontView(64, 48, 16);
   std::vector<Vec4f> pw{{0, -5, 0, 1.0f}, {0, -2, 0, 1.0f}, {0, 2, 0, 1.0f}, {0, 5, 0, 1.0f}};
   std::vector<Vec4f> tan(4, Vec4f(0, 1, 0, 0)), attr(4, Vec4f(0, 1, 0.5f, 0));
   std::vector<uint32_t> off{0, 4};

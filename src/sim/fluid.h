@@ -77,7 +77,6 @@ class WindFluidT {
   const std::vector<Vec3<G>>& velocity() const { return u_; }   // g_WindVelocity
   const std::vector<G>& pressure() const { return p_; }   // g_WindPressure
   const std::vector<uint8_t>& solid() const { return solid_; }
-  std::vector<Vec3<G>>& mutableVelocity() { return u_; }
   uint64_t bytes() const {
     return (u_.size() + tmp_.size()) * sizeof(Vec3<G>) + (p_.size() + p2_.size() + div_.size()) * sizeof(G) + solid_.size() +
            self_.size() + solidNbr_.size() + clean_.size();

@@ -446,6 +446,28 @@ std::vector<ObstacleT<Real>> convert(const ObstacleSet& set) {
   return r;
 }
 
+// Strand-level cull: the obstacles whose bounding sphere (centre, radius^2, from
+// sphere(i)) meets the box [lo, hi], in order, into near[]. Returns their count, or 65
+// when more than 64 do (then every obstacle is tested). A NaN or infinite distance counts
+// as meeting: the cull is conservative, a pure speed-up that never changes a result.
+template <class Real, class Sphere>
+uint32_t obstaclesNearBox(const Vec3<Real>& lo, const Vec3<Real>& hi, uint32_t count, const Sphere& sphere, uint32_t near[64]) {
+  uint32_t n = 0;
+  for (uint32_t oi = 0; oi < count; ++oi) {
+    const auto [c, r2] = sphere(oi);
+    Real d2 = 0;
+    for (int a = 0; a < 3; ++a) {
+      const Real e = c[a] < lo[a] ? lo[a] - c[a] : (c[a] > hi[a] ? c[a] - hi[a] : Real(0));
+      d2 += e * e;
+    }
+    if (!(d2 > r2) || !std::isfinite(d2)) {
+      if (n == 64) return 65;
+      near[n++] = oi;
+    }
+  }
+  return n;
+}
+
 // Object-space displacement that takes q out of the unit implicit, or false if outside.
 template <class Real>
 bool exitDisplacement(Obstacle::Kind kind, Real halfLength, const Vec3<Real>& q, Vec3<Real>* move, bool* degenerate) {
@@ -489,18 +511,7 @@ void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const Obs
     for (uint32_t i = off[st] + 1; i < off[st + 1]; ++i)
       for (int a = 0; a < 3; ++a) { lo[a] = std::min(lo[a], s.pos[i].xyz()[a]); hi[a] = std::max(hi[a], s.pos[i].xyz()[a]); }
     uint32_t near[64];
-    uint32_t nNear = 0;
-    for (uint32_t oi = 0; oi < obs.size(); ++oi) {
-      Real d2 = 0;
-      for (int a = 0; a < 3; ++a) {
-        Real c = obs[oi].centre[a], e = c < lo[a] ? lo[a] - c : (c > hi[a] ? c - hi[a] : Real(0));
-        d2 += e * e;
-      }
-      if (!(d2 > obs[oi].radius2) || !std::isfinite(d2)) {
-        if (nNear < 64) near[nNear++] = oi;
-        else { nNear = 65; break; }
-      }
-    }
+    const uint32_t nNear = obstaclesNearBox(lo, hi, uint32_t(obs.size()), [&](uint32_t oi) { return std::pair(obs[oi].centre, obs[oi].radius2); }, near);
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
       if (!isFree(float(s.pos[i].w))) continue;
       Vec3<Real> p = s.pos[i].xyz();
@@ -700,22 +711,14 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
       }
   parallelFor(ns, [&](size_t st) {
     Part& pt = parts[st];
-    // Strand-level cull as in collideStrand: only obstacles whose bounding sphere meets
-    // the strand's box are tested per vertex (a pure speed-up).
-    std::vector<uint32_t> near;
+    // Only obstacles whose bounding sphere meets the strand's box are tested per vertex.
+    uint32_t near[64], nNear = 0;
     if (!solidObs.empty()) {
       Bounds3d box;
       for (uint32_t i = off[st]; i < off[st + 1]; ++i) box.grow(Vec3d(s.pos[i].xyz()));
-      for (uint32_t oi = 0; oi < solidObs.size(); ++oi) {
-        double d2 = 0;
-        for (int a = 0; a < 3; ++a) {
-          const double c = solidBound[oi].first[a];
-          const double e = c < box.lo[a] ? box.lo[a] - c : (c > box.hi[a] ? c - box.hi[a] : 0.0);
-          d2 += e * e;
-        }
-        if (!(d2 > solidBound[oi].second)) near.push_back(oi);
-      }
+      nNear = obstaclesNearBox(box.lo, box.hi, uint32_t(solidObs.size()), [&](uint32_t oi) { return solidBound[oi]; }, near);
     }
+    const uint32_t nTest = nNear > 64 ? uint32_t(solidObs.size()) : nNear;
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
       Vec3d p(s.pos[i].xyz());
       if (!isFinite(p)) { ++pt.bad; continue; }
@@ -733,7 +736,8 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
         if (std::isfinite(now)) pt.maxA = std::max(pt.maxA, std::abs(now - (*restBend)[i]));
       }
       if (obs && isFree(float(s.pos[i].w))) {
-        for (uint32_t oi : near) {
+        for (uint32_t q = 0; q < nTest; ++q) {
+          const uint32_t oi = nNear > 64 ? q : near[q];
           const Obstacle& o = *solidObs[oi];
           Vec3d dc = p - solidBound[oi].first;
           if (dot(dc, dc) > solidBound[oi].second) continue;

@@ -277,6 +277,10 @@ void drawText(std::vector<float>& img, int W, int H, float x, float y, const std
         for (int c = 0; c < 3; ++c) img[(size_t(yy) * W + size_t(xx)) * 3 + c] = 0.0f;
   }
 }
+// Whether the parameter's values are numbers (a curve to plot, orders and a knee).
+bool hasCurve(const StudyResult& r) {
+  return std::any_of(r.points.begin(), r.points.end(), [](const StudyPoint& p) { return std::isfinite(p.x); });
+}
 std::string axisLabel(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.2g", v);  // 64, 0.012, 3e-07
@@ -367,9 +371,7 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
     if (r.spec.declaredOrder > 0) os << " (declared " << r.spec.declaredOrder << ")";
     os << "\n";
   }
-  bool numeric = false;
-  for (auto& p : r.points) numeric |= std::isfinite(p.x);
-  if (!numeric) {  // a choice between named variants (float or double): no curve, no knee
+  if (!hasCurve(r)) {  // a choice between named variants (float or double): no curve, no knee
     os << "\n";
     return os.str();
   }
@@ -428,7 +430,7 @@ void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
   }
   std::ofstream(base + ".json") << j.dump(2);
   std::ofstream(base + ".md") << studyMarkdown(r, "");
-  if (std::none_of(xs.begin(), xs.end(), [](double x) { return std::isfinite(x); })) return;  // named variants: no plot
+  if (!hasCurve(r)) return;  // named variants: no plot
   writeLogLogPlot(base + "_error.png", r.spec.parameter, xs, es);
   writeLogLogPlot(base + "_time.png", "seconds", ts, es);
 }
