@@ -224,6 +224,7 @@ TEST(Density, WorldUnitsArePerVolumeWithTheBlurInHairUnits) {
   finishDensity(c, {}, &cellF);
   finishDensity(w, {}, &worldF);
   const double vol = cellF.frame.cell * cellF.frame.cell * cellF.frame.cell;
+  // Both grids are float roundings of exact values (2 ulp ~ 2.4e-7 relative apart at most).
   for (size_t i = 0; i < cellF.density.size(); ++i) ASSERT_NEAR(worldF.density[i], cellF.density[i] / vol, 1e-6 * (1 + cellF.density[i] / vol));
   // Sigma in hair units: 0.3 units on cells of h is sigma 0.3 / h cells, radius ceil(3 sigma / h).
   w.blurRadius = 1;
