@@ -171,30 +171,123 @@ std::vector<Vec4f> initialCoordinateFrames(const HairAsset& a, MsvcRand* rand) {
   return cf;
 }
 
-uint64_t skipCreateBuffersDraws(MsvcRand* rand, uint32_t strandCount) {
-  uint64_t draws = 0;
-  auto random01 = [&] { ++draws; return float(double(rand->next()) / (32767.0 + 1.0)); };
-  // BoxMullerTransform: two uniforms; returns sqrt(-2 log u1), the radius of the pair.
-  auto boxMullerRadius = [&] {
-    const float u1 = random01();
-    random01();
-    return std::sqrt(-2.0f * std::log(u1));
+StrandVariables createStrandVariables(MsvcRand* rand, const HairAsset& a, bool shortHair, float thinning) {
+  StrandVariables v;
+  const int kN = StrandVariables::kCount;
+  uint32_t maxCv = 0;
+  for (uint32_t s = 0; s < a.strandCount(); ++s) maxCv = std::max(maxCv, a.strandSize(s));
+  v.lengthMax = 2 * maxCv - 1;  // LoadHairFile.cpp: NUM_TESSELLATION_SEGMENTS (n - 1) + 1
+  const int L = int(v.lengthMax);
+  auto random01 = [&] { ++v.draws; return float(double(rand->next()) / (32767.0 + 1.0)); };
+  auto boxMuller = [&](float& var1, float& var2) {
+    const float u1 = random01(), u2 = random01();
+    const float t = std::sqrt(-2.0f * std::log(u1));
+    const float pi = 3.141592654f;  // D3DX_PI
+    var1 = t * std::cos(2.0f * pi * u2);
+    var2 = t * std::sin(2.0f * pi * u2);
   };
-  const int kStrandVariables = 1024;  // g_NumStrandVariables
-  for (int i = 0; i < kStrandVariables; ++i) { boxMullerRadius(); boxMullerRadius(); }  // colours
-  for (int i = 0; i < kStrandVariables; ++i) random01();                                // lengths
-  for (int i = 0; i < kStrandVariables; ++i) {                                          // deviant strands
-    const float choice = random01();
-    if (choice > 0.6f)
-      for (int j = 2; j < 7; ++j) boxMullerRadius();
-    if (choice > 0.75f && choice <= 0.9f) random01();
+  // The host's uniform cubic B-spline over 2D control points: basis = the rows of its
+  // matrix dotted with (u^3, u^2, u, 1) (vectorMatrixMultiply, left to right), points
+  // summed from 0; u steps by float(1.0 / perSegment) in float from 0 while u < 1.
+  const float M[4][4] = {{-1 / 6.0f, 3 / 6.0f, -3 / 6.0f, 1 / 6.0f},
+                         {3 / 6.0f, -6 / 6.0f, 0.0f, 4 / 6.0f},
+                         {-3 / 6.0f, 3 / 6.0f, 3 / 6.0f, 1 / 6.0f},
+                         {1 / 6.0f, 0.0f, 0.0f, 0.0f}};
+  auto sampleCurve = [&](const std::vector<std::array<float, 2>>& cvs, std::vector<std::array<float, 2>>* out) {
+    const int segments = int(cvs.size()) - 3;
+    const int perSegment = int(std::ceil(float(L) / float(segments)));
+    const float uStep = float(1.0 / perSegment);
+    const size_t start = out->size();
+    for (int s = 0; s < segments; ++s)
+      for (float u = 0; u < 1.0f; u += uStep) {
+        const float in[4] = {u * u * u, u * u, u, 1.0f};
+        std::array<float, 2> pos{0.0f, 0.0f};
+        for (int c = 0; c < 4; ++c) {
+          const float b = ((in[0] * M[c][0] + in[1] * M[c][1]) + in[2] * M[c][2]) + in[3] * M[c][3];
+          pos[0] += b * cvs[size_t(s + c)][0];
+          pos[1] += b * cvs[size_t(s + c)][1];
+        }
+        if (out->size() - start < size_t(L)) out->push_back(pos);
+      }
+  };
+  // CreateStrandColors: two Box-Muller pairs per entry (the colours themselves unused).
+  for (int i = 0; i < kN; ++i) {
+    float h, s, val, t;
+    boxMuller(h, s);
+    boxMuller(val, t);
   }
-  for (uint32_t s = 0; s < strandCount * 9; ++s) boxMullerRadius();                     // curls
-  for (int i = 0; i < 2 * kStrandVariables; ++i) random01();                            // barycentric
-  for (int accepted = 1; accepted < kStrandVariables;)                                  // circular, by rejection
-    if (0.25f * boxMullerRadius() < 1.0f) ++accepted;
-  for (int i = 0; i < 2 * kStrandVariables; ++i) random01();                            // tangent jitter
-  return draws;
+  // CreateStrandLengths.
+  const float minLength = 0.2f;
+  for (int i = 0; i < kN; ++i) v.g_StrandLengths.push_back(random01() * (1 - minLength) + minLength);
+  // CreateDeviantStrandsAndStrandSizes.
+  const int numCVs = 7, numSegments = numCVs - 3;
+  const float sdScale = shortHair ? 0.6f : 1.0f;
+  std::vector<std::array<float, 2>> cvs(size_t(numCVs), {0.0f, 0.0f});
+  for (int i = 0; i < kN; ++i) {
+    const float choice = random01();
+    if (choice > 0.6) {
+      const float maxLength = float((1.0 - thinning) + thinning * v.g_StrandLengths[size_t(i)]);
+      const int maxCV = int(std::floor(maxLength * numSegments)) + 2;
+      for (int j = 2; j < numCVs; ++j) {
+        float sd;
+        if (choice > 0.95) sd = 1.2f;
+        else if (choice > 0.8) sd = 0.8f;
+        else if (maxLength > ((numCVs - 1) / numCVs) && j == numCVs - 1) sd = 100.0f;  // integer 6 / 7 = 0
+        else if (j >= maxCV) sd = 4.0f;
+        else sd = 0.12f;
+        float x, y;
+        boxMuller(x, y);
+        x *= sd * sdScale;
+        y *= sd * sdScale;
+        cvs[size_t(j)] = {x, y};
+      }
+      sampleCurve(cvs, &v.g_strandDeviations);
+    } else {
+      v.g_strandDeviations.insert(v.g_strandDeviations.end(), size_t(L), {0.0f, 0.0f});
+    }
+    float size = 0.06f;  // minSize
+    const float variance = 0.0208f, threshold = 0.75f;
+    if (choice > 0.9) size -= variance;
+    else if (choice > threshold) size = float(double(size) + (double(random01()) - 0.5) * double(variance));
+    v.g_StrandSizes.push_back(size);
+  }
+  // CreateCurlDeviations.
+  const int curlCVs = shortHair ? 10 : 13;
+  const float curlSd = shortHair ? 1.2f : 1.5f;
+  std::vector<std::array<float, 2>> curl(size_t(curlCVs), {0.0f, 0.0f});
+  for (uint32_t g = 0; g < a.strandCount(); ++g) {
+    for (int j = 4; j < curlCVs; ++j) {
+      float x, y;
+      boxMuller(x, y);
+      curl[size_t(j)] = {x * curlSd, y * curlSd};
+    }
+    sampleCurve(curl, &v.g_curlDeviations);
+  }
+  // CreateStrandBarycentricCoordinates.
+  for (int i = 0; i < kN; ++i) {
+    float c1 = random01(), c2 = random01();
+    if (c1 + c2 > 1) {
+      c1 = float(1.0 - c1);
+      c2 = float(1.0 - c2);
+    }
+    v.g_StrandCoordinates.push_back({c1, c2});
+  }
+  // CreateRandomCircularCoordinates.
+  v.g_StrandCircularCoordinates.push_back({0.0f, 0.0f});
+  while (v.g_StrandCircularCoordinates.size() < size_t(kN)) {
+    float c1, c2;
+    boxMuller(c1, c2);
+    const float sd = 0.25f;
+    c1 *= sd;
+    c2 *= sd;
+    if (std::sqrt(c1 * c1 + c2 * c2) < 1) v.g_StrandCircularCoordinates.push_back({c1, c2});
+  }
+  // CreateTangentJitter.
+  for (int i = 0; i < kN; ++i) {
+    const float j1 = float(random01() - 0.5), j2 = float(random01() - 0.5);
+    v.g_TangentJitter.push_back({j1, j2});
+  }
+  return v;
 }
 
 std::vector<Vec3f> originalVectors(const HairAsset& a, const std::vector<Vec4f>& cf) {
@@ -302,7 +395,7 @@ Simulation::Simulation(const HostParams& p, const HairAsset& a, const Image8* st
   b_.g_stiffness = createForceVB(a, stiffnessMap, p.g_useShortHair);
   createSpringLengths(a, p, &b_.particleDistanceConstraintLengths, &b_.particleAngularLengthAndStiffness);
   b_.g_coordinateFrames = initialCoordinateFrames(a, &rand_);
-  skipCreateBuffersDraws(&rand_, a.strandCount());
+  vars_ = createStrandVariables(&rand_, a, p.g_useShortHair);
   b_.g_OriginalVectors = originalVectors(a, b_.g_coordinateFrames);
   if (p.g_collisions) implicits_ = collisionImplicits(a);
   gridDiameter_ = gridDiameter(a);

@@ -74,13 +74,37 @@ void createSpringLengths(const HairAsset& asset, const HostParams& p, std::vecto
 // to left, as MSVC evaluates constructor arguments.
 std::vector<Vec4f> initialCoordinateFrames(const HairAsset& asset, MsvcRand* rand);
 
-// The rand() draws CreateBuffers makes between the loader and the first fluid step, for
-// the render strands' random tables (CreateStrandColors, CreateStrandLengths,
-// CreateDeviantStrandsAndStrandSizes, CreateCurlDeviations,
-// CreateStrandBarycentricCoordinates, CreateRandomCircularCoordinates,
-// CreateTangentJitter): hairref's geometry has tables of its own, so only the count
-// matters here, that the wind's draws continue where the SDK's do. Returns the count.
-uint64_t skipCreateBuffersDraws(MsvcRand* rand, uint32_t strandCount);
+// CreateBuffers' random tables for the interpolated strands, in its order and from the
+// same rand() sequence (continuing after LoadMayaHair's frames; the wind's draws continue
+// after these). random() = float(rand() / 32768.0); BoxMullerTransform draws u1 then u2
+// and returns (t cos(2 pi u2), t sin(2 pi u2)), t = sqrt(-2 log u1), in float.
+//   CreateStrandColors           4 draws per entry; g_StrandColors is not read by the
+//                                render path (RenderPS colours from the hair texture), so
+//                                only the draws are made
+//   CreateStrandLengths          g_StrandLengths = random() 0.8 + 0.2
+//   CreateDeviantStrandsAndStrandSizes  g_strandDeviations (7-CV B-spline per entry, 4
+//                                segments of ceil(L / 4) float-stepped u, L =
+//                                g_TessellatedMasterStrandLengthMax entries; sd 1.2 / 0.8 /
+//                                the rising 0.12, 4 past the thinning cut and 100 at the
+//                                last CV: (numCVs - 1) / numCVs is integer 0), g_StrandSizes
+//   CreateCurlDeviations         g_curlDeviations: per guide, 13-CV B-spline, sd 1.5
+//   CreateStrandBarycentricCoordinates  g_StrandCoordinates, reflected when c1 + c2 > 1
+//   CreateRandomCircularCoordinates     g_StrandCircularCoordinates: entry 0 = (0, 0), then
+//                                0.25 x Box-Muller pairs inside the unit disc
+//   CreateTangentJitter          g_TangentJitter = (random() - 0.5, random() - 0.5)
+struct StrandVariables {
+  static constexpr int kCount = 1024;  // g_NumStrandVariables (ID & 1023)
+  uint32_t lengthMax = 0;              // g_TessellatedMasterStrandLengthMax: the tables' stride
+  std::vector<float> g_StrandLengths;
+  std::vector<std::array<float, 2>> g_strandDeviations;  // kCount x lengthMax
+  std::vector<float> g_StrandSizes;
+  std::vector<std::array<float, 2>> g_curlDeviations;    // strands x lengthMax
+  std::vector<std::array<float, 2>> g_StrandCoordinates;
+  std::vector<std::array<float, 2>> g_StrandCircularCoordinates;
+  std::vector<std::array<float, 2>> g_TangentJitter;
+  uint64_t draws = 0;                                    // rand() calls made
+};
+StrandVariables createStrandVariables(MsvcRand* rand, const HairAsset& asset, bool shortHair, float thinning = 0.5f);
 
 // The g_OriginalVectors buffer (angular forces): the root segment in hair space, later
 // segments in the parent vertex's initial frame, 0 at the tip.
@@ -124,6 +148,7 @@ class Simulation {
   const Float4x4& totalTransform() const { return g_TotalTransform_; }
   const CbPerFrame& lastPerFrame() const { return cb_; }
   const CbOnceOnly& lastOnceOnly() const { return once_; }
+  const StrandVariables& strandVariables() const { return vars_; }
   const Fluid* fluid() const { return fluid_.get(); }
   const FluidStepInfo& lastFluidStep() const { return fluidInfo_; }
 
@@ -136,6 +161,7 @@ class Simulation {
   CbPerFrame cb_;
   CbOnceOnly once_;
   int frame_ = 0;  // StepHairSimulation's static counter: 1 at the first dispatch
+  StrandVariables vars_;
   MsvcRand rand_;  // the C library's rand(): the loader's frames, CreateBuffers' tables, then the wind
   std::unique_ptr<Fluid> fluid_;
   FluidStepInfo fluidInfo_;

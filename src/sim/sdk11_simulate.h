@@ -5,16 +5,9 @@
 // the `sdk11` profile runs; the generic solvers of sim.h are the `talk`/custom profiles
 // and the truth modes.
 //
-// Arithmetic: IEEE binary32, unfused (rule N2), in the shader's operation order, which
-// the comments give where HLSL leaves it open:
-//   mul(float4(p, 1), M)  = ((M3 + p.z M2) + p.y M1) + p.x M0   (rows Mi of M: the order
-//                           glslang's SPIR-V gets on a Vulkan driver, which the
-//                           independent check measured bit for bit; fxc's DXBC chain
-//                           mul y, mad x, mad z, add w would be ((y M1 + x M0) + z M2) + M3)
-//   dot(a, b)             = (a.x b.x + a.y b.y) + a.z b.z,   length(v) = sqrt(dot(v, v))
-//   normalize(v)          = v * (1 / sqrt(dot(v, v)))        (0 for v = 0 gives NaN, as on the GPU)
-//   a / b                 = correctly rounded division
-//   asin, sin, cos        = the C library's (rule N7)
+// Arithmetic: IEEE binary32, unfused (rule N2), in the shader's operation order:
+// mul, dot, length and normalize as core/sdk11_math.h gives them; a / b correctly
+// rounded; asin, sin, cos the C library's (rule N7).
 // Buffers carry the shader's names and layouts (docs/sdk11.md has the table).
 // Determinism: bitwise; strands (thread groups) are independent and run in parallel.
 #include <array>
@@ -22,45 +15,10 @@
 #include <string>
 #include <vector>
 
+#include "core/sdk11_math.h"
 #include "core/vec.h"
 
 namespace hairref::sdk11 {
-
-// A D3DX / HLSL row_major float4x4 in the row-vector convention (p' = p M, translation
-// in row 3). m[row][col], float32.
-struct Float4x4 {
-  std::array<std::array<float, 4>, 4> m{{{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}}};
-  static Float4x4 identity() { return {}; }
-  bool operator==(const Float4x4& o) const { return m == o.m; }
-};
-// D3DXMatrixMultiply(&out, &a, &b): out = a b, each element a sum of four products left
-// to right in float.
-Float4x4 multiply(const Float4x4& a, const Float4x4& b);
-// D3DXMatrixInverse in float (cofactor expansion; D3DX's own order is not published, so
-// this is one of the few places an SDK run may differ by ulps: docs/sdk11.md).
-Float4x4 inverse(const Float4x4& a, bool* ok = nullptr);
-
-// mul(float4(p, 1), M).xyz
-Vec3f mulPoint(const Vec3f& p, const Float4x4& M);
-// mul(float4(p, 1), M), all four components (WorldToGrid).
-Vec4f mulPoint4(const Vec3f& p, const Float4x4& M);
-// mul(float4(v, 1), M).xyz with M's translation row removed (_41.._43 = 0, _44 = 1), as
-// SphereConstraint and CylinderConstraint do: the linear part plus an explicit +0.
-Vec3f mulNoTranslation(const Vec3f& v, const Float4x4& M);
-float length3(const Vec3f& v);
-Vec3f normalize3(const Vec3f& v);
-// The host's D3DXVec3Length / D3DXVec3Normalize (assumed v / |v|; zero stays zero).
-float d3dxLength(const Vec3f& v);
-Vec3f d3dxNormalize(const Vec3f& v);
-
-// MSVC's rand(): the LCG seeded with 1, 15-bit results (the SDK's initial frames draw from it).
-struct MsvcRand {
-  uint32_t state = 1;
-  int next() {
-    state = state * 214013u + 2531011u;
-    return int((state >> 16) & 0x7FFFu);
-  }
-};
 
 inline constexpr int kMaxImplicits = 10;  // MAX_IMPLICITS
 inline constexpr int kBlockSize = 64;     // BLOCK_SIZE: the longest strand a group holds
@@ -164,9 +122,6 @@ struct CoordinateFrame4 {
 // rotateVector(axis, theta, prevVec, newVec): the shader recomputes cos and sin of theta.
 Float4x4 rotationMatrix(const Vec3f& rotationAxis, float theta);
 Vec3f rotateVector(const Vec3f& rotationAxis, float theta, const Vec3f& prevVec);
-// The host's row vector times matrix (Hair.cpp vectorMatrixMultiply, and the order assumed
-// for D3DXVec3TransformCoord): x M0 + y M1 + z M2 + M3, left to right as C++ evaluates it.
-Vec3f mulPointHost(const Vec3f& p, const Float4x4& M);
 CoordinateFrame4 updateCoordinateFrame(const CoordinateFrame4& cf, const Vec4f& vertex1, const Vec4f& vertex2,
                                        float blendAxis, const SimulateFixes& fix);
 CoordinateFrame4 propagateCoordinateFrame(const CoordinateFrame4& cf, const CoordinateFrame4& prevCF,

@@ -503,14 +503,49 @@ TEST(Sdk11Host, StrandOfEightVerticesGetsNoSprings) {
 TEST(Sdk11Host, CreateBuffersDrawsAreReplayedByCount) {
   // The review's independent replay of CreateBuffers' random tables for nvidia-longhair's
   // 166 strands after the loader's 498 draws (shared/docs/reviews, /tmp replay): 19,470.
+  std::vector<std::vector<Vec4f>> strands(166, hanging(40));
+  const HairAsset a166 = assetOf(strands);
   MsvcRand r;
   for (int i = 0; i < 166 * 3; ++i) r.next();
-  EXPECT_EQ(skipCreateBuffersDraws(&r, 166), 19470u);
+  const MsvcRand start = r;
+  const StrandVariables v = createStrandVariables(&r, a166, false);
+  EXPECT_EQ(v.draws, 19470u);
+  EXPECT_EQ(v.lengthMax, 79u);
   // Fixed tables plus 9 Box-Muller pairs per strand: one more strand is 18 more draws
   // unless the rejection loop happens to need a different number of tries.
   MsvcRand a, b;
-  const uint64_t na = skipCreateBuffersDraws(&a, 10), nb = skipCreateBuffersDraws(&b, 11);
+  const uint64_t na = createStrandVariables(&a, assetOf(std::vector<std::vector<Vec4f>>(10, hanging(8))), false).draws;
+  const uint64_t nb = createStrandVariables(&b, assetOf(std::vector<std::vector<Vec4f>>(11, hanging(8))), false).draws;
   EXPECT_GE(nb, na + 18);
+  // Hand replay of single entries: g_StrandLengths[0] is draw 4,097 (after the colours'
+  // 4,096), random() * 0.8f + 0.2f; g_TangentJitter[1023] the last two draws minus 0.5.
+  MsvcRand h = start;
+  for (int i = 0; i < 4096; ++i) h.next();
+  EXPECT_EQ(v.g_StrandLengths[0], float(double(h.next()) / 32768.0) * 0.8f + 0.2f);
+  MsvcRand t = start;
+  for (uint64_t i = 0; i + 2 < v.draws; ++i) t.next();
+  const float j0 = float(double(t.next()) / 32768.0) - 0.5f, j1 = float(double(t.next()) / 32768.0) - 0.5f;
+  EXPECT_EQ(v.g_TangentJitter[1023][0], j0);
+  EXPECT_EQ(v.g_TangentJitter[1023][1], j1);
+  // Entry 0 of the clump offsets is the guide itself.
+  EXPECT_EQ(v.g_StrandCircularCoordinates[0][0], 0.0f);
+  EXPECT_EQ(v.g_StrandCircularCoordinates[0][1], 0.0f);
+  // Strand sizes: 0.06, the strays 0.06 - 0.0208, (0.75, 0.9] within 0.06 +- 0.0104.
+  for (float s : v.g_StrandSizes) EXPECT_TRUE(s == 0.06f || s == 0.06f - 0.0208f || std::fabs(s - 0.06f) <= 0.0105f) << s;
+  // The lesser strays (choice in (0.6, 0.8], about 20% of 1,024) get sd = 100 at their last
+  // CV because (numCVs - 1) / numCVs is integer 0: their tip deviation reaches tens of
+  // units, where sd 4 would stay near 1. Counting entries past 5 units sees the rule.
+  int wild = 0;
+  for (int e = 0; e < 1024; ++e) {
+    float m = 0;
+    for (uint32_t k = 0; k < v.lengthMax; ++k) {
+      const auto& d = v.g_strandDeviations[size_t(e) * v.lengthMax + k];
+      m = std::max(m, std::hypot(d[0], d[1]));
+    }
+    wild += m > 5.0f;
+  }
+  EXPECT_GT(wild, 150);
+  EXPECT_LT(wild, 260);
 }
 
 TEST(Sdk11Host, StrandLongerThanAThreadGroupIsRejected) {
