@@ -121,14 +121,39 @@ LoadedAssets loadSceneAssets(const Scene& sc) {
   if (sc.animation.kind == "scripted") la.animation = scripted(sc.animation);
   auto loadMap = [&](const std::string& f) {
     std::string path = inDir(sc, f);
+    if (!fs::exists(path)) fail(path, "", "map not found (the scene names it relative to the asset folder)");
     if (fs::path(path).extension() == ".raw") {
-      auto bytes = fs::exists(path) ? fs::file_size(path) : 0;
+      auto bytes = fs::file_size(path);
       int side = int(std::lround(std::sqrt(double(bytes))));
       if (uintmax_t(side) * uintmax_t(side) != bytes) fail(path, "", cat("a .raw map must be square 8-bit; ", bytes, " bytes is not"));
       return loadRaw8(path, side, side);
     }
     return loadDds(path);
   };
+  if (sc.sim.profile == SimProfile::kSdk11) {
+    const Sdk11GeometrySpec& g = sc.sdk11Geometry;
+    if (a.rootUv.size() != a.strandCount()) fail(sc.path, "sim.profile", "the sdk11 geometry needs each guide's root scalp uv");
+    if (sc.assets.kind != "sdk11" && !g.filesNamed) {
+      auto white = [](int channels, const char* what) {
+        Image8 m;
+        m.source = what;
+        m.width = m.height = 256;
+        m.channels = channels;
+        m.texels.assign(size_t(256) * 256 * size_t(channels), 255);
+        return m;
+      };
+      la.sdk11Maps = LoadedAssets::Sdk11Maps{white(1, "white clump count map"), white(1, "white wisp count map"),
+                                             white(4, "white clump width map"), white(4, "white wisp width map")};
+      a.notes.push_back("sdk11 geometry: no count or width maps (not the SDK's asset): white maps, 80 S strands per guide, "
+                        "45 M per wisp, width 1");
+    } else {
+      la.sdk11Maps = LoadedAssets::Sdk11Maps{loadMap(g.clumpCounts), loadMap(g.wispCounts), loadDds(inDir(sc, g.thicknessClump)),
+                                             loadDds(inDir(sc, g.thicknessBarycentric))};
+      a.notes.push_back(cat("sdk11 geometry: strand counts from ", g.clumpCounts, " x 80 per guide and ", g.wispCounts,
+                            " x 45 per wisp (read as binary: the SDK's text-mode fread of DensityMapBarycentric.raw stops "
+                            "at its Ctrl-Z byte, docs/sdk11.md), widths from ", g.thicknessClump, " and ", g.thicknessBarycentric));
+    }
+  }
   if (!sc.densityMap.empty()) la.densityMap = loadMap(sc.densityMap);
   if (!sc.thicknessMap.empty()) la.thicknessMap = loadMap(sc.thicknessMap);
   if (!sc.lodDensityMap.empty()) la.lodDensityMap = loadMap(sc.lodDensityMap);

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <limits>
 #include <cctype>
+#include <cstring>
 #include <map>
 #include <type_traits>
 
@@ -14,6 +15,7 @@
 #include "core/sha256.h"
 #include "geom/geom.h"
 #include "geom/interpolate.h"
+#include "pipeline/sdk11_geometry.h"
 #include "io/exr.h"
 #include "io/image_io.h"
 #include "io/npy.h"
@@ -95,6 +97,7 @@ struct Pipeline::Impl {
   HairAsset asset;
   std::optional<HeadAnimation> animation;
   std::optional<Image8> densityMap, thicknessMap, lodDensityMap, lodThicknessMap, hairTexture, stiffnessMap;
+  std::optional<LoadedAssets::Sdk11Maps> sdk11Maps;
   InterpolateParams interpParams;  // the scene's, with maps and eye bound
   AttributeTables tables;
   std::vector<StageInfo> stages;
@@ -137,6 +140,49 @@ void dumpSdk11(const sdk11::Simulation& sdk, const Want& dump, FrameOutput* out)
   }
 }
 
+// The sdk11 geometry's resources under the SDK's names (docs/sdk11.md).
+template <class Want>
+void dumpSdk11Geometry(const Sdk11Geometry& g, const sdk11::StrandVariables& sv, const Want& dump, FrameOutput* out) {
+  auto add = [&](Buffer bf) { out->buffers.push_back(std::move(bf)); };
+  const Format f4 = Format::R32G32B32A32_FLOAT, f2 = Format::R32G32_FLOAT, f1 = Format::R32_FLOAT;
+  const std::string ts = "geom.tessellate", is = "geom.interpolate";
+  const sdk11::TessellatedBuffers& t = g.tess;
+  if (dump("g_tessellatedMasterStrandRootIndex")) add(buf("g_tessellatedMasterStrandRootIndex", ts, Format::R32_SINT, g.tessInput.g_tessellatedMasterStrandRootIndex, "t17: end (one past the last) of each guide's tessellated vertices"));
+  if (dump("g_TessellatedMasterStrand")) add(buf("g_TessellatedMasterStrand", ts, f4, t.g_TessellatedMasterStrand, "t9: B-spline positions; w the blend of the pin flags from C0.w"));
+  if (dump("g_TessellatedTangents")) add(buf("g_TessellatedTangents", ts, f4, t.g_TessellatedTangents, "t22: derivative per control segment (not unit), w 0"));
+  if (dump("g_tessellatedCoordinateFrames")) add(buf("g_tessellatedCoordinateFrames", ts, f4, t.g_tessellatedCoordinateFrames, "t19: 3 float4 per vertex (x chord, y, z from the simulated frames)"));
+  if (dump("g_TessellatedLengthsToRoots")) add(buf("g_TessellatedLengthsToRoots", ts, f1, t.g_TessellatedLengthsToRoots, "t20: B-spline of the rest fractions to the root"));
+  if (dump("Texture_Voxelized_Obstacles")) add(buf("Texture_Voxelized_Obstacles", is, f1, g.obstacles.texels, "32 slices of 32 x 32 (R16F values): 20.796875 inside a barycentric obstacle, 0 outside; [slice][row][column]"));
+  if (dump("g_CollisionsTexture")) add(buf("g_CollisionsTexture", is, f1, g.collisions.texels, "200 per wisp: first colliding vertex of each group of 10 M strands (1000 none); [wisp][column]"));
+  const sdk11::InterpolatedHair& h = g.hair;
+  const std::string sx = "g_InterpolatedStrandOffsets";
+  if (dump(sx)) add(buf(sx, is, Format::R32_UINT, h.offsets, "first vertex of each drawn strand (M draws, then S), plus the total"));
+  const bool pw = dump("g_InterpolatedPositionAndWidth"), ia = dump("g_InterpolatedIdAlphaTex"), tg = dump("g_InterpolatedTangent");
+  if (pw || ia || tg) {
+    std::vector<Vec4f> a(h.vertices.size()), b(h.vertices.size()), c(h.vertices.size());
+    for (size_t i = 0; i < h.vertices.size(); ++i) {
+      const sdk11::InterpolatedVertex& v = h.vertices[i];
+      float id;
+      std::memcpy(&id, &v.ID, sizeof id);
+      a[i] = Vec4f(v.Position, v.width);
+      b[i] = Vec4f(id, 1.0f, v.tex, v.scalpTexcoords.x);
+      c[i] = Vec4f(v.Tangent, v.scalpTexcoords.y);
+    }
+    if (pw) add(buf("g_InterpolatedPositionAndWidth", is, f4, a, "domain-shader output: position, width (before InterpolateGS's g_StrandSizes x 0.95)", sx));
+    if (ia) add(buf("g_InterpolatedIdAlphaTex", is, f4, b, "(asfloat(ID), 1, tex, scalp u)", sx));
+    if (tg) add(buf("g_InterpolatedTangent", is, f4, c, "(unit tangent, scalp v)", sx));
+  }
+  if (dump("g_SStrandsPerMasterStrandCumulative")) add(buf("g_SStrandsPerMasterStrandCumulative", is, Format::R32_SINT, g.interpInput.g_SStrandsPerMasterStrandCumulative, "S strands per guide, inclusive running sum"));
+  if (dump("g_MStrandsPerWispCumulative")) add(buf("g_MStrandsPerWispCumulative", is, Format::R32_SINT, g.interpInput.g_MStrandsPerWispCumulative, "M strands per wisp, inclusive running sum"));
+  if (dump("g_StrandCircularCoordinates")) add(buf("g_StrandCircularCoordinates", is, f2, sv.g_StrandCircularCoordinates, "clump offsets (ID & 1023)"));
+  if (dump("g_StrandCoordinates")) add(buf("g_StrandCoordinates", is, f2, sv.g_StrandCoordinates, "barycentric coordinates (ID & 1023)"));
+  if (dump("g_strandDeviations")) add(buf("g_strandDeviations", is, f2, sv.g_strandDeviations, cat("deviations, ", sv.lengthMax, " per entry (ID & 1023)")));
+  if (dump("g_curlDeviations")) add(buf("g_curlDeviations", is, f2, sv.g_curlDeviations, cat("curls, ", sv.lengthMax, " per guide")));
+  if (dump("g_StrandLengths")) add(buf("g_StrandLengths", is, f1, sv.g_StrandLengths, "thinning lengths (ID & 1023)"));
+  if (dump("g_StrandSizes")) add(buf("g_StrandSizes", is, f1, sv.g_StrandSizes, "ribbon width factors (ID & 1023)"));
+  if (dump("g_TangentJitter")) add(buf("g_TangentJitter", is, f2, sv.g_TangentJitter, "highlight shifts (ID & 1023)"));
+}
+
 template <class Real>
 struct EngineT : Engine {
   Pipeline::Impl& P;
@@ -147,11 +193,14 @@ struct EngineT : Engine {
   InterpolatedStrands<Real> interp;
   Ribbons ribbons;
   std::vector<Vec4f> scratchPos, scratchTan, scratchAttr;
+  std::unique_ptr<Sdk11Geometry> sdkGeom;  // the sdk11 profile's geometry passes
 
   EngineT(Pipeline::Impl& impl, const std::vector<float>& rootStiffness)
       : P(impl), off(impl.asset.strandOffsets),
         sim(impl.scene.sim, impl.asset, rootStiffness, impl.stiffnessMap ? &*impl.stiffnessMap : nullptr,
-            impl.animation ? &*impl.animation : nullptr) {}
+            impl.animation ? &*impl.animation : nullptr) {
+    if (impl.sdk11Maps) sdkGeom = std::make_unique<Sdk11Geometry>(impl.asset, *impl.sdk11Maps, impl.scene.sdk11Geometry.curly);
+  }
 
   uint64_t heldBytes(const std::string& stage) const override {
     std::map<std::string, uint64_t> b;
@@ -228,6 +277,24 @@ struct EngineT : Engine {
     if (simOnly) return out;
     }
 
+    const std::vector<Vec4f>* ipos = nullptr;
+    const std::vector<Vec4f>* itan = nullptr;
+    const std::vector<Vec4f>* iattr = nullptr;
+    const std::vector<uint32_t>* ioff = nullptr;
+    if (sdkGeom) {
+      // ---- geom.tessellate, geom.interpolate: the SDK's passes (pipeline/sdk11_geometry.h)
+      Stopwatch sw;
+      sdkGeom->frame(*sim.sdk11(), sc.render.camera.eye);
+      P.timeOf("geom.interpolate") += sw.seconds();
+      dumpSdk11Geometry(*sdkGeom, sim.sdk11()->strandVariables(), dump, &out);
+      out.interp.multiStrands = sdkGeom->hair.mStrands;
+      out.interp.clumpStrands = sdkGeom->hair.sStrands;
+      out.interp.lodFactor = sdkGeom->constants.g_fNumHairsLOD;
+      ipos = &sdkGeom->posWidth;
+      itan = &sdkGeom->tangent;
+      iattr = &sdkGeom->attr;
+      ioff = &sdkGeom->offsets;
+    } else {
     // ---- geom.tessellate
     {
       Stopwatch sw;
@@ -268,12 +335,14 @@ struct EngineT : Engine {
       if (dump("g_AttrCurlPhase")) out.buffers.push_back(buf("g_AttrCurlPhase", st, Format::R32_FLOAT, T.curlPhase, "table: curl phase (radians)"));
     }
     // ---- render.ribbons (float32, as the GPU's geometry stage)
-    const std::vector<Vec4f>& ipos = asFloat(interp.pos, &scratchPos);
-    const std::vector<Vec4f>& itan = asFloat(interp.tangent, &scratchTan);
-    const std::vector<Vec4f>& iattr = asFloat(interp.attr, &scratchAttr);
+    ipos = &asFloat(interp.pos, &scratchPos);
+    itan = &asFloat(interp.tangent, &scratchTan);
+    iattr = &asFloat(interp.attr, &scratchAttr);
+    ioff = &interp.offsets;
+    }
     {
       Stopwatch sw;
-      expandRibbons(ipos, itan, interp.offsets, sc.render.camera.eye, &ribbons);
+      expandRibbons(*ipos, *itan, *ioff, sc.render.camera.eye, &ribbons);
       out.ribbonDegenerate = ribbons.degenerate;
       P.timeOf("render.ribbons") += sw.seconds();
       if (dump("g_RibbonVertices"))
@@ -292,7 +361,7 @@ struct EngineT : Engine {
       RenderParams rp = sc.render;
       rp.shading.hairTexture = P.hairTexture ? &*P.hairTexture : nullptr;
       rp.shading.rootUv = &P.asset.rootUv;
-      out.image = renderFrame(rp, ribbons, itan, iattr, meshes, &out.render, &ipos, &interp.offsets);
+      out.image = renderFrame(rp, ribbons, *itan, *iattr, meshes, &out.render, ipos, ioff);
       if (dump("g_ShadowMap") && !out.image.shadowMapDepth.empty())
         out.buffers.push_back(buf("g_ShadowMap", "render.trace", Format::R32_FLOAT, out.image.shadowMapDepth,
                                   cat("light-space depth of the nearest occluder, ", out.image.shadowMapSize, "^2 (inf: none)")));
@@ -358,6 +427,7 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   I.lodThicknessMap = std::move(la.lodThicknessMap);
   I.hairTexture = std::move(la.hairTexture);
   I.stiffnessMap = std::move(la.stiffnessMap);
+  I.sdk11Maps = std::move(la.sdk11Maps);
   Scene& s = I.scene;
   if (s.cameraAuto) {
     Bounds3d box;
@@ -377,11 +447,23 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   I.interpParams.lodThicknessMap = I.lodThicknessMap ? &*I.lodThicknessMap : nullptr;
   I.interpParams.eye = s.render.camera.eye;
   I.tables = buildAttributeTables(I.interpParams);
-  if (s.interpolate.method != InterpMethod::kClump && I.asset.guideTriangles.empty())
-    throw Error(cat(s.path, ": interpolate.method needs multi-strand triangles, but ", I.asset.triangulationSource));
+  const bool sdkGeometry = I.sdk11Maps.has_value();
+  if ((sdkGeometry || s.interpolate.method != InterpMethod::kClump) && I.asset.guideTriangles.empty())
+    throw Error(cat(s.path, ": the scene's interpolation needs multi-strand triangles, but ", I.asset.triangulationSource));
   // Interpolated sizes depend on maps and LOD: plan them once on the rest pose.
   uint64_t interpStrands = 0, interpVerts = 0;
-  {
+  std::optional<Sdk11Geometry> sdkPlan;
+  if (sdkGeometry) {
+    // The draws at the start-up pose (g_Center at the origin; the LOD factor can change
+    // the count later as the head moves).
+    sdkPlan.emplace(I.asset, *I.sdk11Maps, s.sdk11Geometry.curly);
+    const double dist = length(s.render.camera.eye);
+    const float lod = float(std::pow(std::min(1.0, double(20.0f / float(dist))), 1.2));
+    for (const sdk11::PatchDraw& d : sdk11::planDraws(sdkPlan->interpInput, sdkPlan->tessInput, lod)) {
+      interpStrands += uint64_t(d.hairs);
+      interpVerts += uint64_t(d.hairs) * d.vertices;
+    }
+  } else {
     std::vector<Vec4f> rest = I.asset.positions;
     TessellatedGuides<float> t = tessellate(s.tessellate, rest, I.asset.strandOffsets, nullptr);
     InterpolatedStrands<float> st;
@@ -408,8 +490,16 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
     if (sim.collisions && sim.meshSdf && !I.asset.meshes.empty()) collide += " + mesh SDF (" + sim.meshSdf->str() + ")";
     I.stages.push_back({"sim.constraints", sim.distance.str() + " " + sim.shape.str() + collide});
   }
-  I.stages.push_back({"geom.tessellate", s.tessellate.str()});
-  I.stages.push_back({"geom.interpolate", s.interpolate.str()});
+  if (sdkGeometry) {
+    const sdk11::InterpolationInput& ii = sdkPlan->interpInput;
+    I.stages.push_back({"geom.tessellate", cat("sdk11: TessellateSB, TessellateCoordinateFramesSB, TessellateLengths (uniform B-spline, ",
+                                               sdk11::kNumTessellationSegments, " segments, ", sdkPlan->tessInput.vertexCount(), " vertices)")});
+    I.stages.push_back({"geom.interpolate", cat("sdk11 HYBRID: ", ii.totalM(), " M strands over ", ii.g_indices.size(), " wisps, ", ii.totalS(), " S strands over ", I.asset.strandCount(), " guides; obstacle voxels 32^3, "
+                                                "collision blend 60; curls ", s.sdk11Geometry.curly ? "on" : "off")});
+  } else {
+    I.stages.push_back({"geom.tessellate", s.tessellate.str()});
+    I.stages.push_back({"geom.interpolate", s.interpolate.str()});
+  }
   I.stages.push_back({"render.ribbons", "camera-facing strips, 2 vertices per strand vertex"});
   I.stages.push_back({"render.trace", s.render.str()});
 
@@ -458,6 +548,28 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
     if (sim.shape.method != ShapeMethod::kNone) add("g_HairSpringRestLengths", "sim", f1, nv);
     if (sim.updateFrames) add("g_HairVertexFrames", "sim", f4, 3 * nv);
   }
+  if (sdkGeometry) {
+    const uint64_t tv = sdkPlan->tessInput.vertexCount(), L = sdkPlan->tessInput.g_TessellatedMasterStrandLengthMax;
+    const std::string ts = "geom.tessellate", is = "geom.interpolate";
+    add("g_tessellatedMasterStrandRootIndex", ts, Format::R32_SINT, ng);
+    add("g_TessellatedMasterStrand", ts, f4, tv);
+    add("g_TessellatedTangents", ts, f4, tv);
+    add("g_tessellatedCoordinateFrames", ts, f4, 3 * tv);
+    add("g_TessellatedLengthsToRoots", ts, f1, tv);
+    add("Texture_Voxelized_Obstacles", is, f1, 32 * 32 * 32);
+    add("g_CollisionsTexture", is, f1, uint64_t(sdk11::kMaxInterpolatedPerWisp) * sdkPlan->interpInput.g_indices.size());
+    add("g_InterpolatedStrandOffsets", is, Format::R32_UINT, interpStrands + 1);
+    for (auto* n : {"g_InterpolatedPositionAndWidth", "g_InterpolatedIdAlphaTex", "g_InterpolatedTangent"}) add(n, is, f4, interpVerts);
+    add("g_SStrandsPerMasterStrandCumulative", is, Format::R32_SINT, ng);
+    add("g_MStrandsPerWispCumulative", is, Format::R32_SINT, sdkPlan->interpInput.g_indices.size());
+    add("g_StrandCircularCoordinates", is, Format::R32G32_FLOAT, 1024);
+    add("g_StrandCoordinates", is, Format::R32G32_FLOAT, 1024);
+    add("g_strandDeviations", is, Format::R32G32_FLOAT, 1024 * L);
+    add("g_curlDeviations", is, Format::R32G32_FLOAT, ng * L);
+    add("g_StrandLengths", is, f1, 1024);
+    add("g_StrandSizes", is, f1, 1024);
+    add("g_TangentJitter", is, Format::R32G32_FLOAT, 1024);
+  } else {
   add("g_TessellatedStrandOffsets", "geom.tessellate", Format::R32_UINT, ng + 1);
   for (auto* n : {"g_TessellatedMasterStrand", "g_TessellatedTangents", "g_TessellatedCoordFrameY", "g_TessellatedCoordFrameZ"})
     add(n, "geom.tessellate", f4, nt);
@@ -474,6 +586,7 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   add("g_AttrDeviationSigma", "geom.interpolate", Format::R32_FLOAT, tn);
   add("g_AttrDeviationPoints", "geom.interpolate", Format::R32G32_FLOAT, tn * 7);
   add("g_AttrCurlPhase", "geom.interpolate", Format::R32_FLOAT, tn);
+  }
   add("g_RibbonVertices", "render.ribbons", Format::R32G32B32A32_FLOAT, interpVerts * 2);
   const ShadowParams& shp = s.render.shadow;
   const uint64_t texels = uint64_t(shp.mapSize) * uint64_t(shp.mapSize);

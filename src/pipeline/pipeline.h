@@ -27,6 +27,11 @@ struct LoadedAssets {
   std::optional<Image8> stiffnessMap;  // the map itself (the sdk11 profile samples it as CreateForceVB does)
   std::optional<Image8> densityMap, thicknessMap, lodDensityMap, lodThicknessMap;  // interpolation maps
   std::optional<Image8> hairTexture;  // shading colour at the root uv
+  // The sdk11 geometry's maps (Scene::sdk11Geometry): strand counts (raw) and widths (DDS).
+  struct Sdk11Maps {
+    Image8 clumpCounts, wispCounts, thicknessClump, thicknessBarycentric;
+  };
+  std::optional<Sdk11Maps> sdk11Maps;
 };
 LoadedAssets loadSceneAssets(const Scene& sc);
 

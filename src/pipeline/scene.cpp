@@ -474,8 +474,35 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
       fail(sc.path, "inject", "the simulation variants of [inject] act on the generic solvers, not on the sdk11 passes");
   }
 
+  // [tessellate], [interpolate] and [curls] under the sdk11 profile: the SDK's passes
+  // with their constants; the generic knobs are errors, the inputs are files.
+  const bool sdkGeometry = sim.profile == SimProfile::kSdk11;
+  if (sdkGeometry) {
+    for (const char* table : {"tessellate", "curls"})
+      if (top.sub(table).present())
+        top.sub(table).failAt(nullptr, "", "the sdk11 profile tessellates with the SDK's B-spline passes and takes curls from "
+                                           "its own tables; remove this table (interpolate.curly turns the SDK's curls on)");
+    Section s = top.sub("interpolate");
+    for (const char* k : {"method", "strands_per_guide", "strands_per_triangle", "clump_width", "clump_root", "clump_tip", "width",
+                          "tip_width", "width_jitter", "deviations", "deviation_scale", "density_map", "thickness_map",
+                          "lod_density_map", "lod_thickness_map", "density_channel", "thickness_channel", "lod", "lod_distance",
+                          "collision_fix", "blend_vertices", "table_size"})
+      if (s.has(k))
+        s.failAt(s.node(k), k,
+                 "belongs to the generic interpolation; the sdk11 profile runs the SDK's HYBRID passes with its constants "
+                 "(keys: clump_counts, wisp_counts, thickness_clump, thickness_barycentric, curly; docs/sdk11.md)");
+    Sdk11GeometrySpec& g = sc.sdk11Geometry;
+    for (const char* k : {"clump_counts", "wisp_counts", "thickness_clump", "thickness_barycentric"}) g.filesNamed |= s.has(k);
+    g.clumpCounts = s.string("clump_counts", g.clumpCounts);
+    g.wispCounts = s.string("wisp_counts", g.wispCounts);
+    g.thicknessClump = s.string("thickness_clump", g.thicknessClump);
+    g.thicknessBarycentric = s.string("thickness_barycentric", g.thicknessBarycentric);
+    g.curly = s.boolean("curly", false);
+    s.finish();
+    if (curlsEffect) fail(sc.path, "effects.curls", "the sdk11 profile's curls are interpolate.curly (the SDK's g_bCurlyHair)");
+  }
   // [tessellate]
-  {
+  if (!sdkGeometry) {
     Section s = top.sub("tessellate");
     std::string m = s.string("method", "catmull_rom", {"catmull_rom", "bspline", "linear"});
     sc.tessellate.basis = m == "catmull_rom" ? CurveBasis::kCatmullRom : m == "bspline" ? CurveBasis::kBSpline : CurveBasis::kLinear;
@@ -487,7 +514,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
 
   // [interpolate]
   bool curlsOn = false;
-  {
+  if (!sdkGeometry) {
     Section s = top.sub("interpolate");
     auto& p = sc.interpolate;
     std::string m = s.string("method", "clump", {"clump", "multi", "both"});
@@ -518,7 +545,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     curlsOn = curlsEffect;
   }
   // [curls]
-  {
+  if (!sdkGeometry) {
     Section s = top.sub("curls");
     auto& p = sc.interpolate;
     p.curls = curlsOn;

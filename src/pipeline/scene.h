@@ -57,6 +57,18 @@ struct DumpSpec {
   std::vector<std::string> names;  // buffer names when not all
 };
 
+// The sdk11 profile's geometry inputs (files in the asset folder; the SDK's names).
+struct Sdk11GeometrySpec {
+  std::string clumpCounts = "ClumpMapBarycentric.raw";        // S strands per guide: byte / 255 x 80
+  std::string wispCounts = "DensityMapBarycentric.raw";       // M strands per wisp: byte / 255 x 45
+  std::string thicknessClump = "densityThicknessMapClump.dds";             // S width (red)
+  std::string thicknessBarycentric = "densityThicknessMapBarycentric.dds"; // M width and taper (red)
+  bool curly = false;  // g_bCurlyHair (off at start-up)
+  // The files are read when the asset is the SDK's (assets.kind = "sdk11") or a key names
+  // one; other assets get white maps (80 S strands per guide, 45 M per wisp, width 1).
+  bool filesNamed = false;
+};
+
 struct Scene {
   std::string path;
   std::string text;   // the file's bytes (hashed into manifests)
@@ -78,6 +90,7 @@ struct Scene {
   std::string lodDensityMap, lodThicknessMap;  // designer LOD maps, lerped by the LOD factor
   std::string hairTexture;     // shading.hair_texture (DDS): colour at the root uv
   TessellateParams tessellate;
+  Sdk11GeometrySpec sdk11Geometry;  // used when sim.profile = "sdk11"
   InterpolateParams interpolate;
   RenderParams render;
   bool cameraAuto = false;     // frame the hair's bounds

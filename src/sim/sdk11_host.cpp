@@ -324,6 +324,7 @@ std::vector<Implicit> collisionImplicits(const HairAsset& a) {
       throw Error(cat("sdk11 profile: obstacle '", o.name, "' is a capsule; the SDK's shader has spheres and cylinders only"));
     im.type = o.kind == Obstacle::Kind::kCylinder ? Implicit::Type::kCylinder
             : o.noMove() ? Implicit::Type::kSphereNoMove : Implicit::Type::kSphere;
+    im.barycentricObstacle = o.interpolationObstacle();
     if (o.hasSdkRecord) {
       Float4x4 t = multiply(d3dxScaling(o.sdkScale.x, o.sdkScale.y, o.sdkScale.z), d3dxRotationX(o.sdkRotation.x));
       t = multiply(t, d3dxRotationY(o.sdkRotation.y));
@@ -417,10 +418,10 @@ SimulateDiagnostics Simulation::frame(const Float4x4& increment) {
   cb_ = CbPerFrame{};
   cb_.RootTransformation = g_RootTransform_;
   cb_.currentHairTransformation = g_TotalTransform_;
-  const Float4x4 gridWorld = multiply(d3dxScaling(gridDiameter_, gridDiameter_, gridDiameter_), g_TotalTransform_);
-  cb_.WorldToGrid = inverse(gridWorld);
+  gridWorld_ = multiply(d3dxScaling(gridDiameter_, gridDiameter_, gridDiameter_), g_TotalTransform_);
+  cb_.WorldToGrid = inverse(gridWorld_);
   // stepFluidSimulation runs before the dispatch, in the same frame.
-  if (fluid_) fluidInfo_ = fluid_->step(once_, gridWorld, &rand_);
+  if (fluid_) fluidInfo_ = fluid_->step(once_, gridWorld_, &rand_);
   cb_.g_bApplyHorizontalForce = fluid_ ? 1 : 0;
   cb_.g_bAddGravity = p_.g_addGravity ? 1 : 0;
   cb_.g_numConstraintIterations = p_.g_NumTotalConstraintIterations;

@@ -115,6 +115,7 @@ struct Implicit {
   enum class Type { kSphere, kCylinder, kSphereNoMove };
   Type type = Type::kSphere;
   Float4x4 InitialTransform;  // S Rx Ry Rz T inverse(InitialTotalTransform)
+  bool barycentricObstacle = false;  // tagged 'barycentricObstacle': voxelized for the interpolated strands
 };
 // From the asset's obstacles (their SDK records; an obstacle without one, such as a scene
 // obstacle, contributes its own transform rounded to float). Throws past MAX_IMPLICITS.
@@ -147,8 +148,10 @@ class Simulation {
   SimulateBuffers& buffers() { return b_; }
   const Float4x4& totalTransform() const { return g_TotalTransform_; }
   const CbPerFrame& lastPerFrame() const { return cb_; }
+  const Float4x4& gridToWorld() const { return gridWorld_; }  // GridToWorld = scale(d) g_currentHairTransform
   const CbOnceOnly& lastOnceOnly() const { return once_; }
   const StrandVariables& strandVariables() const { return vars_; }
+  const std::vector<Implicit>& implicits() const { return implicits_; }
   const Fluid* fluid() const { return fluid_.get(); }
   const FluidStepInfo& lastFluidStep() const { return fluidInfo_; }
 
@@ -162,6 +165,7 @@ class Simulation {
   CbOnceOnly once_;
   int frame_ = 0;  // StepHairSimulation's static counter: 1 at the first dispatch
   StrandVariables vars_;
+  Float4x4 gridWorld_;
   MsvcRand rand_;  // the C library's rand(): the loader's frames, CreateBuffers' tables, then the wind
   std::unique_ptr<Fluid> fluid_;
   FluidStepInfo fluidInfo_;

@@ -1,0 +1,51 @@
+#include "pipeline/sdk11_geometry.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace hairref {
+
+Sdk11Geometry::Sdk11Geometry(const HairAsset& asset, const LoadedAssets::Sdk11Maps& m, bool curly) : maps(&m) {
+  tessInput = sdk11::createTessellationInput(asset);
+  if (asset.guideTriangles.empty())
+    throw Error(cat("sdk11 geometry: the asset has no multi-strand wisps (", asset.triangulationSource, ")"));
+  interpInput = sdk11::createInterpolationInput(asset, tessInput, m.clumpCounts, m.wispCounts, asset.guideTriangles);
+  constants.doCurlyHair = curly;
+  constants.g_maxLengthToRoot = tessInput.g_maxHairLength;
+}
+
+void Sdk11Geometry::frame(const sdk11::Simulation& sim, const Vec3d& eye) {
+  const sdk11::SimulateBuffers& b = sim.buffers();
+  sdk11::tessellateGSBSplineSB(tessInput, b.particlePositions, &tess);
+  sdk11::tessellateVSBSplineSBCFs(tessInput, b.g_coordinateFrames, &tess);
+  sdk11::tessellateVSBSplineLengths(tessInput, &tess);
+  // OnFrameMove's LOD: g_Center = the origin under g_TotalTransform.
+  const auto& T = sim.totalTransform().m;
+  const Vec3f d = Vec3f(eye) - Vec3f(T[3][0], T[3][1], T[3][2]);
+  const float dist = sdk11::d3dxLength(d);
+  constants.g_fNumHairsLOD = float(std::pow(std::min(1.0, double(20.0f / dist)), 1.2));
+  constants.g_fWidthHairsLOD = 1.0f / std::clamp(constants.g_fNumHairsLOD, 0.1f, 1.0f);
+  constants.WorldToGrid = sim.lastPerFrame().WorldToGrid;
+  obstacles = sdk11::voxelizeObstacles(sim.lastOnceOnly(), sim.implicits(), sim.gridToWorld(), constants.g_densityThreshold);
+  const sdk11::StrandVariables& sv = sim.strandVariables();
+  collisions = sdk11::renderCollisions(constants, tessInput, tess, sv, interpInput, obstacles);
+  sdk11::renderInterpolatedHair(constants, tessInput, tess, sv, interpInput, collisions, &maps->thicknessClump,
+                                &maps->thicknessBarycentric, &hair);
+  const size_t n = hair.vertices.size();
+  posWidth.resize(n);
+  tangent.resize(n);
+  attr.resize(n);
+  offsets = hair.offsets;
+  for (uint32_t s = 0; s < hair.strandCount(); ++s)
+    for (uint32_t i = hair.offsets[s]; i < hair.offsets[s + 1]; ++i) {
+      const sdk11::InterpolatedVertex& v = hair.vertices[i];
+      const float w = sv.g_StrandSizes[size_t(v.ID) & 1023] * 0.95f * v.width;  // InterpolateGS: g_widthMulGS 0.95
+      posWidth[i] = Vec4f(v.Position, w);
+      tangent[i] = Vec4f(v.Tangent, 0.0f);
+      attr[i] = Vec4f(float(s), 1.0f, v.tex, float(hair.guide[s]));
+    }
+}
+
+}  // namespace hairref

@@ -1,0 +1,36 @@
+#pragma once
+// One frame of the sdk11 profile's geometry, in OnD3D11FrameRender's order after the
+// simulation: the three tessellation passes, the obstacle voxelization, the collision
+// pass, then the M and S interpolation draws (geom/sdk11_tessellate.h,
+// geom/sdk11_interpolate.h), and the vertex streams the renderer takes from them.
+#include <cstdint>
+#include <vector>
+
+#include "geom/sdk11_interpolate.h"
+#include "geom/sdk11_tessellate.h"
+#include "pipeline/pipeline.h"
+#include "sim/sdk11_host.h"
+
+namespace hairref {
+
+struct Sdk11Geometry {
+  sdk11::TessellationInput tessInput;
+  sdk11::InterpolationInput interpInput;
+  sdk11::InterpolateConstants constants;
+  sdk11::TessellatedBuffers tess;
+  sdk11::ObstacleTexture obstacles;
+  sdk11::CollisionsTexture collisions;
+  sdk11::InterpolatedHair hair;
+  const LoadedAssets::Sdk11Maps* maps = nullptr;
+  // For the renderer (generic until its sdk11 passes land): InterpolateGS's ribbon width
+  // g_StrandSizes[ID & 1023] 0.95 width in w, the tangent, (strand, 1, tex, guide) and
+  // the strands' offsets.
+  std::vector<Vec4f> posWidth, tangent, attr;
+  std::vector<uint32_t> offsets;
+
+  Sdk11Geometry(const HairAsset& asset, const LoadedAssets::Sdk11Maps& maps, bool curly);
+  // eye: the camera (for the LOD factors, from |eye - g_Center|).
+  void frame(const sdk11::Simulation& sim, const Vec3d& eye);
+};
+
+}  // namespace hairref
