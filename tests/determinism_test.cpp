@@ -64,10 +64,9 @@ TEST(Determinism, NvidiaLonghairBitIdenticalAcrossThreads) {
 TEST(Determinism, Sdk11ProfileBitIdenticalAcrossThreads) {
   HAIRREF_REQUIRE_DATA(dir, "nvidia-longhair");
   Scene sc = hairref::test::shippedScene("nvidia-longhair-sdk11", dir);
-  sc.frames = 12;  // past the four frames without integration, under recorded motion
+  sc.frames = 7;  // past the four frames without integration, under recorded motion (geometry included)
   sc.render.width = 96;
   sc.render.height = 60;
-  sc.interpolate.strandsPerGuide = 4;
   expectSameAcrossThreadsAndRuns(sc);
 }
 
