@@ -210,7 +210,7 @@ int maskShift(uint32_t m) {
 }
 }  // namespace
 
-Image8 loadDds(const std::string& path) {
+std::vector<Image8> loadDdsLevels(const std::string& path) {
   std::string d = readWholeFile(path);
   if (d.size() < 128) fail(path, cat("byte ", d.size()), "file is shorter than the 128-byte DDS header");
   if (d.compare(0, 4, "DDS ") != 0) fail(path, "byte 0", "missing 'DDS ' magic: not a DDS file");
@@ -223,22 +223,33 @@ Image8 loadDds(const std::string& path) {
   if (!(pfFlags & 0x40) || bits != 32 || fourcc != 0)
     fail(path, "byte 80", cat("unsupported pixel format (flags 0x", std::hex, pfFlags, std::dec, ", ", bits, " bits): expected uncompressed 32-bit"));
   uint32_t masks[4] = {le32(d, 92), le32(d, 96), le32(d, 100), (pfFlags & 0x1) ? le32(d, 104) : 0u};
-  uint64_t need = 128ull + uint64_t(w) * h * 4;
-  if (d.size() < need) fail(path, cat("byte ", d.size()), cat("truncated: ", w, "x", h, " texels need ", need, " bytes"));
-  Image8 img;
-  img.source = path;
-  img.width = int(w);
-  img.height = int(h);
-  img.channels = 4;
-  img.texels.resize(size_t(w) * h * 4);
   int shift[4];
   for (int c = 0; c < 4; ++c) shift[c] = maskShift(masks[c]);
-  for (size_t i = 0; i < size_t(w) * h; ++i) {
-    uint32_t px = le32(d, 128 + 4 * i);
-    for (int c = 0; c < 4; ++c) img.texels[4 * i + c] = shift[c] < 0 ? 255 : uint8_t((px >> shift[c]) & 0xFF);
+  // DDSD_MIPMAPCOUNT (0x20000) says how many levels follow the first, each half the size.
+  const uint32_t levels = (le32(d, 8) & 0x20000) ? std::max(1u, std::min(le32(d, 28), 32u)) : 1u;
+  std::vector<Image8> out;
+  uint64_t at = 128;
+  for (uint32_t l = 0; l < levels; ++l) {
+    const uint32_t lw = std::max(1u, w >> l), lh = std::max(1u, h >> l);
+    const uint64_t need = at + uint64_t(lw) * lh * 4;
+    if (d.size() < need) fail(path, cat("byte ", d.size()), cat("truncated: level ", l, " (", lw, "x", lh, ") needs ", need, " bytes"));
+    Image8 img;
+    img.source = l == 0 ? path : cat(path, " level ", l);
+    img.width = int(lw);
+    img.height = int(lh);
+    img.channels = 4;
+    img.texels.resize(size_t(lw) * lh * 4);
+    for (size_t i = 0; i < size_t(lw) * lh; ++i) {
+      uint32_t px = le32(d, size_t(at) + 4 * i);
+      for (int c = 0; c < 4; ++c) img.texels[4 * i + c] = shift[c] < 0 ? 255 : uint8_t((px >> shift[c]) & 0xFF);
+    }
+    out.push_back(std::move(img));
+    at = need;
   }
-  return img;
+  return out;
 }
+
+Image8 loadDds(const std::string& path) { return std::move(loadDdsLevels(path).front()); }
 
 Image8 loadRaw8(const std::string& path, int width, int height) {
   if (width <= 0 || height <= 0 || width > kMaxImageSide || height > kMaxImageSide)

@@ -35,6 +35,8 @@ HeadAnimation loadRecordedTransforms(const std::string& path, bool accumulate = 
 
 // Uncompressed 32-bit DDS (128-byte header then texels), returned as RGBA.
 Image8 loadDds(const std::string& path);
+// Every stored level of a DDS (its mip chain: DDSD_MIPMAPCOUNT levels, each half the size).
+std::vector<Image8> loadDdsLevels(const std::string& path);
 // Raw 8-bit single-channel map; width*height must equal the file size.
 Image8 loadRaw8(const std::string& path, int width, int height);
 

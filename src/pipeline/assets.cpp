@@ -149,6 +149,10 @@ LoadedAssets loadSceneAssets(const Scene& sc) {
     } else {
       la.sdk11Maps = LoadedAssets::Sdk11Maps{loadMap(g.clumpCounts), loadMap(g.wispCounts), loadDds(inDir(sc, g.thicknessClump)),
                                              loadDds(inDir(sc, g.thicknessBarycentric))};
+      const char* base[3] = {"hairbase.dds", "hairbaseBrown.dds", "hairbaseRed.dds"};
+      la.sdk11Maps->hairTexture = loadDds(inDir(sc, base[sc.sdk11Render.preset]));
+      la.sdk11Maps->specularNoise = loadDds(inDir(sc, "textures/specNoise.dds"));
+      for (int i = 0; i < 4; ++i) la.sdk11Maps->hairSpecMaps[size_t(i)] = loadDdsLevels(inDir(sc, cat("textures/HairSpecMap0", i + 1, ".DDS")));
       a.notes.push_back(cat("sdk11 geometry: strand counts from ", g.clumpCounts, " x 80 per guide and ", g.wispCounts,
                             " x 45 per wisp (read as binary: the SDK's text-mode fread of DensityMapBarycentric.raw stops "
                             "at its Ctrl-Z byte, docs/sdk11.md), widths from ", g.thicknessClump, " and ", g.thicknessBarycentric));

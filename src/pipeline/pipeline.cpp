@@ -8,6 +8,7 @@
 #include <cctype>
 #include <cstring>
 #include <map>
+#include <tuple>
 #include <type_traits>
 
 #include "core/error.h"
@@ -194,12 +195,22 @@ struct EngineT : Engine {
   Ribbons ribbons;
   std::vector<Vec4f> scratchPos, scratchTan, scratchAttr;
   std::unique_ptr<Sdk11Geometry> sdkGeom;  // the sdk11 profile's geometry passes
+  TriMesh sdkFace;                         // the render meshes as one (the SDK draws Face.sdkmesh)
 
   EngineT(Pipeline::Impl& impl, const std::vector<float>& rootStiffness)
       : P(impl), off(impl.asset.strandOffsets),
         sim(impl.scene.sim, impl.asset, rootStiffness, impl.stiffnessMap ? &*impl.stiffnessMap : nullptr,
             impl.animation ? &*impl.animation : nullptr) {
-    if (impl.sdk11Maps) sdkGeom = std::make_unique<Sdk11Geometry>(impl.asset, *impl.sdk11Maps, impl.scene.sdk11Geometry.curly);
+    if (impl.sdk11Maps) {
+      sdkGeom = std::make_unique<Sdk11Geometry>(impl.asset, *impl.sdk11Maps, impl.scene.sdk11Geometry.curly);
+      for (const TriMesh& m : impl.asset.meshes) {
+        const uint32_t base = uint32_t(sdkFace.positions.size());
+        sdkFace.positions.insert(sdkFace.positions.end(), m.positions.begin(), m.positions.end());
+        if (m.normals.size() == m.positions.size()) sdkFace.normals.insert(sdkFace.normals.end(), m.normals.begin(), m.normals.end());
+        else sdkFace.normals.resize(sdkFace.positions.size(), Vec3f(0, 0, 1));
+        for (auto t : m.triangles) sdkFace.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+      }
+    }
   }
 
   uint64_t heldBytes(const std::string& stage) const override {
@@ -290,10 +301,33 @@ struct EngineT : Engine {
       out.interp.multiStrands = sdkGeom->hair.mStrands;
       out.interp.clumpStrands = sdkGeom->hair.sStrands;
       out.interp.lodFactor = sdkGeom->constants.g_fNumHairsLOD;
-      ipos = &sdkGeom->posWidth;
-      itan = &sdkGeom->tangent;
-      iattr = &sdkGeom->attr;
-      ioff = &sdkGeom->offsets;
+      // ---- render.sdk11: the SDK's frame (render/sdk11_render.h)
+      Stopwatch rw;
+      const sdk11::Simulation& sdk = *sim.sdk11();
+      sdk11::Sdk11Scene scn;
+      scn.hair = &sdkGeom->hair;
+      scn.vars = &sdk.strandVariables();
+      scn.face = sdkFace.triangles.empty() ? nullptr : &sdkFace;
+      scn.totalTransform = sdk.totalTransform();
+      scn.hairToWorld = sdk11::initialTotalTransform(P.asset);
+      scn.maxHairLength = sdkGeom->tessInput.g_maxHairLength;
+      scn.scalpMaxRadius = sdk11::scalpMaxRadius(P.asset);
+      const LoadedAssets::Sdk11Maps& maps = *P.sdk11Maps;
+      scn.textures.hairTexture = maps.hairTexture ? &*maps.hairTexture : nullptr;
+      scn.textures.specularNoise = maps.specularNoise ? &*maps.specularNoise : nullptr;
+      scn.textures.hairSpecMaps = maps.hairSpecMaps;
+      const sdk11::Sdk11Frame f = sdk11::renderSdk11Frame(sc.sdk11Render, scn);
+      ImageF& im = out.image;
+      im.width = f.width;
+      im.height = f.height;
+      im.rgb.resize(size_t(3) * f.pixels.size());
+      for (size_t i = 0; i < f.pixels.size(); ++i)
+        for (int ch = 0; ch < 3; ++ch) im.rgb[3 * i + size_t(ch)] = srgb8ToLinear(f.pixels[i][size_t(ch)]);  // the back buffer's bytes, as displayed
+      im.coverage = f.hairCoverage;
+      if (dump("g_ShadowMap")) out.buffers.push_back(buf("g_ShadowMap", "render.sdk11", Format::R32_FLOAT, f.shadowMap, cat("light-view z, ", sc.sdk11Render.shadowMapSize, "^2 (FLT_MAX: empty)")));
+      if (dump("g_HairVertexShadow")) out.buffers.push_back(buf("g_HairVertexShadow", "render.sdk11", Format::R32_FLOAT, f.hairShadow, "ShadowPCF per drawn hair vertex (the DS's shadow)", "g_InterpolatedStrandOffsets"));
+      P.timeOf("render.sdk11") += rw.seconds();
+      return out;
     } else {
     // ---- geom.tessellate
     {
@@ -500,8 +534,15 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
     I.stages.push_back({"geom.tessellate", s.tessellate.str()});
     I.stages.push_back({"geom.interpolate", s.interpolate.str()});
   }
-  I.stages.push_back({"render.ribbons", "camera-facing strips, 2 vertices per strand vertex"});
-  I.stages.push_back({"render.trace", s.render.str()});
+  if (sdkGeometry) {
+    const sdk11::Sdk11RenderParams& r = s.sdk11Render;
+    I.stages.push_back({"render.sdk11", cat("the SDK's frame on a D3D11 rasterizer: ", r.width, "x", r.height, " ", r.samples,
+                                            "x MSAA, preset ", r.preset, ", shadows ", r.shadows ? "on" : "off",
+                                            ", camera and light preset 1")});
+  } else {
+    I.stages.push_back({"render.ribbons", "camera-facing strips, 2 vertices per strand vertex"});
+    I.stages.push_back({"render.trace", s.render.str()});
+  }
 
   // Buffer catalog (sizes known before running: they follow from the asset and params).
   const Format f4 = s.precision == "double" ? Format::X_R64G64B64A64_FLOAT : Format::R32G32B32A32_FLOAT;
@@ -587,6 +628,10 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   add("g_AttrDeviationPoints", "geom.interpolate", Format::R32G32_FLOAT, tn * 7);
   add("g_AttrCurlPhase", "geom.interpolate", Format::R32_FLOAT, tn);
   }
+  if (sdkGeometry) {
+    add("g_ShadowMap", "render.sdk11", Format::R32_FLOAT, uint64_t(s.sdk11Render.shadowMapSize) * uint64_t(s.sdk11Render.shadowMapSize));
+    add("g_HairVertexShadow", "render.sdk11", Format::R32_FLOAT, interpVerts);
+  } else {
   add("g_RibbonVertices", "render.ribbons", Format::R32G32B32A32_FLOAT, interpVerts * 2);
   const ShadowParams& shp = s.render.shadow;
   const uint64_t texels = uint64_t(shp.mapSize) * uint64_t(shp.mapSize);
@@ -595,6 +640,7 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   if (shp.method == ShadowMethod::kOsm || shp.method == ShadowMethod::kDom)
     add("g_OpacityMaps.counts", "render.trace", Format::R32_FLOAT,
         texels * uint64_t((shp.method == ShadowMethod::kOsm ? shp.osmSlices : shp.domLayers) + 1));
+  }
 
   selectDumps({});
   if (s.precision == "double") I.engine = std::make_unique<EngineT<double>>(I, la.rootStiffness);
@@ -696,11 +742,15 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
       if (!opt.simOnly) {
         writePngLinear((dir / "image.png").string(), im.width, im.height, im.rgb);
         writeNpyFloat((dir / "image.npy").string(), im.rgb, {size_t(im.height), size_t(im.width), 3});
-        writeNpyFloat((dir / "depth.npy").string(), im.depth, {size_t(im.height), size_t(im.width)});
-        writeNpyFloat((dir / "coverage.npy").string(), im.coverage, {size_t(im.height), size_t(im.width)});
-        writeNpyFloat((dir / "shadow.npy").string(), im.shadow, {size_t(im.height), size_t(im.width)});
-        writeExr((dir / "image.exr").string(), im.width, im.height, im.rgb,
-                 {{"Z", &im.depth}, {"coverage", &im.coverage}, {"shadow", &im.shadow}});
+        // The channels a frame has (the sdk11 frame has colour and hair coverage only).
+        std::vector<std::pair<std::string, const std::vector<float>*>> channels;
+        for (auto [name, file, v] : {std::tuple{"Z", "depth.npy", &im.depth}, std::tuple{"coverage", "coverage.npy", &im.coverage},
+                                     std::tuple{"shadow", "shadow.npy", &im.shadow}})
+          if (!v->empty()) {
+            writeNpyFloat((dir / file).string(), *v, {size_t(im.height), size_t(im.width)});
+            channels.push_back({name, v});
+          }
+        writeExr((dir / "image.exr").string(), im.width, im.height, im.rgb, channels);
       }
       std::ofstream(dir / "manifest.json") << manifestJson(p, fo, files, limit.threads(), frameSeconds);
       res.frameDirs.push_back(dir.string());

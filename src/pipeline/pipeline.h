@@ -30,6 +30,9 @@ struct LoadedAssets {
   // The sdk11 geometry's maps (Scene::sdk11Geometry): strand counts (raw) and widths (DDS).
   struct Sdk11Maps {
     Image8 clumpCounts, wispCounts, thicknessClump, thicknessBarycentric;
+    // RenderPS's textures (absent for other assets: white).
+    std::optional<Image8> hairTexture, specularNoise;
+    std::array<std::vector<Image8>, 4> hairSpecMaps;
   };
   std::optional<Sdk11Maps> sdk11Maps;
 };

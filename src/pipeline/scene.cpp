@@ -567,8 +567,30 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     s.finish();
   }
 
+  // [render] under the sdk11 profile: the sample's frame (render/sdk11_render.h), its
+  // camera, light and shading presets fixed in code.
+  if (sdkGeometry) {
+    for (const char* table : {"camera", "light", "shading", "shadows"})
+      if (top.sub(table).present())
+        top.sub(table).failAt(nullptr, "", "the sdk11 profile renders with the SDK's camera, light, presets and shadows; "
+                                           "remove this table (render.preset, render.shadows choose among the SDK's own)");
+    Section s = top.sub("render");
+    for (const char* k : {"samples", "ssaa", "geometry", "draw_obstacles", "transparency", "hair_alpha", "peel_layers", "embree_isa"})
+      if (s.has(k)) s.failAt(s.node(k), k, "belongs to the generic renderer; the sdk11 frame is the SDK's (8x MSAA, opaque hair)");
+    sdk11::Sdk11RenderParams& r = sc.sdk11Render;
+    r.width = int(s.integer("width", 1024, 1, 16384));
+    r.height = int(s.integer("height", 768, 1, 16384));
+    r.preset = int(s.integer("preset", 0, 0, 2));
+    r.shadows = s.boolean("shadows", true);
+    r.floor = s.boolean("floor", true);
+    r.face = s.boolean("face", true);
+    r.fixShadowMirror = s.boolean("fix_shadow_mirror", false);
+    s.finish();
+    sc.render.width = r.width;
+    sc.render.height = r.height;
+  }
   // [render], [camera], [light], [shading]
-  {
+  if (!sdkGeometry) {
     Section s = top.sub("render");
     auto& r = sc.render;
     r.width = int(s.integer("width", 640, 1, 16384));

@@ -12,6 +12,7 @@
 #include "geom/interpolate.h"
 #include "io/procedural.h"
 #include "render/render.h"
+#include "render/sdk11_render.h"
 #include "sim/simulator.h"
 
 namespace hairref {
@@ -91,6 +92,7 @@ struct Scene {
   std::string hairTexture;     // shading.hair_texture (DDS): colour at the root uv
   TessellateParams tessellate;
   Sdk11GeometrySpec sdk11Geometry;  // used when sim.profile = "sdk11"
+  sdk11::Sdk11RenderParams sdk11Render;  // the sdk11 frame (render/sdk11_render.h)
   InterpolateParams interpolate;
   RenderParams render;
   bool cameraAuto = false;     // frame the hair's bounds

@@ -115,6 +115,7 @@ RenderTarget::RenderTarget(int w, int h, int s, bool rgba8, bool r32f) : width(w
   if (standardSamplePattern(s).empty()) throw Error(cat("sdk11 raster: ", s, " samples is not a D3D11 standard pattern"));
   const size_t n = size_t(w) * size_t(h) * size_t(s);
   depth.assign(n, 1.0f);
+  tag.assign(n, 0);
   if (rgba8) color.assign(n, {0, 0, 0, 0});
   if (r32f) value.assign(n, 0.0f);
 }
@@ -124,6 +125,7 @@ void RenderTarget::clear(const std::array<float, 4>& rgba, float r32, float dept
   const std::array<uint8_t, 4> c{unorm8(rgba[0]), unorm8(rgba[1]), unorm8(rgba[2]), unorm8(rgba[3])};
   std::fill(color.begin(), color.end(), c);
   std::fill(value.begin(), value.end(), r32);
+  std::fill(tag.begin(), tag.end(), uint8_t(0));
 }
 
 std::array<uint8_t, 4> RenderTarget::resolved(int x, int y) const {
@@ -206,6 +208,7 @@ DrawStats drawTriangles(RenderTarget& rt, const DrawState& st, const std::vector
             if (st.colorWrite) {
               if (!rt.color.empty()) rt.color[i] = c8;
               if (!rt.value.empty()) rt.value[i] = c.x;
+              rt.tag[i] = st.tag;
             }
             ++wr;
           }

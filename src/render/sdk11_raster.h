@@ -33,7 +33,7 @@
 
 namespace hairref::sdk11 {
 
-inline constexpr int kMaxAttributes = 12;
+inline constexpr int kMaxAttributes = 8;
 
 struct RasterVertex {
   Vec4f clip;                                // SV_Position before the divide
@@ -45,6 +45,7 @@ struct RenderTarget {
   std::vector<float> depth;                     // per sample, D32_FLOAT
   std::vector<std::array<uint8_t, 4>> color;    // per sample, R8G8B8A8_UNORM (empty: none)
   std::vector<float> value;                     // per sample, R32_FLOAT (empty: none)
+  std::vector<uint8_t> tag;                     // per sample, the DrawState::tag of its last write (0: clear)
   RenderTarget(int w, int h, int samples, bool rgba8, bool r32f);
   void clear(const std::array<float, 4>& rgba, float r32, float depthValue);
   size_t sampleIndex(int x, int y, int s) const { return (size_t(y) * size_t(width) + size_t(x)) * size_t(samples) + size_t(s); }
@@ -68,6 +69,7 @@ struct DrawState {
   bool depthWrite = true;
   bool colorWrite = true;
   int attributes = 0;  // how many of RasterVertex::attr the shader reads
+  uint8_t tag = 1;     // written to RenderTarget::tag with the colour (hairref's bookkeeping, not D3D's)
 };
 
 struct DrawStats {

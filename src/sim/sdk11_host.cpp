@@ -369,6 +369,19 @@ CbOnceOnly extractCollisionImplicitMatrices(const std::vector<Implicit>& implici
   return cb;
 }
 
+float scalpMaxRadius(const HairAsset& a) {
+  // The head record's largest scale, times the largest diagonal entry of
+  // inverse(InitialTotalTransform) (1 for the long hair's z flip).
+  float radius = 0.0f;
+  const Float4x4 inv = inverse(toFloat(a.initialTotalTransform));
+  const float invScale = std::max({inv.m[0][0], inv.m[1][1], inv.m[2][2]});
+  for (const Obstacle& o : a.obstacles)
+    if (o.isHead() && o.hasSdkRecord) radius = std::max({o.sdkScale.x, o.sdkScale.y, o.sdkScale.z}) * invScale;
+  return radius;
+}
+
+Float4x4 initialTotalTransform(const HairAsset& a) { return toFloat(a.initialTotalTransform); }
+
 float gridDiameter(const HairAsset& a) {
   float maxLength = 0.0f;
   for (uint32_t s = 0; s < a.strandCount(); ++s) {
@@ -377,14 +390,7 @@ float gridDiameter(const HairAsset& a) {
       len += d3dxLength(a.positions[i].xyz() - a.positions[i - 1].xyz());
     maxLength = std::max(maxLength, len);
   }
-  // g_scalpMaxRadius: the head record's largest scale, times the largest diagonal entry of
-  // inverse(InitialTotalTransform) (1 for the long hair's z flip).
-  float radius = 0.0f;
-  const Float4x4 inv = inverse(toFloat(a.initialTotalTransform));
-  const float invScale = std::max({inv.m[0][0], inv.m[1][1], inv.m[2][2]});
-  for (const Obstacle& o : a.obstacles)
-    if (o.isHead() && o.hasSdkRecord) radius = std::max({o.sdkScale.x, o.sdkScale.y, o.sdkScale.z}) * invScale;
-  return (maxLength + radius) * 2.0f;
+  return (maxLength + scalpMaxRadius(a)) * 2.0f;
 }
 
 Simulation::Simulation(const HostParams& p, const HairAsset& a, const Image8* stiffnessMap) : p_(p) {

@@ -128,6 +128,10 @@ CbOnceOnly extractCollisionImplicitMatrices(const std::vector<Implicit>& implici
 // g_currentHairTransform, WorldToGrid its inverse): (longest strand polyline, in float,
 // + the 'head' implicit's largest scale) times 2.
 float gridDiameter(const HairAsset& asset);
+// g_scalpMaxRadius (the head implicit's largest scale in hair space) and the asset's
+// InitialTotalTransform in float (HairToWorldTransform).
+float scalpMaxRadius(const HairAsset& asset);
+Float4x4 initialTotalTransform(const HairAsset& asset);
 
 // The SDK's simulation of one asset, frame by frame.
 class Simulation {
