@@ -65,8 +65,9 @@ TEST(Determinism, Sdk11ProfileBitIdenticalAcrossThreads) {
   HAIRREF_REQUIRE_DATA(dir, "nvidia-longhair");
   Scene sc = hairref::test::shippedScene("nvidia-longhair-sdk11", dir);
   sc.frames = 7;  // past the four frames without integration, under recorded motion (geometry included)
-  sc.render.width = 96;
-  sc.render.height = 60;
+  sc.sdk11Render.width = 96;
+  sc.sdk11Render.height = 60;
+  sc.sdk11Render.shadowMapSize = 256;
   expectSameAcrossThreadsAndRuns(sc);
 }
 

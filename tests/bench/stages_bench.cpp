@@ -11,6 +11,8 @@
 #include "geom/geom.h"
 #include "geom/interpolate.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/sdk11_geometry.h"
+#include "render/sdk11_render.h"
 #include "render/render.h"
 #include "sim/sdk11_host.h"
 #include "sim/sim.h"
@@ -75,6 +77,72 @@ void BM_Sdk11Frame(benchmark::State& st) {
   st.counters["vertices"] = double(sim.buffers().particlePositions.size());
 }
 BENCHMARK(BM_Sdk11Frame)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The sdk11 geometry (three tessellation passes, the obstacle voxels, the collision pass
+// and the HYBRID interpolation: about 18,500 strands, 900,000 vertices) and the sdk11 frame
+// (shadow map, 8x MSAA at 1024 x 768, range(1) = 1; 512 x 384 for 0) after six frames of
+// the recorded motion. range(0) = threads.
+struct Sdk11Bench {
+  Scene sc;
+  LoadedAssets la;
+  std::unique_ptr<sdk11::Simulation> sim;
+  std::unique_ptr<Sdk11Geometry> geom;
+  TriMesh face;
+  explicit Sdk11Bench(const std::string& dir) {
+    SceneOverrides ov;
+    ov.assetsDir = dir;
+    sc = loadScene(std::string(HAIRREF_SOURCE_DIR) + "/data/scenes/nvidia-longhair-sdk11.toml", ov);
+    la = loadSceneAssets(sc);
+    sim = std::make_unique<sdk11::Simulation>(sc.sim.sdk11, la.hair, la.stiffnessMap ? &*la.stiffnessMap : nullptr);
+    for (int f = 0; f < 6; ++f) sim->frame(sdk11::fromRowMajor(la.animation->increments[size_t(f)]));
+    geom = std::make_unique<Sdk11Geometry>(la.hair, *la.sdk11Maps, false);
+    geom->frame(*sim, sc.render.camera.eye);
+    face = la.hair.meshes.empty() ? TriMesh{} : la.hair.meshes[0];
+  }
+};
+Sdk11Bench* sdk11Bench(benchmark::State& st) {
+  const std::string dir = dataDir("nvidia-longhair");
+  if (dir.empty()) {
+    st.SkipWithError("needs ../shared/data/nvidia-longhair (the SDK's asset)");
+    return nullptr;
+  }
+  static Sdk11Bench b(dir);
+  return &b;
+}
+
+void BM_Sdk11Geometry(benchmark::State& st) {
+  ThreadLimit tl(int(st.range(0)));
+  Sdk11Bench* b = sdk11Bench(st);
+  if (!b) return;
+  for (auto _ : st) b->geom->frame(*b->sim, b->sc.render.camera.eye);
+  st.counters["strands"] = double(b->geom->hair.strandCount());
+  st.counters["vertices"] = double(b->geom->hair.vertices.size());
+}
+BENCHMARK(BM_Sdk11Geometry)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Sdk11Render(benchmark::State& st) {
+  ThreadLimit tl(int(st.range(0)));
+  Sdk11Bench* b = sdk11Bench(st);
+  if (!b) return;
+  sdk11::Sdk11RenderParams p = b->sc.sdk11Render;
+  if (st.range(1) == 0) {
+    p.width = 512;
+    p.height = 384;
+  }
+  sdk11::Sdk11Scene scn;
+  scn.hair = &b->geom->hair;
+  scn.vars = &b->sim->strandVariables();
+  scn.face = b->face.triangles.empty() ? nullptr : &b->face;
+  scn.totalTransform = b->sim->totalTransform();
+  scn.hairToWorld = sdk11::initialTotalTransform(b->la.hair);
+  scn.maxHairLength = b->geom->tessInput.g_maxHairLength;
+  scn.scalpMaxRadius = sdk11::scalpMaxRadius(b->la.hair);
+  scn.textures.hairTexture = &*b->la.sdk11Maps->hairTexture;
+  scn.textures.specularNoise = &*b->la.sdk11Maps->specularNoise;
+  scn.textures.hairSpecMaps = b->la.sdk11Maps->hairSpecMaps;
+  for (auto _ : st) benchmark::DoNotOptimize(sdk11::renderSdk11Frame(p, scn));
+}
+BENCHMARK(BM_Sdk11Render)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One full simulation step of the SDK 11 profile on nvidia-longhair. range(0) = threads,
 // range(1) = effects bitmask: 1 density forces (gradient, on), 2 wind (32^3 fluid),
