@@ -295,7 +295,7 @@ struct EngineT : Engine {
     if (sdkGeom) {
       // ---- geom.tessellate, geom.interpolate: the SDK's passes (pipeline/sdk11_geometry.h)
       Stopwatch sw;
-      sdkGeom->frame(*sim.sdk11(), sc.render.camera.eye);
+      sdkGeom->frame(*sim.sdk11(), Vec3d(sc.sdk11Render.eye));
       P.timeOf("geom.interpolate") += sw.seconds();
       dumpSdk11Geometry(*sdkGeom, sim.sdk11()->strandVariables(), dump, &out);
       out.interp.multiStrands = sdkGeom->hair.mStrands;
@@ -491,7 +491,7 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
     // The draws at the start-up pose (g_Center at the origin; the LOD factor can change
     // the count later as the head moves).
     sdkPlan.emplace(I.asset, *I.sdk11Maps, s.sdk11Geometry.curly);
-    const double dist = length(s.render.camera.eye);
+    const double dist = length(Vec3d(s.sdk11Render.eye));
     const float lod = float(std::pow(std::min(1.0, double(20.0f / float(dist))), 1.2));
     for (const sdk11::PatchDraw& d : sdk11::planDraws(sdkPlan->interpInput, sdkPlan->tessInput, lod)) {
       interpStrands += uint64_t(d.hairs);

@@ -96,7 +96,7 @@ struct Sdk11Bench {
     sim = std::make_unique<sdk11::Simulation>(sc.sim.sdk11, la.hair, la.stiffnessMap ? &*la.stiffnessMap : nullptr);
     for (int f = 0; f < 6; ++f) sim->frame(sdk11::fromRowMajor(la.animation->increments[size_t(f)]));
     geom = std::make_unique<Sdk11Geometry>(la.hair, *la.sdk11Maps, false);
-    geom->frame(*sim, sc.render.camera.eye);
+    geom->frame(*sim, Vec3d(sc.sdk11Render.eye));
     face = la.hair.meshes.empty() ? TriMesh{} : la.hair.meshes[0];
   }
 };
@@ -114,7 +114,7 @@ void BM_Sdk11Geometry(benchmark::State& st) {
   ThreadLimit tl(int(st.range(0)));
   Sdk11Bench* b = sdk11Bench(st);
   if (!b) return;
-  for (auto _ : st) b->geom->frame(*b->sim, b->sc.render.camera.eye);
+  for (auto _ : st) b->geom->frame(*b->sim, Vec3d(b->sc.sdk11Render.eye));
   st.counters["strands"] = double(b->geom->hair.strandCount());
   st.counters["vertices"] = double(b->geom->hair.vertices.size());
 }
