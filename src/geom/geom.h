@@ -12,8 +12,9 @@
 //                frames"); length to root as the running chord length.
 //   evaluateCurve  the exact curve at any parameter (double), for error measurement.
 // Interpolation into final strands: geom/interpolate.h.
-// Accuracy: Catmull-Rom interpolates the control points exactly; its error against the
-// underlying smooth curve is O(h^4) in position at the knots' spacing h (uniform).
+// Accuracy: Catmull-Rom interpolates the control points exactly; between them its error
+// against the underlying smooth curve is O(h^3) in position at the knots' spacing h
+// (uniform), O(h^4) only at segment midpoints (superconvergence).
 // Determinism: bitwise; parallel over guides (tessellation) or strands (interpolation).
 #include <array>
 #include <cstdint>

@@ -3,8 +3,9 @@
 //   clump        P = G + r(L) (cx Y + cy Z) in the guide's frame; r = w (a (1 - L) + b L)
 //                (SDK 11: a = 0.7, b = 0.05), (cx, cy) Gaussian sigma 0.25 inside the unit disc
 //   multi        P = sum ci Gi over the three guides of a scalp triangle, (u, v) uniform,
-//                reflected when u + v > 1 (SDK 11); guides are sampled at equal fractions L
-//                of their length (guides differ in vertex count)
+//                reflected when u + v > 1 (SDK 11); guides are sampled at equal fractions
+//                of their vertex index v / (M - 1) (guides differ in vertex count; the
+//                SDK instead takes the same index on all three, geom/sdk11_interpolate.h)
 //   both         the union of the two sets (the talk's combination)
 // On top: curls (helix or a 13-point designed table, added to the offsets), random
 // deviations (7-point uniform B-spline per strand: 5% sigma 1.2, 15% sigma 0.8, 20% sigma
@@ -34,7 +35,7 @@ struct InterpolateParams {
   InterpMethod method = InterpMethod::kClump;
   int strandsPerGuide = 16;        // clump strands per guide (before maps and LOD)
   int strandsPerTriangle = 16;     // multi strands per scalp triangle
-  double clumpWidth = 0.5;         // the SDK's clumpWidth (hair units)
+  double clumpWidth = 0.5;         // clump radius scale (hair units; the SDK's g_clumpWidth is 1.0)
   double clumpRoot = 0.7, clumpTip = 0.05;  // r(L) profile
   double width = 0.02;             // strand width at the root (hair units)
   double tipWidth = 0.3;           // width at the tip as a fraction of the root width

@@ -646,7 +646,8 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     r.shading.ks = h.number("ks", r.shading.ks, 0.0, 1e6);
     std::string preset = h.string("preset", "", {"", "sdk11_6", "sdk11_30", "sdk11_60"});
     if (!preset.empty()) {
-      // SDK 11 shading presets: specular power 6 / 30 / 60 with the two shifted highlights.
+      // The primary specular powers of the SDK's three presets (6, 30, 60) with hairref's
+      // generic highlight model; the SDK's full presets are the sdk11 frame's (render.preset).
       r.shading.specPower = preset == "sdk11_6" ? 6 : preset == "sdk11_30" ? 30 : 60;
       r.shading.primaryShift = 0.0;
       r.shading.primaryJitter = 0.3;

@@ -3,20 +3,25 @@
 //   expandRibbons   two vertices per strand vertex, P -/+ (w/2) normalize(T x (eye - P)),
 //                   two triangles per segment (the GPU's camera-facing strips)
 //   renderFrame     Embree-traced triangles (robust build, pinned ISA), D3D11 standard
-//                   sample pattern per pixel, Kajiya-Kay shading with two shifted
-//                   highlights, shadows, box resolve (opaque hair)
+//                   sample positions per pixel, each sample shaded (supersampling at the
+//                   MSAA positions, not D3D11 MSAA: the sdk11 frame, render/sdk11_render.h,
+//                   shades once per pixel), Kajiya-Kay with two shifted highlights,
+//                   shadows, box resolve (opaque hair)
 // Kajiya-Kay (Kajiya and Kay 1989): diffuse = sin(T, L) = sqrt(1 - (T.L)^2);
 // specular = ((T.L)(T.E) + sin(T, L) sin(T, E))^p, in the form PIPELINE.md gives.
-// Highlights (Scheuermann 2004): the tangent shifted toward the tip (primary, shift
-// s1 = 0.3 jitter.x + 0.1 (noise - 0.5)) and toward the root (secondary, s2 = -0.3 +
-// 0.4 jitter.y): T' = normalize(T + s n) with n the ribbon normal facing the eye.
+// Highlights (Scheuermann 2004): the tangent shifted by s1 = primaryShift + 0.3 jitter.x +
+// 0.1 (noise - 0.5) (primary) and s2 = -0.3 + 0.4 jitter.y (secondary), T' = normalize(T
+// + s n) with n the ribbon normal facing the eye. The jitter here is uniform in [0, 1), so
+// s2 lies in [-0.3, 0.1); the SDK's jitter is in [-0.5, 0.5) (render/sdk11_render.h has
+// the SDK's RenderPS).
 // Shadows: a light-space depth map of light-facing ribbons with k x k PCF, binary or
 // weighted (1 - exp(-sigma d), d = shaded depth - occluder depth), per pixel or per strand
 // vertex interpolated along the strand (the GPU); opacity shadow maps (N uniform slices,
 // the crossing count interpolated in depth) and deep opacity maps (layers starting at
 // each texel's first depth); and the ground truth: transmittance
-// along the shadow ray through every strand, prod (1 - opacity) over the distinct strands
-// crossed (Embree hits collected by a filter function, de-duplicated per strand).
+// along the shadow ray through every strand, prod (1 - opacity) over the crossings (hits
+// of one strand closer than 2w along the ray count once; Embree hits collected by a filter
+// function).
 // Determinism: bitwise on one machine and ISA; parallel over image rows.
 #include <array>
 #include <memory>
@@ -41,7 +46,7 @@ struct Light {
 
 struct ShadingParams {
   Vec3d hairColor{0.36, 0.22, 0.12};
-  double ka = 0.15, kd = 0.7, ks = 0.25, specPower = 30;  // SDK 11 presets: power 6/30/60
+  double ka = 0.15, kd = 0.7, ks = 0.25, specPower = 30;  // the SDK's presets' primary powers are 6/30/60
   double ks2 = 0.0, specPower2 = 8.0;                      // secondary highlight (0: off)
   double primaryShift = 0.0, secondaryShift = -0.3;        // SDK 11: 0.3 jitter.x + 0.1 (noise - 1/2); -0.3 + 0.4 jitter.y
   double primaryJitter = 0.3, secondaryJitter = 0.4, noiseAmount = 0.1;
@@ -63,7 +68,7 @@ struct ShadowParams {
   double opacity = 0.3;        // per-strand opacity (transmittance truth, OSM, DOM)
   int osmSlices = 16;          // opacity shadow maps (Kim and Neumann 2001): uniform slices over the hair's depth range
   int domLayers = 3;           // deep opacity maps (Yuksel and Keyser 2008): layers after the first depth (SDK 11: 3)
-  double domSpacing = 0.5;     // layer spacing (hair units; SDK 11: 6 in its own depth units)
+  double domSpacing = 0.5;     // uniform layer spacing (hair units; the SDK's unreachable DOM code spaces 3, 6, 9)
   double rayOffset = 1e-4;     // shadow-ray origin offset along the light (rule N3), hair units
   std::string str() const;
 };
@@ -160,7 +165,7 @@ class LightView {
   ~LightView();
   LightView(const LightView&) = delete;
   LightView& operator=(const LightView&) = delete;
-  // prod (1 - opacity) over the distinct strands crossed toward the light (0 behind a
+  // prod (1 - opacity) over the strand crossings toward the light (0 behind a
   // mesh); the shaded strand's own crossing near p is skipped.
   double transmittance(const Vec3d& p, uint32_t selfStrand, double selfWidth) const;
   // PCF visibility (depth map) or transmittance, by the params' method.

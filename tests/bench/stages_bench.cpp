@@ -292,7 +292,8 @@ void BM_RenderFrame(benchmark::State& st) {
 BENCHMARK(BM_RenderFrame)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
 // The two frames of nvidia-longhair at 18,260 strands, 1920x1200, 8 samples:
-// range(0) = 0: GPU-equivalent (ribbons, Kajiya-Kay with shifted highlights, 36-tap PCF);
+// range(0) = 0: the generic renderer's fast mode (ribbons, Kajiya-Kay with shifted highlights,
+// 36 adjacent PCF taps, each sample shaded: not the SDK's frame, which BM_Sdk11Render times);
 // 1: ground truth (exact compositing at alpha 0.5, ray-traced transmittance).
 void BM_Frame1920(benchmark::State& st) {
   ThreadLimit tl(2);
