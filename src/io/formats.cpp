@@ -41,7 +41,7 @@ std::vector<TriMesh> loadSdkMesh(const std::string& path) {
     uint64_t vh = vbOff + uint64_t(vbi) * 288;
     uint64_t nv = b.get<uint64_t>(vh, "vertex count"), stride = b.get<uint64_t>(vh + 16, "stride");
     uint64_t vdata = b.get<uint64_t>(vh + 280, "vertex data offset");
-    int posOff = -1, nrmOff = -1;
+    int posOff = -1, nrmOff = -1, uvOff = -1;
     for (int e = 0; e < 32; ++e) {
       uint64_t eo = vh + 24 + 8 * e;
       uint16_t stream = b.get<uint16_t>(eo, "decl");
@@ -50,6 +50,7 @@ std::vector<TriMesh> loadSdkMesh(const std::string& path) {
       uint8_t type = b.get<uint8_t>(eo + 4, "decl"), usage = b.get<uint8_t>(eo + 6, "decl");
       if (usage == 0 && type == 2) posOff = off;  // POSITION, FLOAT3
       if (usage == 3 && type == 2) nrmOff = off;  // NORMAL, FLOAT3 (packed normals are skipped)
+      if (usage == 5 && type == 1 && uvOff < 0) uvOff = off;  // TEXCOORD0, FLOAT2
     }
     if (posOff < 0) b.failAt(vh + 24, cat("mesh ", m, " has no float3 POSITION element"));
     if (stride < uint64_t(posOff) + 12) b.failAt(vh + 16, cat("stride ", stride, " is too small"));
@@ -63,6 +64,7 @@ std::vector<TriMesh> loadSdkMesh(const std::string& path) {
     b.need(idata, ni * isz, cat(ni, " indices"));
     mesh.positions.resize(nv);
     if (nrmOff >= 0) mesh.normals.resize(nv);
+    if (uvOff >= 0 && stride >= uint64_t(uvOff) + 8) mesh.uvs.resize(nv);
     for (uint64_t v = 0; v < nv; ++v) {
       float p[3];
       std::memcpy(p, b.ptr(vdata + v * stride + posOff), 12);
@@ -72,6 +74,10 @@ std::vector<TriMesh> loadSdkMesh(const std::string& path) {
       if (nrmOff >= 0) {
         std::memcpy(p, b.ptr(vdata + v * stride + nrmOff), 12);
         mesh.normals[v] = {p[0], p[1], p[2]};
+      }
+      if (!mesh.uvs.empty()) {
+        std::memcpy(p, b.ptr(vdata + v * stride + uvOff), 8);
+        mesh.uvs[v] = {p[0], p[1]};
       }
     }
     mesh.triangles.reserve(ni / 3);

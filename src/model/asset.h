@@ -52,6 +52,7 @@ struct TriMesh {
   std::string name;
   std::vector<Vec3f> positions;
   std::vector<Vec3f> normals;  // may be empty
+  std::vector<Vec2f> uvs;      // may be empty (TEXCOORD0 of an .sdkmesh)
   std::vector<std::array<uint32_t, 3>> triangles;
 };
 

@@ -34,7 +34,7 @@ bool setUp(const RenderTarget& rt, const RasterVertex* v, Setup* s) {
   std::array<float, 3> z{}, iw{};
   for (int i = 0; i < 3; ++i) {
     const Vec4f& c = v[i].clip;
-    if (!(c.w > 0.0f)) return false;
+    if (!(c.w > 0.0f)) return false;  // (clipping leaves none)
     const float inv = 1.0f / c.w;
     const float nx = c.x * inv, ny = c.y * inv;
     z[size_t(i)] = c.z * inv;
@@ -109,6 +109,41 @@ uint8_t unorm8(float c) {
   return uint8_t(std::floor(c * 255.0f + 0.5f));
 }
 
+// Sutherland-Hodgman against 0 <= z and z <= w in clip space (D3D11's near and far
+// planes; x and y are left to the guard band, i.e. the pixel bounds), attributes linear
+// in clip space.
+bool insideDepthRange(const RasterVertex& v) { return v.clip.z >= 0.0f && v.clip.z <= v.clip.w; }
+
+std::vector<RasterVertex> clipToDepthRange(const RasterVertex* tri) {
+  std::vector<RasterVertex> poly(tri, tri + 3), next;
+  for (int plane = 0; plane < 2; ++plane) {
+    auto dist = [&](const RasterVertex& v) { return plane == 0 ? v.clip.z : v.clip.w - v.clip.z; };
+    next.clear();
+    for (size_t i = 0; i < poly.size(); ++i) {
+      const RasterVertex &a = poly[i], &b = poly[(i + 1) % poly.size()];
+      const float da = dist(a), db = dist(b);
+      if (da >= 0.0f) next.push_back(a);
+      if ((da >= 0.0f) != (db >= 0.0f)) {
+        const float t = da / (da - db);
+        RasterVertex m;
+        m.clip = Vec4f(a.clip.x + (b.clip.x - a.clip.x) * t, a.clip.y + (b.clip.y - a.clip.y) * t,
+                       a.clip.z + (b.clip.z - a.clip.z) * t, a.clip.w + (b.clip.w - a.clip.w) * t);
+        for (size_t k = 0; k < m.attr.size(); ++k) m.attr[k] = a.attr[k] + (b.attr[k] - a.attr[k]) * t;
+        next.push_back(m);
+      }
+    }
+    poly.swap(next);
+    if (poly.size() < 3) return {};
+  }
+  std::vector<RasterVertex> fan;
+  for (size_t i = 1; i + 1 < poly.size(); ++i) {
+    fan.push_back(poly[0]);
+    fan.push_back(poly[i]);
+    fan.push_back(poly[i + 1]);
+  }
+  return fan;
+}
+
 }  // namespace
 
 RenderTarget::RenderTarget(int w, int h, int s, bool rgba8, bool r32f) : width(w), height(h), samples(s) {
@@ -145,18 +180,39 @@ DrawStats drawTriangles(RenderTarget& rt, const DrawState& st, const std::vector
   const std::vector<std::array<int, 2>>& pattern = standardSamplePattern(rt.samples);
   std::vector<std::array<int64_t, 2>> sampleOffset;  // 1/256 pixel from the pixel's corner
   for (auto& p : pattern) sampleOffset.push_back({kSub / 2 + int64_t(p[0]) * (kSub / 16), kSub / 2 + int64_t(p[1]) * (kSub / 16)});
+  // Clip the triangles that leave 0 <= z <= w; their pieces follow them in order.
+  std::vector<uint8_t> clip(nt);
+  parallelFor(nt, [&](size_t t) {
+    clip[t] = insideDepthRange(verts[3 * t]) && insideDepthRange(verts[3 * t + 1]) && insideDepthRange(verts[3 * t + 2]) ? 0 : 1;
+  }, 4096);
+  std::vector<RasterVertex> extra;             // the pieces' vertices
+  std::vector<uint32_t> source;                // per piece, its triangle
+  std::vector<std::array<uint32_t, 2>> pieces(nt, {0, 0});  // per clipped triangle: first piece, count
+  for (size_t t = 0; t < nt; ++t) {
+    if (!clip[t]) continue;
+    ++stats.clipped;
+    const std::vector<RasterVertex> fan = clipToDepthRange(&verts[3 * t]);
+    pieces[t] = {uint32_t(source.size()), uint32_t(fan.size() / 3)};
+    for (size_t k = 0; k < fan.size() / 3; ++k) source.push_back(uint32_t(t));
+    extra.insert(extra.end(), fan.begin(), fan.end());
+  }
+  const size_t total = nt + source.size();
+  auto vertsOf = [&](size_t k) { return k < nt ? &verts[3 * k] : &extra[3 * (k - nt)]; };
+  auto sourceOf = [&](size_t k) { return k < nt ? uint32_t(k) : source[k - nt]; };
   // Set up and bin (serial: submission order is kept within each band).
-  std::vector<Setup> setups(nt);
-  std::vector<uint8_t> ok(nt);
-  parallelFor(nt, [&](size_t t) { ok[t] = setUp(rt, &verts[3 * t], &setups[t]) ? 1 : 0; }, 1024);
+  std::vector<Setup> setups(total);
+  std::vector<uint8_t> ok(total);
+  parallelFor(total, [&](size_t k) { ok[k] = (k >= nt || !clip[k]) && setUp(rt, vertsOf(k), &setups[k]) ? 1 : 0; }, 1024);
   const int bands = (rt.height + kBand - 1) / kBand;
   std::vector<std::vector<uint32_t>> bin(static_cast<size_t>(bands));
+  auto binOne = [&](size_t k) {
+    if (!ok[k]) return;
+    for (int b = setups[k].y0 / kBand; b <= setups[k].y1 / kBand; ++b) bin[size_t(b)].push_back(uint32_t(k));
+  };
   for (size_t t = 0; t < nt; ++t) {
-    if (!ok[t]) {
-      for (int i = 0; i < 3; ++i) stats.skippedBehindEye += verts[3 * t + size_t(i)].clip.w > 0.0f ? 0 : 1;
-      continue;
-    }
-    for (int b = setups[t].y0 / kBand; b <= setups[t].y1 / kBand; ++b) bin[size_t(b)].push_back(uint32_t(t));
+    if (!clip[t]) binOne(t);
+    else
+      for (uint32_t p = 0; p < pieces[t][1]; ++p) binOne(nt + pieces[t][0] + p);
   }
   std::atomic<uint64_t> invocations{0}, written{0};
   parallelFor(size_t(bands), [&](size_t b) {
@@ -166,7 +222,7 @@ DrawStats drawTriangles(RenderTarget& rt, const DrawState& st, const std::vector
     std::array<float, kMaxAttributes> ax{}, ay{};
     for (uint32_t t : bin[b]) {
       const Setup& s = setups[t];
-      const RasterVertex* v = &verts[3 * size_t(t)];
+      const RasterVertex* v = vertsOf(t);
       for (int y = std::max(s.y0, by0); y <= std::min(s.y1, by1); ++y)
         for (int x = s.x0; x <= s.x1; ++x) {
           uint32_t pass = 0;
@@ -194,7 +250,7 @@ DrawStats drawTriangles(RenderTarget& rt, const DrawState& st, const std::vector
               in.ddx[size_t(a)] = ax[size_t(a)] - in.attr[size_t(a)];
               in.ddy[size_t(a)] = ay[size_t(a)] - in.attr[size_t(a)];
             }
-            in.primitive = t;
+            in.primitive = sourceOf(t);
             in.x = x;
             in.y = y;
             c = ps(in);

@@ -20,8 +20,9 @@
 //              blends with alpha 1, which is a write)
 //   resolve    the box average of a pixel's samples, rounded to nearest (ResolveSubresource
 //              for UNORM; the rounding is implementation-defined in D3D11)
-// Triangles with a vertex at w <= 0 are skipped (counted): none of the SDK's geometry
-// crosses the near plane at its camera. No back-face culling (the SDK's SolidNoCull).
+//   clipping   triangles leaving 0 <= z <= w are clipped to it in clip space (attributes
+//              linear there); x and y are clipped by the pixel bounds (the guard band)
+// No back-face culling (the SDK's SolidNoCull).
 // Determinism: bitwise; the image is split into bands of rows, each band processing the
 // triangles in submission order.
 #include <array>
@@ -73,7 +74,7 @@ struct DrawState {
 };
 
 struct DrawStats {
-  uint64_t triangles = 0, skippedBehindEye = 0, shaderInvocations = 0, samplesWritten = 0;
+  uint64_t triangles = 0, clipped = 0, shaderInvocations = 0, samplesWritten = 0;
 };
 
 // Triangle list: vertices 3 t, 3 t + 1, 3 t + 2 form triangle t.

@@ -95,5 +95,31 @@ TEST(Sdk11Raster, DepthIsPerSampleAndAttributesArePerspectiveCorrect) {
   EXPECT_NEAR(got, (0.25f / 3) / (0.75f + 0.25f / 3), 1e-6);
 }
 
+TEST(Sdk11Raster, TrianglesCrossingTheNearPlaneAreClippedNotDropped) {
+  // A quad whose depth runs from -1 (left, in front of the near plane) to 1 (right): the
+  // part with z < 0 is clipped away, the rest drawn; a vertex behind the eye (w < 0) is
+  // clipped too instead of losing the triangle, as the SDK's floor needs.
+  RenderTarget rt(8, 1, 1, true, false);
+  rt.clear({0, 0, 0, 0}, 0, 1.0f);
+  RasterVertex a = at(-1, -5, 8, 1, -1), b = at(9, -5, 8, 1, 1), c = at(9, 6, 8, 1, 1), d = at(-1, 6, 8, 1, -1);
+  DrawState st;
+  const DrawStats s = drawTriangles(rt, st, {a, b, c, a, c, d}, [](const PixelInput& in) {
+    return Vec4f(1, 1, 1, float(in.primitive) / 255.0f);
+  });
+  EXPECT_EQ(s.clipped, 2u);
+  // z = -1 + 2 (x + 1) / 10 at pixel centres x + 0.5: z >= 0 from x = 3.5 on.
+  for (int x = 0; x < 8; ++x) EXPECT_EQ(rt.color[rt.sampleIndex(x, 0, 0)][0] == 255, x >= 4) << x;
+  // The pieces keep their triangle's index for the shader.
+  EXPECT_LE(rt.color[rt.sampleIndex(6, 0, 0)][3], 1);
+  RenderTarget r2(4, 4, 1, true, false);
+  r2.clear({0, 0, 0, 0}, 0, 1.0f);
+  RasterVertex far = at(2, 2, 4, 4, 0.5f, 1);
+  far.clip = Vec4f(0.0f, -1.0f, -1.0f, -1.0f);  // behind the eye, below: the clipped edge reaches the bottom row
+  const DrawStats s2 = drawTriangles(r2, st, {at(-1, 2, 4, 4, 0.5f), at(5, 2, 4, 4, 0.5f), far}, [](const PixelInput&) { return Vec4f(1, 1, 1, 1); });
+  EXPECT_EQ(s2.clipped, 1u);
+  EXPECT_EQ(r2.color[r2.sampleIndex(1, 3, 0)][0], 255);  // below the in-front edge: drawn
+  EXPECT_EQ(r2.color[r2.sampleIndex(1, 0, 0)][0], 0);    // above it: nothing
+}
+
 }  // namespace
 }  // namespace hairref::sdk11

@@ -388,7 +388,7 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
       fr.hairDraw.triangles += d.triangles;
       fr.hairDraw.shaderInvocations += d.shaderInvocations;
       fr.hairDraw.samplesWritten += d.samplesWritten;
-      fr.hairDraw.skippedBehindEye += d.skippedBehindEye;
+      fr.hairDraw.clipped += d.clipped;
     }
   }
   fr.pixels.resize(size_t(p.width) * size_t(p.height));
