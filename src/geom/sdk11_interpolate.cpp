@@ -36,10 +36,9 @@ int findClosestIndex(float x, float y, float z) {
   return z > x ? 2 : 0;
 }
 
-int isolineCount(int32_t remaining, float lod) {
-  const float e = std::max(float(std::min(kHairsPerPatch, remaining)) * lod, 1.0f);
-  return int(std::ceil(e));
-}
+float isolineFactor(int32_t remaining, float lod) { return std::max(float(std::min(kHairsPerPatch, remaining)) * lod, 1.0f); }
+
+int isolineCount(int32_t remaining, float lod) { return int(std::ceil(isolineFactor(remaining, lod))); }
 
 float sampleRedLinearWrap(const Image8* img, Vec2f uv) {
   if (!img) return 1.0f;
@@ -285,7 +284,8 @@ CollisionsTexture renderCollisions(const InterpolateConstants& k, const Tessella
   parallelFor(in.g_indices.size(), [&](size_t w) {
     for (const PatchDraw& d : draws) {
       if (d.patch != w) continue;
-      for (int iHair = 0; iHair < d.hairs; ++iHair) {
+      for (int h = 0; h < d.hairs; ++h) {
+        const int iHair = d.hairIndex(h);
         float& texel = ct.texels[w * kMaxInterpolatedPerWisp + size_t(collisionColumn(iHair))];
         // The GS emits each line's first point: vertices 0 .. lengths.w - 2.
         for (uint32_t v = 0; v + 1 < d.vertices; ++v) {
@@ -307,13 +307,14 @@ std::vector<PatchDraw> planDraws(const InterpolationInput& in, const Tessellatio
     for (uint32_t w = 0; w < in.g_indices.size(); ++w) {
       const int32_t before = first + (w > 0 ? in.g_MStrandsPerWispCumulative[w - 1] : 0);
       const int32_t remaining = in.g_MStrandsPerWispCumulative[w] - before;
-      draws.push_back({true, w, before, isolineCount(remaining, lod), uint32_t(in.g_MasterStrandLengths[w][3]), remaining <= 0});
+      draws.push_back({true, w, before, isolineCount(remaining, lod), uint32_t(in.g_MasterStrandLengths[w][3]), remaining <= 0,
+                       isolineFactor(remaining, lod)});
     }
   for (int first = 0; first < in.g_MaxSStrandsPerControlHair; first += kHairsPerPatch)
     for (uint32_t g = 0; g < tin.g_tessellatedMasterStrandRootIndex.size(); ++g) {
       const int32_t before = first + (g > 0 ? in.g_SStrandsPerMasterStrandCumulative[g - 1] : 0);
       const int32_t remaining = in.g_SStrandsPerMasterStrandCumulative[g] - before;
-      draws.push_back({false, g, before, isolineCount(remaining, lod), tin.count(g) - 1, remaining <= 0});
+      draws.push_back({false, g, before, isolineCount(remaining, lod), tin.count(g) - 1, remaining <= 0, isolineFactor(remaining, lod)});
     }
   return draws;
 }
@@ -335,7 +336,7 @@ void renderInterpolatedHair(const InterpolateConstants& k, const TessellationInp
       out->multi.push_back(d.multi ? 1 : 0);
       uint32_t g = d.patch;
       if (d.multi) {
-        const auto& c = sv.g_StrandCoordinates[size_t(d.firstID + h) & 1023];
+        const auto& c = sv.g_StrandCoordinates[size_t(d.firstID + d.hairIndex(h)) & 1023];
         g = in.g_indices[d.patch][size_t(findClosestIndex(c[0], c[1], (1 - c[0]) - c[1]))];
       }
       out->guide.push_back(g);
@@ -347,8 +348,9 @@ void renderInterpolatedHair(const InterpolateConstants& k, const TessellationInp
     const PatchDraw& d = draws[di];
     for (int h = 0; h < d.hairs; ++h) {
       const uint32_t s = drawFirstStrand[di] + uint32_t(h);
-      const int32_t ID = d.firstID + h;
-      const int column = collisionColumn(h);
+      const int iHair = d.hairIndex(h);
+      const int32_t ID = d.firstID + iHair;
+      const int column = collisionColumn(iHair);
       for (uint32_t v = 0; v < d.vertices; ++v)
         out->vertices[out->offsets[s] + v] =
             d.multi ? interpolateDSMultiStrand(k, t, sv, in, tin, baryMapRGBA, d.patch, ID, v, collisions.at(int(d.patch), column))

@@ -120,8 +120,9 @@ struct InterpolatedHair {
   uint32_t strandCount() const { return uint32_t(offsets.size() - 1); }
 };
 
-// The hull shaders' isoline count of a patch: max(min(64, count - first) LOD, 1),
-// rounded up as the integer partitioning does.
+// The hull shaders' isoline factor of a patch, max(min(64, count - first) LOD, 1), and
+// its isoline count, rounded up as the integer partitioning does.
+float isolineFactor(int32_t remaining, float lod);
 int isolineCount(int32_t remaining, float lod);
 
 // InterpolateDSSingleStrand_NORMAL for S strand ID of guide `guide` at vertexID.
@@ -155,9 +156,13 @@ struct PatchDraw {
   bool multi;
   uint32_t patch;     // wisp or guide
   int32_t firstID;    // nHairsBefore
-  int hairs;          // isolines
+  int hairs;          // isolines: ceil(edges), as the integer partitioning rounds
   uint32_t vertices;  // per isoline: M lengths.w, S MasterStrandLength - 1
   bool extra;
+  float edges = 1;    // Edges[0], the hull shader's (fractional under LOD) isoline factor
+  // The domain shader's hair index of isoline h: int((h / hairs) Edges[0] + 0.5), which
+  // repeats and skips indices when the LOD factor makes Edges[0] fractional.
+  int hairIndex(int h) const { return int((float(h) / float(hairs)) * edges + 0.5f); }
 };
 std::vector<PatchDraw> planDraws(const InterpolationInput& in, const TessellationInput& tin, float numHairsLOD);
 

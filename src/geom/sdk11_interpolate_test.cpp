@@ -128,6 +128,13 @@ TEST(Sdk11Interpolate, EmptyPatchesStillDrawOneStrand) {
   // The LOD factor scales the isolines, rounded up, never below 1.
   EXPECT_EQ(isolineCount(10, 0.55f), 6);
   EXPECT_EQ(isolineCount(-3, 0.55f), 1);
+  // Under a fractional factor the domain shader's int(v Edges[0] + 0.5) repeats an index
+  // and skips the last: Edges[0] = 3.1 draws 4 isolines with hair indices 0, 1, 2, 2.
+  PatchDraw frac{false, 0, 0, 4, 12, false, 3.1f};
+  EXPECT_EQ(frac.hairIndex(0), 0);
+  EXPECT_EQ(frac.hairIndex(1), 1);
+  EXPECT_EQ(frac.hairIndex(2), 2);
+  EXPECT_EQ(frac.hairIndex(3), 2);
 }
 
 TEST(Sdk11Interpolate, ClumpStrandFollowsTheSdkExpressions) {

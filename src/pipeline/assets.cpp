@@ -153,6 +153,7 @@ LoadedAssets loadSceneAssets(const Scene& sc) {
       la.sdk11Maps->hairTexture = loadDds(inDir(sc, base[sc.sdk11Render.preset]));
       la.sdk11Maps->specularNoise = loadDds(inDir(sc, "textures/specNoise.dds"));
       for (int i = 0; i < 4; ++i) la.sdk11Maps->hairSpecMaps[size_t(i)] = loadDdsLevels(inDir(sc, cat("textures/HairSpecMap0", i + 1, ".DDS")));
+      la.sdk11Maps->scalp = loadSdkMesh(inDir(sc, "scalp_mesh.sdkmesh")).front();
       a.notes.push_back(cat("sdk11 geometry: strand counts from ", g.clumpCounts, " x 80 per guide and ", g.wispCounts,
                             " x 45 per wisp (read as binary: the SDK's text-mode fread of DensityMapBarycentric.raw stops "
                             "at its Ctrl-Z byte, docs/sdk11.md), widths from ", g.thicknessClump, " and ", g.thicknessBarycentric));

@@ -308,6 +308,8 @@ struct EngineT : Engine {
       scn.hair = &sdkGeom->hair;
       scn.vars = &sdk.strandVariables();
       scn.face = sdkFace.triangles.empty() ? nullptr : &sdkFace;
+      scn.scalp = P.sdk11Maps->scalp ? &*P.sdk11Maps->scalp : nullptr;
+      scn.lightBoxTransform = sdk.previousTotalTransform();
       scn.totalTransform = sdk.totalTransform();
       scn.hairToWorld = sdk11::initialTotalTransform(P.asset);
       scn.maxHairLength = sdkGeom->tessInput.g_maxHairLength;

@@ -33,6 +33,7 @@ struct LoadedAssets {
     // RenderPS's textures (absent for other assets: white).
     std::optional<Image8> hairTexture, specularNoise;
     std::array<std::vector<Image8>, 4> hairSpecMaps;
+    std::optional<TriMesh> scalp;  // scalp_mesh.sdkmesh (the frame draws it with the hair texture)
   };
   std::optional<Sdk11Maps> sdk11Maps;
 };

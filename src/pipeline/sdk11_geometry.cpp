@@ -21,8 +21,9 @@ void Sdk11Geometry::frame(const sdk11::Simulation& sim, const Vec3d& eye) {
   sdk11::tessellateGSBSplineSB(tessInput, b.particlePositions, &tess);
   sdk11::tessellateVSBSplineSBCFs(tessInput, b.g_coordinateFrames, &tess);
   sdk11::tessellateVSBSplineLengths(tessInput, &tess);
-  // OnFrameMove's LOD: g_Center = the origin under g_TotalTransform.
-  const auto& T = sim.totalTransform().m;
+  // OnFrameMove's LOD: g_Center = the origin under g_TotalTransform, the previous frame's
+  // (OnFrameMove runs before the frame composes its increment).
+  const auto& T = sim.previousTotalTransform().m;
   const Vec3f d = Vec3f(eye) - Vec3f(T[3][0], T[3][1], T[3][2]);
   const float dist = sdk11::d3dxLength(d);
   constants.g_fNumHairsLOD = float(std::pow(std::min(1.0, double(20.0f / dist)), 1.2));

@@ -79,7 +79,7 @@ float pcfFilter(const std::vector<float>& map, int size, float u, float v, float
       const float bottom = cmp(x0, y0 + 1) + (cmp(x0 + 1, y0 + 1) - cmp(x0, y0 + 1)) * ax;
       lit += top + (bottom - top) * ay;
     }
-  return lit / float(W * W);
+  return lit * (1.0f / float(W * W));
 }
 
 }  // namespace
@@ -156,9 +156,10 @@ float shadowPCF(const std::vector<float>& map, int size, float u, float v, float
     for (int dy = -5; dy <= 5; dy += 2) {
       const int i = std::clamp(i0 + dx, 0, size - 1), j = std::clamp(j0 + dy, 0, size - 1);
       const float z0 = map[size_t(j) * size_t(size) + size_t(i)];
-      shadow += z >= z0 ? 1.0f - std::exp(-8.0f * std::max(z - z0, 0.0f)) : 0.0f;
+      // exp(x) as fxc lowers it, exp2(x log2(e)); / 36 as a multiply by its reciprocal.
+      shadow += z >= z0 ? 1.0f - std::exp2((-8.0f * std::max(z - z0, 0.0f)) * 1.44269504f) : 0.0f;
     }
-  return shadow / 36.0f;
+  return shadow * (1.0f / 36.0f);
 }
 
 Vec4f renderPS(const HairShadingParameters& p, const Sdk11Textures& tx, const StrandVariables& sv, const Vec3f& Tin, float texX,
@@ -221,8 +222,8 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
   // inverse InitialTotalTransform), g_Center, the light box.
   const Float4x4 worldToHair = inverse(sc.hairToWorld);
   const Vec3f eyeHair = mulPointHost(p.eye, worldToHair);  // TransformedEyePosition
-  const auto& T = sc.totalTransform.m;
-  const Vec3f center(T[3][0], T[3][1], T[3][2]);            // g_Center
+  const auto& T = sc.lightBoxTransform.m;
+  const Vec3f center(T[3][0], T[3][1], T[3][2]);            // g_Center as OnFrameMove used it
   const LightMatrices light = updateLightMatrices(p.lightEye, center, sc.maxHairLength + sc.scalpMaxRadius);
   Float4x4 rotScale = worldToHair;
   rotScale.m[3] = {0, 0, 0, 1};
@@ -302,47 +303,65 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
     const Vec4f tc = mulPoint4(w, light.mLightViewProjClip2Tex);
     return pcfFilter(shadowRt.value, S, tc.x, tc.y, mulPoint4(w, light.mLightView).z, W);
   };
+  // The meshes' vertices: clip position, world position, normal, uv (MeshVS / MeshVSShadows).
+  auto meshVertices = [&](const TriMesh& m) {
+    std::vector<RasterVertex> v;
+    for (const auto& tri : m.triangles)
+      for (uint32_t idx : tri) {
+        RasterVertex r;
+        const Vec3f pos = m.positions[idx];
+        r.clip = mulPoint4(pos, faceViewProj);
+        const Vec3f w = mulPoint(pos, sc.totalTransform);
+        const Vec3f n = m.normals.empty() ? Vec3f(0, 0, 1) : normalize3(m.normals[idx]);
+        const Vec2f uv = m.uvs.empty() ? Vec2f{0, 0} : m.uvs[idx];
+        r.attr = {w.x, w.y, w.z, n.x, n.y, n.z, uv.x, uv.y};
+        v.push_back(r);
+      }
+    return v;
+  };
+  const bool drawFace = sc.face && p.face, drawScalp = sc.scalp && p.face;
+  const std::vector<RasterVertex> faceVerts = drawFace ? meshVertices(*sc.face) : std::vector<RasterVertex>{};
+  const std::vector<RasterVertex> scalpVerts = drawScalp ? meshVertices(*sc.scalp) : std::vector<RasterVertex>{};
+  {
+    // RenderMeshDepthPass: the face and the scalp into depth only (Less, writes).
+    DrawState st;
+    st.colorWrite = false;
+    const PixelShader none = [](const PixelInput&) { return Vec4f(0, 0, 0, 0); };
+    if (drawFace) drawTriangles(rt, st, faceVerts, none);
+    if (drawScalp) drawTriangles(rt, st, scalpVerts, none);
+  }
   if (p.floor) {
-    // CreatePlane(30, -10); PSDrawPlane: white x cos to the light point x 16 x 16 PCF.
+    // CreatePlane(30, -10); PSDrawPlane: white x (the per-vertex light vector, interpolated
+    // and renormalized, against the normal) x 16 x 16 PCF, alpha included.
     const float r = 30.0f, h = -10.0f;
     const Vec3f q[4] = {{-r, h, r}, {r, h, r}, {r, h, -r}, {-r, h, -r}};
+    const Vec3f lightPos = center - light.vLightDir;  // vLightPos
     std::vector<RasterVertex> v;
     for (int idx : {0, 1, 2, 0, 2, 3}) {
       RasterVertex rv;
       rv.clip = mulPoint4(q[idx], viewProj);
-      rv.attr[0] = q[idx].x;
-      rv.attr[1] = q[idx].y;
-      rv.attr[2] = q[idx].z;
+      const Vec3f toLight = normalize3(lightPos - q[idx]);
+      rv.attr = {q[idx].x, q[idx].y, q[idx].z, toLight.x, toLight.y, toLight.z, 0, 0};
       v.push_back(rv);
     }
     DrawState st;
-    st.attributes = 3;
-    const Vec3f lightPos = center - light.vLightDir;
+    st.attributes = 6;
     fr.floorDraw = drawTriangles(rt, st, v, [&](const PixelInput& in) {
-      const Vec3f w(in.attr[0], in.attr[1], in.attr[2]);
-      const float c = dot(Vec3f(0, 1, 0), normalize3(lightPos - w)) * lit(w, 16);
-      return Vec4f(c, c, c, 1.0f);
+      const Vec3f w(in.attr[0], in.attr[1], in.attr[2]), toLight(in.attr[3], in.attr[4], in.attr[5]);
+      const float c = dot(Vec3f(0, 1, 0), normalize3(toLight)) * lit(w, 16);
+      return Vec4f(c, c, c, c);
     });
   }
-  if (sc.face && p.face) {
+  const Vec3f L2(-0.102307f, -0.729127f, 0.676688f);
+  DrawState equal;
+  equal.depthFunc = DepthFunc::kEqual;  // DepthTestOnly: Equal after the pre-pass, no writes
+  equal.depthWrite = false;
+  equal.attributes = 8;
+  if (drawFace) {
     // MeshPSShadows (the AO map is not shipped: white, so ambientColor = 1).
-    std::vector<RasterVertex> v;
-    for (const auto& tri : sc.face->triangles)
-      for (uint32_t idx : tri) {
-        RasterVertex r;
-        const Vec3f pos = sc.face->positions[idx];
-        r.clip = mulPoint4(pos, faceViewProj);
-        const Vec3f w = mulPoint(pos, sc.totalTransform);
-        const Vec3f n = sc.face->normals.empty() ? Vec3f(0, 0, 1) : normalize3(sc.face->normals[idx]);
-        r.attr = {w.x, w.y, w.z, n.x, n.y, n.z, 0, 0};
-        v.push_back(r);
-      }
-    DrawState st;
-    st.attributes = 6;
-    const Vec3f L2(-0.102307f, -0.729127f, 0.676688f);
-    fr.faceDraw = drawTriangles(rt, st, v, [&](const PixelInput& in) {
+    fr.faceDraw = drawTriangles(rt, equal, faceVerts, [&](const PixelInput& in) {
       const Vec3f w(in.attr[0], in.attr[1], in.attr[2]), N(in.attr[3], in.attr[4], in.attr[5]);
-      const Vec4f ao = sampleLinearWrap(sc.textures.meshAOMap, {0, 0});
+      const Vec4f ao = sampleLinearWrap(sc.textures.meshAOMap, {in.attr[6], in.attr[7]});
       const Vec3f ambientColor(std::clamp(ao.x, 0.6f, 1.0f), std::clamp(ao.y, 0.6f, 1.0f), std::clamp(ao.z, 0.6f, 1.0f));
       const float ambient = ambientColor.x * 0.15f;
       const float shadowLit = lit(w, 22);
@@ -353,6 +372,19 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
       const float spec = hlslPow(std::max(dot(R, light.vLightDir), 0.0f), 5.0f);
       const float k = (diffuse * 0.85f + spec * 0.1f) * shadowLit;
       return Vec4f(k * ambientColor.x + key, k * ambientColor.y + key, k * ambientColor.z + key, 1.0f);
+    });
+  }
+  if (drawScalp) {
+    // MeshPS with g_useScalpTexture: the hair texture at the scalp's uv, no shadow.
+    drawTriangles(rt, equal, scalpVerts, [&](const PixelInput& in) {
+      const Vec3f w(in.attr[0], in.attr[1], in.attr[2]), N(in.attr[3], in.attr[4], in.attr[5]);
+      const Vec4f ambientColor = sampleLinearWrap(sc.textures.hairTexture, {in.attr[6], in.attr[7]});
+      const float diffuse = 0.5f * dot(-N, light.vLightDir) + 0.5f;
+      const Vec3f E = normalize3(eyeHair - w);
+      const Vec3f R = E - N * (2.0f * dot(N, E));
+      const float spec = hlslPow(std::max(dot(R, light.vLightDir), 0.0f), 5.0f);
+      const float k = diffuse * 1.0f + spec * 0.1f;
+      return Vec4f(k * ambientColor.x, k * ambientColor.y, k * ambientColor.z, 1.0f);
     });
   }
   {

@@ -8,8 +8,10 @@
 //                  a 1024^2 R32F map of light-view z, cleared to FLT_MAX
 //   ShadowPCF      per hair vertex (SHADOWS_VS): 36 point taps at offsets +-1, +-3, +-5,
 //                  1 - exp(-8 (z - z0)) where z >= z0, averaged
-//   main pass      clear 0.3176 grey; the floor (PSDrawPlane, 16 x 16 comparison PCF); the
-//                  face (MeshPSShadows, 22 x 22 comparison PCF with bias 0.3); the M then S
+//   main pass      clear 0.3176 grey; the face and scalp into depth (RenderMeshDepthPass);
+//                  the floor (PSDrawPlane, 16 x 16 comparison PCF); the face (MeshPSShadows,
+//                  22 x 22 comparison PCF with bias 0.3) and the scalp (MeshPS with the hair
+//                  texture) at depth Equal; the M then S
 //                  hair ribbons (InterpolateGS, RenderPS); 8x MSAA, box resolve
 // The hair is drawn in its own (hair) space, which the SDK's screen transform treats as
 // world; the eye it faces and shades with is z-mirrored by g_InvInitialTotalTransform, as
@@ -64,8 +66,10 @@ struct Sdk11Textures {
 struct Sdk11Scene {
   const InterpolatedHair* hair = nullptr;
   const StrandVariables* vars = nullptr;
-  const TriMesh* face = nullptr;          // Face.sdkmesh (positions, normals)
+  const TriMesh* face = nullptr;          // Face.sdkmesh (positions, normals, uv)
+  const TriMesh* scalp = nullptr;         // scalp_mesh.sdkmesh (drawn with the hair texture)
   Float4x4 totalTransform;                // g_TotalTransform: the face's world matrix
+  Float4x4 lightBoxTransform;             // g_TotalTransform as OnFrameMove saw it (the previous frame's): g_Center for the light box
   Float4x4 hairToWorld;                   // HairToWorldTransform (the asset's InitialTotalTransform)
   float maxHairLength = 0;                // g_maxHairLength
   float scalpMaxRadius = 0;               // g_scalpMaxRadius: the head implicit's largest scale

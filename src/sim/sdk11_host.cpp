@@ -410,6 +410,7 @@ Simulation::Simulation(const HostParams& p, const HairAsset& a, const Image8* st
 }
 
 void Simulation::skipFrame(const Float4x4& increment) {
+  previousTotal_ = g_TotalTransform_;
   g_TotalTransform_ = multiply(g_TotalTransform_, increment);
   ++frame_;
   g_RootTransform_ = increment;
@@ -417,6 +418,7 @@ void Simulation::skipFrame(const Float4x4& increment) {
 
 SimulateDiagnostics Simulation::frame(const Float4x4& increment) {
   // OnD3D11FrameRender: g_TotalTransform *= g_Transform; g_currentHairTransform = g_TotalTransform.
+  previousTotal_ = g_TotalTransform_;
   g_TotalTransform_ = multiply(g_TotalTransform_, increment);
   once_ = extractCollisionImplicitMatrices(implicits_, g_TotalTransform_);
   // StepHairSimulation's counter and stepHairSimulationDX11's constants.

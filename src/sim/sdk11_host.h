@@ -151,6 +151,9 @@ class Simulation {
   const SimulateBuffers& buffers() const { return b_; }
   SimulateBuffers& buffers() { return b_; }
   const Float4x4& totalTransform() const { return g_TotalTransform_; }
+  // g_TotalTransform before this frame's increment: OnFrameMove (the LOD and the light box,
+  // from g_Center) runs before OnD3D11FrameRender composes the increment.
+  const Float4x4& previousTotalTransform() const { return previousTotal_; }
   const CbPerFrame& lastPerFrame() const { return cb_; }
   const Float4x4& gridToWorld() const { return gridWorld_; }  // GridToWorld = scale(d) g_currentHairTransform
   const CbOnceOnly& lastOnceOnly() const { return once_; }
@@ -170,6 +173,7 @@ class Simulation {
   int frame_ = 0;  // StepHairSimulation's static counter: 1 at the first dispatch
   StrandVariables vars_;
   Float4x4 gridWorld_;
+  Float4x4 previousTotal_;
   MsvcRand rand_;  // the C library's rand(): the loader's frames, CreateBuffers' tables, then the wind
   std::unique_ptr<Fluid> fluid_;
   FluidStepInfo fluidInfo_;

@@ -134,6 +134,8 @@ void BM_Sdk11Render(benchmark::State& st) {
   scn.vars = &b->sim->strandVariables();
   scn.face = b->face.triangles.empty() ? nullptr : &b->face;
   scn.totalTransform = b->sim->totalTransform();
+  scn.lightBoxTransform = b->sim->previousTotalTransform();
+  scn.scalp = b->la.sdk11Maps->scalp ? &*b->la.sdk11Maps->scalp : nullptr;
   scn.hairToWorld = sdk11::initialTotalTransform(b->la.hair);
   scn.maxHairLength = b->geom->tessInput.g_maxHairLength;
   scn.scalpMaxRadius = sdk11::scalpMaxRadius(b->la.hair);
