@@ -100,10 +100,10 @@ std::vector<RenderErrorRow> renderErrorStudy(const RenderStudyOptions& o) {
     rows.push_back(row);
   };
   auto sweep = [&](const Family& f, const std::string& label, const std::string& key, const std::vector<int>& values,
-                   const std::string& extra) {
+                   const std::vector<std::string>& extra) {
     for (int v : values) {
-      std::vector<std::string> keys{key + "=" + std::to_string(v)};
-      if (!extra.empty()) keys.insert(keys.begin(), extra);
+      std::vector<std::string> keys = extra;
+      keys.push_back(key + "=" + std::to_string(v));
       run(f, label + "=" + std::to_string(v), keys);
     }
   };
@@ -111,15 +111,21 @@ std::vector<RenderErrorRow> renderErrorStudy(const RenderStudyOptions& o) {
   {
     Family f = family("shadows", "transmittance", "transmittance", {"render.samples=1", "render.transparency=\"opaque\""},
                       "shadows.method=\"transmittance\"");
-    sweep(f, "pcf taps", "shadows.pcf_taps", o.quick ? std::vector<int>{1, 36} : std::vector<int>{1, 4, 16, 36}, "shadows.method=\"pcf\"");
-    sweep(f, "osm slices", "shadows.osm_slices", o.quick ? std::vector<int>{4, 32} : std::vector<int>{4, 8, 16, 32}, "shadows.method=\"osm\"");
-    sweep(f, "dom layers", "shadows.dom_layers", o.quick ? std::vector<int>{1, 4} : std::vector<int>{1, 2, 3, 4}, "shadows.method=\"dom\"");
+    sweep(f, "pcf taps", "shadows.pcf_taps", o.quick ? std::vector<int>{1, 36} : std::vector<int>{1, 4, 16, 36}, {"shadows.method=\"pcf\""});
+    const std::vector<int> slices = o.quick ? std::vector<int>{4, 32} : std::vector<int>{4, 8, 16, 32};
+    const std::vector<int> layers = o.quick ? std::vector<int>{1, 4} : std::vector<int>{1, 2, 3, 4};
+    sweep(f, "osm slices", "shadows.osm_slices", slices, {"shadows.method=\"osm\""});
+    sweep(f, "dom layers", "shadows.dom_layers", layers, {"shadows.method=\"dom\""});
+    // The same maps with the shaded strand's own crossing removed, as the truth removes it:
+    // what is left is the method's own error (slicing, interpolation).
+    sweep(f, "osm self-excluded slices", "shadows.osm_slices", slices, {"shadows.method=\"osm\"", "shadows.exclude_self=true"});
+    sweep(f, "dom self-excluded layers", "shadows.dom_layers", layers, {"shadows.method=\"dom\"", "shadows.exclude_self=true"});
   }
   // ---- transparency against exact compositing (8 samples, alpha 0.5, no shadows)
   {
     Family f = family("transparency", "exact", "exact", {"render.samples=8", "render.hair_alpha=0.5", "shadows.method=\"none\""},
                       "render.transparency=\"exact\"");
-    sweep(f, "peel layers", "render.peel_layers", o.quick ? std::vector<int>{1, 4} : std::vector<int>{1, 2, 4, 8}, "render.transparency=\"peel\"");
+    sweep(f, "peel layers", "render.peel_layers", o.quick ? std::vector<int>{1, 4} : std::vector<int>{1, 2, 4, 8}, {"render.transparency=\"peel\""});
     run(f, "alpha-to-coverage", {"render.transparency=\"a2c\""});
     run(f, "opaque", {"render.transparency=\"opaque\""});
   }
@@ -132,7 +138,7 @@ std::vector<RenderErrorRow> renderErrorStudy(const RenderStudyOptions& o) {
   // ---- samples against 16 (opaque, no shadows)
   {
     Family f = family("samples", "16 samples", "16", {"render.transparency=\"opaque\"", "shadows.method=\"none\""}, "render.samples=16");
-    sweep(f, "samples", "render.samples", o.quick ? std::vector<int>{1, 8} : std::vector<int>{1, 2, 4, 8}, "");
+    sweep(f, "samples", "render.samples", o.quick ? std::vector<int>{1, 8} : std::vector<int>{1, 2, 4, 8}, {});
   }
   if (!o.outDir.empty()) std::ofstream(fs::path(o.outDir) / "render_errors.md") << renderErrorTable(rows);
   return rows;

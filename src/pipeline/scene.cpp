@@ -617,6 +617,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     sp.osmSlices = int(sh.integer("osm_slices", 16, 1, 1024));
     sp.domLayers = int(sh.integer("dom_layers", 3, 1, 64));
     sp.domSpacing = sh.number("dom_spacing", 0.5, 0.0, 1e6, true);
+    sp.excludeSelf = sh.boolean("exclude_self", false);
     sp.mapSize = int(sh.integer("map_size", 1024, 8, 16384));
     sp.pcfTaps = int(sh.integer("pcf_taps", 36, 1, 1024));
     sp.weighted = sh.boolean("weighted", true);

@@ -489,7 +489,7 @@ double LightView::visibility(const Vec3d& p, uint32_t selfStrand, double selfWid
   switch (impl_->sp.method) {
     case ShadowMethod::kPcf: return impl_->smap.visibility(p, impl_->sp);
     case ShadowMethod::kOsm:
-    case ShadowMethod::kDom: return impl_->smap.opacityVisibility(p, impl_->sp);
+    case ShadowMethod::kDom: return impl_->smap.opacityVisibility(p, impl_->sp, selfWidth > 0.0);
     default: return transmittance(p, selfStrand, selfWidth);
   }
 }

@@ -70,6 +70,10 @@ struct ShadowParams {
   int domLayers = 3;           // deep opacity maps (Yuksel and Keyser 2008): layers after the first depth (SDK 11: 3)
   double domSpacing = 0.5;     // uniform layer spacing (hair units; the SDK's unreachable DOM code spaces 3, 6, 9)
   double rayOffset = 1e-4;     // shadow-ray origin offset along the light (rule N3), hair units
+  // OSM / DOM at a hair point: remove the shaded strand's own crossing from the interpolated
+  // count (the fraction of it the interpolation includes), as the transmittance truth skips
+  // it; off: the maps' usual self-shadowing.
+  bool excludeSelf = false;
   std::string str() const;
 };
 
@@ -191,7 +195,7 @@ struct ShadowMap {
   std::vector<float> meshDepth;   // per texel depth of the first mesh (opaque), inf: none
   // Light visibility in [0, 1] at a point (1 = lit).
   double visibility(const Vec3d& p, const ShadowParams& sp) const;
-  double opacityVisibility(const Vec3d& p, const ShadowParams& sp) const;
+  double opacityVisibility(const Vec3d& p, const ShadowParams& sp, bool hairPoint = false) const;
 };
 
 }  // namespace hairref

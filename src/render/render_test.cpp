@@ -293,6 +293,31 @@ TEST(Shadows, OpacityMapsCountTheStrandsAboveAPoint) {
   EXPECT_NEAR(lv.visibility(Vec3d(0.1, -1.0, 0.0), 9999, 0.1), 0.75, 1e-9);
 }
 
+TEST(Shadows, OpacityMapsExcludeTheShadedStrandsOwnCrossingOnRequest) {
+  // A point on the second strand (y = 2) of the stack at y = 1..4, light straight up: the
+  // transmittance truth counts the two strands above (0.75^2). The maps also count part of
+  // the point's own crossing (the interpolation's fraction of its slice), unless
+  // exclude_self removes it; a mesh point (width 0) keeps everything.
+  Stack st = stackedStrands(4);
+  for (ShadowMethod m : {ShadowMethod::kOsm, ShadowMethod::kDom}) {
+    ShadowParams sp;
+    sp.method = m;
+    sp.opacity = 0.25;
+    sp.mapSize = 64;
+    sp.osmSlices = 7;
+    sp.domLayers = 4;
+    sp.domSpacing = 1.3;
+    LightView with(sp, Vec3d(0, 1, 0), st.pw, st.tan, st.attr, st.off, {}, "sse4.2", true);
+    const double biased = with.visibility(Vec3d(0.1, 2.0, 0.0), 1, 0.5);
+    sp.excludeSelf = true;
+    LightView without(sp, Vec3d(0, 1, 0), st.pw, st.tan, st.attr, st.off, {}, "sse4.2", true);
+    const double fair = without.visibility(Vec3d(0.1, 2.0, 0.0), 1, 0.5);
+    EXPECT_LT(biased, std::pow(0.75, 2) - 1e-3) << int(m);
+    EXPECT_GT(fair, biased) << int(m);
+    EXPECT_EQ(without.visibility(Vec3d(0.1, 2.0, 0.0), 0xFFFFFFFFu, 0.0), biased) << int(m);
+  }
+}
+
 TEST(Trace, FlatCatmullRomCurvesCoverTheSameWidthAsRibbons) {
   RenderParams p = frontView(64, 48, 16);
   std::vector<Vec4f> pw{{0, -5, 0, 1.0f}, {0, -2, 0, 1.0f}, {0, 2, 0, 1.0f}, {0, 5, 0, 1.0f}};

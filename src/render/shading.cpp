@@ -29,10 +29,11 @@ std::string ShadowParams::str() const {
       os << " bias=" << bias << (perVertex ? " per-vertex" : " per-pixel");
       return os.str();
     case ShadowMethod::kOsm:
-      os << "shadows=osm map=" << mapSize << "^2 slices=" << osmSlices << " opacity=" << opacity;
+      os << "shadows=osm map=" << mapSize << "^2 slices=" << osmSlices << " opacity=" << opacity << (excludeSelf ? " self-excluded" : "");
       return os.str();
     case ShadowMethod::kDom:
-      os << "shadows=dom map=" << mapSize << "^2 layers=" << domLayers << " spacing=" << domSpacing << " opacity=" << opacity;
+      os << "shadows=dom map=" << mapSize << "^2 layers=" << domLayers << " spacing=" << domSpacing << " opacity=" << opacity
+         << (excludeSelf ? " self-excluded" : "");
       return os.str();
     case ShadowMethod::kTransmittance:
       os << "shadows=transmittance (ray traced) opacity=" << opacity << " offset=" << rayOffset << (perVertex ? " per-vertex" : " per-pixel");
@@ -60,7 +61,7 @@ double ShadowMap::visibility(const Vec3d& p, const ShadowParams& sp) const {
   return 1.0 - occl / double(k * k);
 }
 
-double ShadowMap::opacityVisibility(const Vec3d& p, const ShadowParams& sp) const {
+double ShadowMap::opacityVisibility(const Vec3d& p, const ShadowParams& sp, bool hairPoint) const {
   Vec3d q = p - origin;
   int i = int(std::lround(dot(q, du) / dot(du, du) - 0.5)), j = int(std::lround(dot(q, dv) / dot(dv, dv) - 0.5));
   if (i < 0 || j < 0 || i >= size || j >= size) return 1.0;
@@ -73,17 +74,21 @@ double ShadowMap::opacityVisibility(const Vec3d& p, const ShadowParams& sp) cons
     return sp.method == ShadowMethod::kOsm ? double(sliceDepth[size_t(k)]) : double(firstDepth[t]) + k * sp.domSpacing;
   };
   if (sp.method == ShadowMethod::kDom && !std::isfinite(firstDepth[t])) return 1.0;
-  double n;
+  double n, self;  // self: how much of a crossing at depth z the interpolated count holds
   if (z <= boundary(0)) {
     n = 0;
+    self = 0;
   } else if (z >= boundary(levels)) {
     n = c[levels];
+    self = 1;
   } else {
     int k = 0;
     while (k + 1 < levels && z > boundary(k + 1)) ++k;
     double f = (z - boundary(k)) / (boundary(k + 1) - boundary(k));
     n = c[k] + (c[k + 1] - c[k]) * f;
+    self = f;
   }
+  if (sp.excludeSelf && hairPoint) n = std::max(0.0, n - self);
   return std::pow(1.0 - sp.opacity, n);
 }
 
