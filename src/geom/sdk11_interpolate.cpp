@@ -40,20 +40,24 @@ float isolineFactor(int32_t remaining, float lod) { return std::max(float(std::m
 
 int isolineCount(int32_t remaining, float lod) { return int(std::ceil(isolineFactor(remaining, lod))); }
 
-float sampleRedLinearWrap(const Image8* img, Vec2f uv) {
-  if (!img) return 1.0f;
+Vec4f sampleLinearWrap(const Image8* img, Vec2f uv) {
+  if (!img) return {1, 1, 1, 1};
   const int W = img->width, H = img->height, C = img->channels;
+  auto texel = [&](int i, int j) {
+    i = ((i % W) + W) % W;
+    j = ((j % H) + H) % H;
+    const uint8_t* t = &img->texels[(size_t(j) * size_t(W) + size_t(i)) * size_t(C)];
+    const float r = float(t[0]) / 255.0f;
+    return C < 4 ? Vec4f(r, r, r, 1.0f) : Vec4f(r, float(t[1]) / 255.0f, float(t[2]) / 255.0f, float(t[3]) / 255.0f);
+  };
+  auto lerp = [](const Vec4f& a, const Vec4f& b, float t) {
+    return Vec4f(a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t, a.z + (b.z - a.z) * t, a.w + (b.w - a.w) * t);
+  };
   const float tx = uv.x * float(W) - 0.5f, ty = uv.y * float(H) - 0.5f;
   const float fx = std::floor(tx), fy = std::floor(ty);
-  const float ax = tx - fx, ay = ty - fy;
-  auto wrap = [](int i, int n) { return ((i % n) + n) % n; };
-  auto texel = [&](int i, int j) {
-    return float(img->texels[(size_t(wrap(j, H)) * size_t(W) + size_t(wrap(i, W))) * size_t(C)]) / 255.0f;
-  };
   const int i0 = int(fx), j0 = int(fy);
-  const float top = texel(i0, j0) + (texel(i0 + 1, j0) - texel(i0, j0)) * ax;
-  const float bottom = texel(i0, j0 + 1) + (texel(i0 + 1, j0 + 1) - texel(i0, j0 + 1)) * ax;
-  return top + (bottom - top) * ay;
+  const float ax = tx - fx, ay = ty - fy;
+  return lerp(lerp(texel(i0, j0), texel(i0 + 1, j0), ax), lerp(texel(i0, j0 + 1), texel(i0 + 1, j0 + 1), ax), ay);
 }
 
 InterpolationInput createInterpolationInput(const HairAsset& a, const TessellationInput& tess, const Image8& clumpMap,
@@ -173,7 +177,7 @@ InterpolatedVertex interpolateDSSingleStrand(const InterpolateConstants& k, cons
   const int32_t masterStrandLength = int32_t(tin.count(guide));
   const Vec2f texcoords = in.g_Attributes[guide];
   const float totalLength = tin.g_Lengths[guide];
-  const float hairDensity = sampleRedLinearWrap(clumpMapRGBA, texcoords);
+  const float hairDensity = sampleLinearWrap(clumpMapRGBA, texcoords).x;
   // The domain shader.
   const size_t e = size_t(ID) & 1023;
   const size_t vi = root + vertexID;
@@ -216,7 +220,7 @@ InterpolatedVertex interpolateDSMultiStrand(const InterpolateConstants& k, const
   const float cx = c[0], cy = c[1], cz = (1 - c[0]) - c[1];
   const Vec2f uv0 = in.g_Attributes[g[0]], uv1 = in.g_Attributes[g[1]], uv2 = in.g_Attributes[g[2]];
   const Vec2f baryUv{(cx * uv0.x + cy * uv1.x) + cz * uv2.x, (cx * uv0.y + cy * uv1.y) + cz * uv2.y};
-  const float density = sampleRedLinearWrap(baryMapRGBA, baryUv);
+  const float density = sampleLinearWrap(baryMapRGBA, baryUv).x;
   std::array<size_t, 3> vi{};
   std::array<float, 3> ltr{};
   std::array<Vec3f, 3> pm{};

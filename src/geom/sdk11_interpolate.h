@@ -172,8 +172,8 @@ void renderInterpolatedHair(const InterpolateConstants& k, const TessellationInp
                             const Image8* densityThicknessMapClump, const Image8* densityThicknessMapBarycentric,
                             InterpolatedHair* out);
 
-// samLinear (wrap, bilinear, exact weights) of an RGBA8 texture's red channel at uv,
-// as SampleLevel(samLinear, uv, 0).r; null: 1.
-float sampleRedLinearWrap(const Image8* img, Vec2f uv);
+// samLinear (wrap, bilinear, exact weights, level 0) of an 8-bit texture at uv, as
+// SampleLevel(samLinear, uv, 0); a one-channel map reads (r, r, r, 1); null: white.
+Vec4f sampleLinearWrap(const Image8* img, Vec2f uv);
 
 }  // namespace hairref::sdk11

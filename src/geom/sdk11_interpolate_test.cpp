@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "geom/sdk11_test_frames.h"
+
 #include <cmath>
 
 #include "core/error.h"
@@ -41,17 +43,7 @@ Image8 rgbaMap(uint8_t red) {
   return m;
 }
 
-// Frames for guides along -y: x = -y, y = +x, z = -z; zero at the tips.
-std::vector<Vec4f> framesOf(const HairAsset& a) {
-  std::vector<Vec4f> f(3 * a.positions.size(), Vec4f(0, 0, 0, 0));
-  for (uint32_t s = 0; s < a.strandCount(); ++s)
-    for (uint32_t v = a.strandOffsets[s]; v + 1 < a.strandOffsets[s + 1]; ++v) {
-      f[3 * v + 0] = Vec4f(0, -1, 0, 0);
-      f[3 * v + 1] = Vec4f(1, 0, 0, 0);
-      f[3 * v + 2] = Vec4f(0, 0, -1, 0);
-    }
-  return f;
-}
+using test::framesAlongMinusY;
 
 // Tables with every entry chosen: circular offset (0.5, 0), no deviation, full length.
 StrandVariables tables(uint32_t lengthMax, uint32_t guides) {
@@ -77,7 +69,7 @@ struct Fixture {
   explicit Fixture(int n = 7, uint8_t clumpCount = 255, uint8_t wispCount = 255) : asset(threeGuides(n)) {
     tin = createTessellationInput(asset);
     tessellateGSBSplineSB(tin, asset.positions, &tess);
-    tessellateVSBSplineSBCFs(tin, framesOf(asset), &tess);
+    tessellateVSBSplineSBCFs(tin, framesAlongMinusY(asset), &tess);
     tessellateVSBSplineLengths(tin, &tess);
     in = createInterpolationInput(asset, tin, rawMap(clumpCount), rawMap(wispCount), {{0, 1, 2}});
     sv = tables(tin.g_TessellatedMasterStrandLengthMax, 3);
@@ -184,7 +176,7 @@ TEST(Sdk11Interpolate, HeadTurnCarriesTheClumpOffsetsWithTheScalp) {
   const InterpolatedVertex before = interpolateDSSingleStrand(s.k, s.tin, s.tess, s.sv, s.in, &width, 1, 5, 6);
   const Vec3f offBefore = before.Position - s.tess.g_TessellatedMasterStrand[s.tin.first(1) + 6].xyz();
   auto turn = [](const Vec4f& p) { return Vec4f(p.z, p.y, -p.x, p.w); };
-  std::vector<Vec4f> pos = s.asset.positions, frames = framesOf(s.asset);
+  std::vector<Vec4f> pos = s.asset.positions, frames = framesAlongMinusY(s.asset);
   for (auto& p : pos) p = turn(p);
   for (auto& f : frames) f = turn(f);
   tessellateGSBSplineSB(s.tin, pos, &s.tess);
@@ -266,6 +258,16 @@ TEST(Sdk11Interpolate, CollisionTextureHoldsTheFirstVertexInsideTheShrunkObstacl
   EXPECT_EQ(ct.at(0, 2), 1000.0f);
   const Vec3f p = s.tess.g_TessellatedMasterStrand[s.tin.first(2) + uint32_t(c0)].xyz();
   EXPECT_LT(std::hypot(p.x - 4.0f, p.y + 3.5f), 1.25f + 0.5f);
+  // A strand rooted inside the head ellipsoid, but outside it shrunk to 1/1.2, is not
+  // turned into a clump strand: its vertices never pass the threshold (guide 2 rooted at
+  // (4, 0, 0), a sphere of radius 1.1 centred 1 below the root: the root is 1.0 from the
+  // centre, inside radius 1.1 and outside 1.1 / 1.2 = 0.92).
+  Float4x4 head;
+  head.m = {{{1.1f, 0, 0, 0}, {0, 1.1f, 0, 0}, {0, 0, 1.1f, 0}, {4.0f, 1.0f, 0, 1}}};
+  cb.CollisionSphereInverseTransformations[0] = inverse(head);
+  const ObstacleTexture rooted = voxelizeObstacles(cb, implicits, gridToWorld, 10.4f);
+  const CollisionsTexture free = renderCollisions(s.k, s.tin, s.tess, s.sv, s.in, rooted);
+  EXPECT_EQ(free.at(0, 0), 1000.0f);
   EXPECT_EQ(collisionColumn(9), 0);
   EXPECT_EQ(collisionColumn(10), 1);
   EXPECT_EQ(collisionColumn(199), 19);
@@ -304,8 +306,8 @@ TEST(Sdk11Interpolate, TexturesSampleAsTheSamplersDo) {
   Image8 m = rgbaMap(0);
   m.texels[0] = 255;                        // texel (0, 0)
   m.texels[size_t(3 * 4 + 3) * 4] = 255;    // texel (3, 3)
-  EXPECT_NEAR(sampleRedLinearWrap(&m, {0.0f, 0.0f}), 0.5f, 1e-7);
-  EXPECT_EQ(sampleRedLinearWrap(nullptr, {0.3f, 0.3f}), 1.0f);
+  EXPECT_NEAR(sampleLinearWrap(&m, {0.0f, 0.0f}).x, 0.5f, 1e-7);
+  EXPECT_EQ(sampleLinearWrap(nullptr, {0.3f, 0.3f}).x, 1.0f);
   // The obstacle array: bilinear in x, y, nearest slice (ties to even).
   ObstacleTexture o;
   o.texels.assign(32 * 32 * 32, 0.0f);

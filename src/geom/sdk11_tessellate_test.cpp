@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "geom/sdk11_test_frames.h"
+
 #include <cmath>
 
 #include "core/error.h"
@@ -24,18 +26,7 @@ HairAsset straightStrands(const std::vector<int>& counts, float h = 0.5f) {
   return a;
 }
 
-// Frames of a strand along -y: x = -y axis, y = +x, z = x cross y... any orthonormal set
-// the simulation would carry; zero at each tip, as the SDK keeps it.
-std::vector<Vec4f> framesOf(const HairAsset& a) {
-  std::vector<Vec4f> f(3 * a.positions.size(), Vec4f(0, 0, 0, 0));
-  for (uint32_t s = 0; s < a.strandCount(); ++s)
-    for (uint32_t v = a.strandOffsets[s]; v + 1 < a.strandOffsets[s + 1]; ++v) {
-      f[3 * v + 0] = Vec4f(0, -1, 0, 0);
-      f[3 * v + 1] = Vec4f(1, 0, 0, 0);
-      f[3 * v + 2] = Vec4f(0, 0, -1, 0);
-    }
-  return f;
-}
+using test::framesAlongMinusY;
 
 TEST(Sdk11Tessellate, DrawPointsFollowTheHostLoop) {
   // CreateMasterStrandTesselatedInputVB for n = 7: first segment (0, -2) (0, -1.5), middle
@@ -99,7 +90,7 @@ TEST(Sdk11Tessellate, PositionsAndUnnormalizedTangents) {
 TEST(Sdk11Tessellate, FramesComeFromTheSimulatedFramesAndTurnWithThem) {
   const HairAsset a = straightStrands({7, 7});
   const TessellationInput in = createTessellationInput(a);
-  const std::vector<Vec4f> f = framesOf(a);
+  const std::vector<Vec4f> f = framesAlongMinusY(a);
   TessellatedBuffers t;
   tessellateGSBSplineSB(in, a.positions, &t);
   tessellateVSBSplineSBCFs(in, f, &t);

@@ -17,16 +17,6 @@ float hlslPow(float x, float y) { return std::exp2(y * std::log2(x)); }
 Vec3f crossf(const Vec3f& a, const Vec3f& b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
 float saturate(float x) { return std::clamp(x, 0.0f, 1.0f); }
 
-Vec4f texel(const Image8& img, int i, int j) {
-  const int W = img.width, H = img.height, C = img.channels;
-  i = ((i % W) + W) % W;
-  j = ((j % H) + H) % H;
-  const uint8_t* t = &img.texels[(size_t(j) * size_t(W) + size_t(i)) * size_t(C)];
-  const float r = float(t[0]) / 255.0f;
-  if (C < 4) return {r, r, r, 1.0f};
-  return {r, float(t[1]) / 255.0f, float(t[2]) / 255.0f, float(t[3]) / 255.0f};
-}
-
 Vec4f lerp4(const Vec4f& a, const Vec4f& b, float t) {
   return {a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t, a.z + (b.z - a.z) * t, a.w + (b.w - a.w) * t};
 }
@@ -83,15 +73,6 @@ float pcfFilter(const std::vector<float>& map, int size, float u, float v, float
 }
 
 }  // namespace
-
-Vec4f sampleLinearWrap(const Image8* img, Vec2f uv) {
-  if (!img) return {1, 1, 1, 1};
-  const float tx = uv.x * float(img->width) - 0.5f, ty = uv.y * float(img->height) - 0.5f;
-  const float fx = std::floor(tx), fy = std::floor(ty);
-  const int i0 = int(fx), j0 = int(fy);
-  const float ax = tx - fx, ay = ty - fy;
-  return lerp4(lerp4(texel(*img, i0, j0), texel(*img, i0 + 1, j0), ax), lerp4(texel(*img, i0, j0 + 1), texel(*img, i0 + 1, j0 + 1), ax), ay);
-}
 
 const HairShadingParameters& hairShadingPreset(int i) {
   static const HairShadingParameters presets[3] = {

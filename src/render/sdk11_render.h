@@ -109,7 +109,5 @@ struct Sdk11Frame {
 };
 Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& scene);
 
-// samLinear (wrap, bilinear, level 0) of an RGBA8 texture; null: white.
-Vec4f sampleLinearWrap(const Image8* img, Vec2f uv);
 
 }  // namespace hairref::sdk11
