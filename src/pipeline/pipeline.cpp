@@ -288,10 +288,6 @@ struct EngineT : Engine {
     if (simOnly) return out;
     }
 
-    const std::vector<Vec4f>* ipos = nullptr;
-    const std::vector<Vec4f>* itan = nullptr;
-    const std::vector<Vec4f>* iattr = nullptr;
-    const std::vector<uint32_t>* ioff = nullptr;
     if (sdkGeom) {
       // ---- geom.tessellate, geom.interpolate: the SDK's passes (pipeline/sdk11_geometry.h)
       Stopwatch sw;
@@ -330,7 +326,7 @@ struct EngineT : Engine {
       if (dump("g_HairVertexShadow")) out.buffers.push_back(buf("g_HairVertexShadow", "render.sdk11", Format::R32_FLOAT, f.hairShadow, "ShadowPCF per drawn hair vertex (the DS's shadow)", "g_InterpolatedStrandOffsets"));
       P.timeOf("render.sdk11") += rw.seconds();
       return out;
-    } else {
+    }
     // ---- geom.tessellate
     {
       Stopwatch sw;
@@ -371,14 +367,12 @@ struct EngineT : Engine {
       if (dump("g_AttrCurlPhase")) out.buffers.push_back(buf("g_AttrCurlPhase", st, Format::R32_FLOAT, T.curlPhase, "table: curl phase (radians)"));
     }
     // ---- render.ribbons (float32, as the GPU's geometry stage)
-    ipos = &asFloat(interp.pos, &scratchPos);
-    itan = &asFloat(interp.tangent, &scratchTan);
-    iattr = &asFloat(interp.attr, &scratchAttr);
-    ioff = &interp.offsets;
-    }
+    const std::vector<Vec4f>& ipos = asFloat(interp.pos, &scratchPos);
+    const std::vector<Vec4f>& itan = asFloat(interp.tangent, &scratchTan);
+    const std::vector<Vec4f>& iattr = asFloat(interp.attr, &scratchAttr);
     {
       Stopwatch sw;
-      expandRibbons(*ipos, *itan, *ioff, sc.render.camera.eye, &ribbons);
+      expandRibbons(ipos, itan, interp.offsets, sc.render.camera.eye, &ribbons);
       out.ribbonDegenerate = ribbons.degenerate;
       P.timeOf("render.ribbons") += sw.seconds();
       if (dump("g_RibbonVertices"))
@@ -397,7 +391,7 @@ struct EngineT : Engine {
       RenderParams rp = sc.render;
       rp.shading.hairTexture = P.hairTexture ? &*P.hairTexture : nullptr;
       rp.shading.rootUv = &P.asset.rootUv;
-      out.image = renderFrame(rp, ribbons, *itan, *iattr, meshes, &out.render, ipos, ioff);
+      out.image = renderFrame(rp, ribbons, itan, iattr, meshes, &out.render, &ipos, &interp.offsets);
       if (dump("g_ShadowMap") && !out.image.shadowMapDepth.empty())
         out.buffers.push_back(buf("g_ShadowMap", "render.trace", Format::R32_FLOAT, out.image.shadowMapDepth,
                                   cat("light-space depth of the nearest occluder, ", out.image.shadowMapSize, "^2 (inf: none)")));

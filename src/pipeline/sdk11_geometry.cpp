@@ -34,19 +34,6 @@ void Sdk11Geometry::frame(const sdk11::Simulation& sim, const Vec3d& eye) {
   collisions = sdk11::renderCollisions(constants, tessInput, tess, sv, interpInput, obstacles);
   sdk11::renderInterpolatedHair(constants, tessInput, tess, sv, interpInput, collisions, &maps->thicknessClump,
                                 &maps->thicknessBarycentric, &hair);
-  const size_t n = hair.vertices.size();
-  posWidth.resize(n);
-  tangent.resize(n);
-  attr.resize(n);
-  offsets = hair.offsets;
-  for (uint32_t s = 0; s < hair.strandCount(); ++s)
-    for (uint32_t i = hair.offsets[s]; i < hair.offsets[s + 1]; ++i) {
-      const sdk11::InterpolatedVertex& v = hair.vertices[i];
-      const float w = sv.g_StrandSizes[size_t(v.ID) & 1023] * 0.95f * v.width;  // InterpolateGS: g_widthMulGS 0.95
-      posWidth[i] = Vec4f(v.Position, w);
-      tangent[i] = Vec4f(v.Tangent, 0.0f);
-      attr[i] = Vec4f(float(s), 1.0f, v.tex, float(hair.guide[s]));
-    }
 }
 
 }  // namespace hairref

@@ -2,7 +2,7 @@
 // One frame of the sdk11 profile's geometry, in OnD3D11FrameRender's order after the
 // simulation: the three tessellation passes, the obstacle voxelization, the collision
 // pass, then the M and S interpolation draws (geom/sdk11_tessellate.h,
-// geom/sdk11_interpolate.h), and the vertex streams the renderer takes from them.
+// geom/sdk11_interpolate.h); render/sdk11_render.h draws the result.
 #include <cstdint>
 #include <vector>
 
@@ -22,11 +22,6 @@ struct Sdk11Geometry {
   sdk11::CollisionsTexture collisions;
   sdk11::InterpolatedHair hair;
   const LoadedAssets::Sdk11Maps* maps = nullptr;
-  // For the renderer (generic until its sdk11 passes land): InterpolateGS's ribbon width
-  // g_StrandSizes[ID & 1023] 0.95 width in w, the tangent, (strand, 1, tex, guide) and
-  // the strands' offsets.
-  std::vector<Vec4f> posWidth, tangent, attr;
-  std::vector<uint32_t> offsets;
 
   Sdk11Geometry(const HairAsset& asset, const LoadedAssets::Sdk11Maps& maps, bool curly);
   // eye: the camera (for the LOD factors, from |eye - g_Center|).
