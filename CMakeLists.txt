@@ -83,6 +83,7 @@ if(Vulkan_FOUND)
   # HLSL twins of the CPU passes, compiled to SPIR-V at build time.
   set(HAIRREF_SHADER_DIR ${CMAKE_BINARY_DIR}/shaders)
   file(GLOB HAIRREF_HLSL CONFIGURE_DEPENDS src/gpu/shaders/*.hlsl)
+  file(GLOB HAIRREF_HLSLI CONFIGURE_DEPENDS src/gpu/shaders/*.hlsli)  # shared code the twins include
   set(HAIRREF_SPV)
   foreach(hlsl ${HAIRREF_HLSL})
     get_filename_component(entry ${hlsl} NAME_WE)
@@ -91,7 +92,7 @@ if(Vulkan_FOUND)
       COMMAND ${CMAKE_COMMAND} -E make_directory ${HAIRREF_SHADER_DIR}
       COMMAND Vulkan::glslangValidator -D -V -e ${entry} -S comp --hlsl-iomap --auto-map-bindings
               --stb 10 --ssb 20 --suavb 30 --scb 40 ${hlsl} -o ${spv} --quiet
-      DEPENDS ${hlsl} COMMENT "HLSL -> SPIR-V: ${entry}")
+      DEPENDS ${hlsl} ${HAIRREF_HLSLI} COMMENT "HLSL -> SPIR-V: ${entry}")
     list(APPEND HAIRREF_SPV ${spv})
   endforeach()
   add_custom_target(hairref_shaders ALL DEPENDS ${HAIRREF_SPV})

@@ -10,22 +10,33 @@
 
 #include "core/error.h"
 #include "gpu/vk_compute.h"
+#include "geom/sdk11_tessellate.h"
 #include "sim/sdk11_host.h"
 
 using namespace hairref;
 using namespace hairref::sdk11;
 
-TEST(VulkanRunner, ConstraintTwinsMatchTheCpuPassesBitForBit) {
-  gpu::SpirvModule mod = gpu::loadSpirv(HAIRREF_SHADER_DIR "/sdk11_constraints.spv", true);
-  EXPECT_GT(mod.noContractionAdded, 10u);
-  std::unique_ptr<gpu::ComputeRunner> run;
+namespace {
+// A runner for one compiled twin, or null when this machine has no Vulkan device (the test
+// command sets HAIRREF_REQUIRE_VULKAN, and then a missing device is a failure).
+std::unique_ptr<gpu::ComputeRunner> runnerFor(const std::string& entry, std::string* skip) {
+  gpu::SpirvModule mod = gpu::loadSpirv(std::string(HAIRREF_SHADER_DIR) + "/" + entry + ".spv", true);
+  EXPECT_GT(mod.noContractionAdded, 0u);
   try {
-    run = std::make_unique<gpu::ComputeRunner>(mod, "sdk11_constraints");
+    return std::make_unique<gpu::ComputeRunner>(mod, entry);
   } catch (const Error& e) {
-    // The test command (HAIRREF_REQUIRE_VULKAN) wants the lavapipe run, not a skip.
-    if (std::getenv("HAIRREF_REQUIRE_VULKAN")) FAIL() << "no Vulkan device: " << e.what();
-    GTEST_SKIP() << "no Vulkan device here: " << e.what();
+    if (std::getenv("HAIRREF_REQUIRE_VULKAN")) ADD_FAILURE() << "no Vulkan device: " << e.what();
+    *skip = e.what();
+    return nullptr;
   }
+}
+std::vector<uint8_t> bytesOf(const void* p, size_t n) { return std::vector<uint8_t>((const uint8_t*)p, (const uint8_t*)p + n); }
+}  // namespace
+
+TEST(VulkanRunner, ConstraintTwinsMatchTheCpuPassesBitForBit) {
+  std::string skip;
+  std::unique_ptr<gpu::ComputeRunner> run = runnerFor("sdk11_constraints", &skip);
+  if (!run) GTEST_SKIP() << "no Vulkan device here: " << skip;
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(-1.5f, 1.5f);
   const int pairs = 4096;
@@ -46,10 +57,9 @@ TEST(VulkanRunner, ConstraintTwinsMatchTheCpuPassesBitForBit) {
   run->setBuffer("particles", particles.data(), particles.size() * sizeof(Vec4f));
   run->setTexelBuffer("restLengths", rest.data(), rest.size() * sizeof(float), 1);
   const int count = pairs;
-  auto bytes = [](const void* p, size_t n) { return std::vector<uint8_t>((const uint8_t*)p, (const uint8_t*)p + n); };
-  run->setUniformMembers("Constants", {bytes(once.CollisionSphereTransformations[0].m.data(), 64),
-                                       bytes(once.CollisionSphereInverseTransformations[0].m.data(), 64), bytes(&count, 4),
-                                       bytes(&stiffness, 4)});
+  run->setUniformMembers("Constants", {bytesOf(once.CollisionSphereTransformations[0].m.data(), 64),
+                                       bytesOf(once.CollisionSphereInverseTransformations[0].m.data(), 64), bytesOf(&count, 4),
+                                       bytesOf(&stiffness, 4)});
   run->dispatch(uint32_t((pairs + 63) / 64));
   std::vector<Vec4f> gpuOut(particles.size());
   run->read("particles", gpuOut.data(), gpuOut.size() * sizeof(Vec4f));
@@ -68,4 +78,68 @@ TEST(VulkanRunner, ConstraintTwinsMatchTheCpuPassesBitForBit) {
   }
   EXPECT_GT(pushed, 500u);  // the sphere path is exercised
   EXPECT_EQ(differing, 0u) << "on " << run->deviceName();
+}
+
+// The tessellation passes' twins (shaders/Tessellate*.hlsl, named after the SDK passes)
+// against geom/sdk11_tessellate.cpp over strands of 3 to 40 control vertices with random
+// positions and frames: bit for bit.
+TEST(VulkanRunner, TessellationTwinsMatchTheCpuPassesBitForBit) {
+  std::string skip;
+  auto pos = runnerFor("TessellateGSBSplineSB", &skip);
+  if (!pos) GTEST_SKIP() << "no Vulkan device here: " << skip;
+  auto frames = runnerFor("TessellateVSBSplineSBCFs", &skip);
+  auto lengths = runnerFor("TessellateVSBSplineLengths", &skip);
+  ASSERT_TRUE(frames && lengths);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-2.0f, 2.0f);
+  HairAsset a;
+  a.strandOffsets = {0};
+  for (int s = 0; s < 60; ++s) {
+    const int n = 3 + (s * 7) % 38;
+    Vec3f p(u(rng), u(rng), u(rng));
+    for (int i = 0; i < n; ++i) {
+      a.positions.push_back(Vec4f(p, i < 2 ? -1.0f : (i == n - 1 ? 1.0f : 0.0f)));
+      p = p + Vec3f(0.3f * u(rng), -0.5f + 0.1f * u(rng), 0.3f * u(rng));
+    }
+    a.strandOffsets.push_back(uint32_t(a.positions.size()));
+  }
+  std::vector<Vec4f> cf(3 * a.positions.size());
+  for (auto& f : cf) f = Vec4f(u(rng), u(rng), u(rng), 0.0f);
+  const TessellationInput in = createTessellationInput(a);
+  TessellatedBuffers cpu;
+  tessellateGSBSplineSB(in, a.positions, &cpu);
+  tessellateVSBSplineSBCFs(in, cf, &cpu);
+  tessellateVSBSplineLengths(in, &cpu);
+  const uint32_t n = in.vertexCount();
+  const uint32_t groups = (n + 63) / 64;
+  for (gpu::ComputeRunner* r : {pos.get(), frames.get(), lengths.get()}) {
+    r->setBuffer("g_TessellatedMasterStrandVBInitial", in.g_TessellatedMasterStrandVBInitial.data(), n * sizeof(HairAdjacencyVertex));
+    r->setUniformMembers("Tessellation", {bytesOf(&n, 4)});
+  }
+  std::vector<Vec4f> gpuPos(n), gpuTan(n), gpuFrames(3 * size_t(n));
+  std::vector<float> gpuLen(n);
+  pos->setBuffer("g_MasterStrandSB", a.positions.data(), a.positions.size() * sizeof(Vec4f));
+  pos->setBuffer("g_TessellatedMasterStrand", gpuPos.data(), n * sizeof(Vec4f));
+  pos->setBuffer("g_TessellatedTangents", gpuTan.data(), n * sizeof(Vec4f));
+  pos->dispatch(groups);
+  pos->read("g_TessellatedMasterStrand", gpuPos.data(), n * sizeof(Vec4f));
+  pos->read("g_TessellatedTangents", gpuTan.data(), n * sizeof(Vec4f));
+  frames->setBuffer("g_coordinateFramesSB", cf.data(), cf.size() * sizeof(Vec4f));
+  frames->setBuffer("g_TessellatedMasterStrand", gpuPos.data(), n * sizeof(Vec4f));
+  frames->setBuffer("g_tessellatedCoordinateFrames", gpuFrames.data(), gpuFrames.size() * sizeof(Vec4f));
+  frames->dispatch(groups);
+  frames->read("g_tessellatedCoordinateFrames", gpuFrames.data(), gpuFrames.size() * sizeof(Vec4f));
+  lengths->setBuffer("g_LengthsToRoots", in.g_LengthsToRoots.data(), in.g_LengthsToRoots.size() * sizeof(float));
+  lengths->setBuffer("g_TessellatedLengthsToRoots", gpuLen.data(), n * sizeof(float));
+  lengths->dispatch(groups);
+  lengths->read("g_TessellatedLengthsToRoots", gpuLen.data(), n * sizeof(float));
+  auto differing = [](const void* x, const void* y, size_t count, size_t stride) {
+    size_t d = 0;
+    for (size_t i = 0; i < count; ++i) d += std::memcmp((const char*)x + i * stride, (const char*)y + i * stride, stride) != 0;
+    return d;
+  };
+  EXPECT_EQ(differing(cpu.g_TessellatedMasterStrand.data(), gpuPos.data(), n, 16), 0u) << "positions on " << pos->deviceName();
+  EXPECT_EQ(differing(cpu.g_TessellatedTangents.data(), gpuTan.data(), n, 16), 0u) << "tangents";
+  EXPECT_EQ(differing(cpu.g_tessellatedCoordinateFrames.data(), gpuFrames.data(), 3 * size_t(n), 16), 0u) << "frames";
+  EXPECT_EQ(differing(cpu.g_TessellatedLengthsToRoots.data(), gpuLen.data(), n, 4), 0u) << "lengths";
 }

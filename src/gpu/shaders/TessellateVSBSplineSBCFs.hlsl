@@ -1,0 +1,37 @@
+// GPU twin of geom/sdk11_tessellate.cpp::tessellateVSBSplineSBCFs (Hair.fx
+// TessellateVSBSplineSBCFs as a compute pass): frames from the simulated frames, x the
+// chord to the next tessellated vertex (0 past the buffer's end, as Load returns), then
+// GramSchmidtOrthoNormalize.
+#include "sdk11_bspline.hlsli"
+
+StructuredBuffer<float4> g_coordinateFramesSB : register(t1);
+StructuredBuffer<float4> g_TessellatedMasterStrand : register(t2);
+RWStructuredBuffer<float4> g_tessellatedCoordinateFrames : register(u0);
+
+float3 normalize3(float3 v) { return v * (1.0 / sqrt(dot(v, v))); }
+
+[numthreads(64, 1, 1)]
+void TessellateVSBSplineSBCFs(uint3 id : SV_DispatchThreadID)
+{
+    uint n = g_NumTessellatedMasterStrandVertices;
+    if (id.x >= n) return;
+    uint first, i0, i1, i2, i3;
+    float u;
+    int repeat;
+    controlWindow(g_TessellatedMasterStrandVBInitial[id.x], first, u, repeat);
+    windowIndices(first, repeat, i0, i1, i2, i3);
+    float4 b = bsplineBasis(u);
+    float3 next = id.x + 1 < n ? g_TessellatedMasterStrand[id.x + 1].xyz : float3(0, 0, 0);
+    float3 x = normalize3(next - g_TessellatedMasterStrand[id.x].xyz);
+    uint idx[4] = { i0, i1, i2, i3 };
+    float3 y = float3(0, 0, 0), z = float3(0, 0, 0);
+    for (int c = 0; c < 4; ++c) y = y + g_coordinateFramesSB[3 * idx[c] + 1].xyz * b[c];
+    for (int k = 0; k < 4; ++k) z = z + g_coordinateFramesSB[3 * idx[k] + 2].xyz * b[k];
+    y = y - x * dot(x, y);
+    y = normalize3(y);
+    z = (z - x * dot(x, z)) - y * dot(y, z);
+    z = normalize3(z);
+    g_tessellatedCoordinateFrames[3 * id.x + 0] = float4(x, 0);
+    g_tessellatedCoordinateFrames[3 * id.x + 1] = float4(y, 0);
+    g_tessellatedCoordinateFrames[3 * id.x + 2] = float4(z, 0);
+}
