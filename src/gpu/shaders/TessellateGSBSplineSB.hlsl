@@ -10,13 +10,11 @@ RWStructuredBuffer<float4> g_TessellatedTangents : register(u1);
 void TessellateGSBSplineSB(uint3 id : SV_DispatchThreadID)
 {
     if (id.x >= g_NumTessellatedMasterStrandVertices) return;
-    uint first, i0, i1, i2, i3;
+    uint4 i;
+    float4 b;
     float u;
-    int repeat;
-    controlWindow(g_TessellatedMasterStrandVBInitial[id.x], first, u, repeat);
-    windowIndices(first, repeat, i0, i1, i2, i3);
-    float4 C[4] = { g_MasterStrandSB[i0], g_MasterStrandSB[i1], g_MasterStrandSB[i2], g_MasterStrandSB[i3] };
-    float4 b = bsplineBasis(u);
+    tessellationWindow(id.x, i, b, u);
+    float4 C[4] = { g_MasterStrandSB[i.x], g_MasterStrandSB[i.y], g_MasterStrandSB[i.z], g_MasterStrandSB[i.w] };
     float4 pos = float4(0, 0, 0, C[0].w);
     for (int c = 0; c < 4; ++c) pos += b[c] * C[c];
     // mul(float3(u * u, u, 1), basisMatrixQuadratic), the constant row first.

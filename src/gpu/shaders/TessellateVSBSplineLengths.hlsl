@@ -9,13 +9,11 @@ RWStructuredBuffer<float> g_TessellatedLengthsToRoots : register(u0);
 void TessellateVSBSplineLengths(uint3 id : SV_DispatchThreadID)
 {
     if (id.x >= g_NumTessellatedMasterStrandVertices) return;
-    uint first, i0, i1, i2, i3;
+    uint4 i;
+    float4 b;
     float u;
-    int repeat;
-    controlWindow(g_TessellatedMasterStrandVBInitial[id.x], first, u, repeat);
-    windowIndices(first, repeat, i0, i1, i2, i3);
-    float4 b = bsplineBasis(u);
-    float L[4] = { g_LengthsToRoots[i0], g_LengthsToRoots[i1], g_LengthsToRoots[i2], g_LengthsToRoots[i3] };
+    tessellationWindow(id.x, i, b, u);
+    float L[4] = { g_LengthsToRoots[i.x], g_LengthsToRoots[i.y], g_LengthsToRoots[i.z], g_LengthsToRoots[i.w] };
     float length = 0;
     for (int c = 0; c < 4; ++c) length += b[c] * L[c];
     g_TessellatedLengthsToRoots[id.x] = length;

@@ -15,18 +15,15 @@ void TessellateVSBSplineSBCFs(uint3 id : SV_DispatchThreadID)
 {
     uint n = g_NumTessellatedMasterStrandVertices;
     if (id.x >= n) return;
-    uint first, i0, i1, i2, i3;
+    uint4 i;
+    float4 b;
     float u;
-    int repeat;
-    controlWindow(g_TessellatedMasterStrandVBInitial[id.x], first, u, repeat);
-    windowIndices(first, repeat, i0, i1, i2, i3);
-    float4 b = bsplineBasis(u);
+    tessellationWindow(id.x, i, b, u);
     float3 next = id.x + 1 < n ? g_TessellatedMasterStrand[id.x + 1].xyz : float3(0, 0, 0);
     float3 x = normalize3(next - g_TessellatedMasterStrand[id.x].xyz);
-    uint idx[4] = { i0, i1, i2, i3 };
     float3 y = float3(0, 0, 0), z = float3(0, 0, 0);
-    for (int c = 0; c < 4; ++c) y = y + g_coordinateFramesSB[3 * idx[c] + 1].xyz * b[c];
-    for (int k = 0; k < 4; ++k) z = z + g_coordinateFramesSB[3 * idx[k] + 2].xyz * b[k];
+    for (int c = 0; c < 4; ++c) y = y + g_coordinateFramesSB[3 * i[c] + 1].xyz * b[c];
+    for (int k = 0; k < 4; ++k) z = z + g_coordinateFramesSB[3 * i[k] + 2].xyz * b[k];
     y = y - x * dot(x, y);
     y = normalize3(y);
     z = (z - x * dot(x, z)) - y * dot(y, z);

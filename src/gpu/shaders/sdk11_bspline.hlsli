@@ -43,3 +43,13 @@ void windowIndices(uint first, int repeat, out uint i0, out uint i1, out uint i2
     else if (repeat > 0) { i0 = first + 1; i1 = first + 2; i2 = first + 3; i3 = first + 3; }
     else { i0 = first; i1 = first + 1; i2 = first + 2; i3 = first + 3; }
 }
+
+// Tessellated vertex k's window: its four control-vertex indices, basis weights and u.
+void tessellationWindow(uint k, out uint4 idx, out float4 b, out float u)
+{
+    uint first;
+    int repeat;
+    controlWindow(g_TessellatedMasterStrandVBInitial[k], first, u, repeat);
+    windowIndices(first, repeat, idx.x, idx.y, idx.z, idx.w);
+    b = bsplineBasis(u);
+}
