@@ -10,7 +10,9 @@
 
 #include "core/error.h"
 #include "gpu/vk_compute.h"
+#include "geom/sdk11_interpolate.h"
 #include "geom/sdk11_tessellate.h"
+#include "sim/sdk11_fluid.h"
 #include "sim/sdk11_host.h"
 
 using namespace hairref;
@@ -142,4 +144,51 @@ TEST(VulkanRunner, TessellationTwinsMatchTheCpuPassesBitForBit) {
   EXPECT_EQ(differing(cpu.g_TessellatedTangents.data(), gpuTan.data(), n, 16), 0u) << "tangents";
   EXPECT_EQ(differing(cpu.g_tessellatedCoordinateFrames.data(), gpuFrames.data(), 3 * size_t(n), 16), 0u) << "frames";
   EXPECT_EQ(differing(cpu.g_TessellatedLengthsToRoots.data(), gpuLen.data(), n, 4), 0u) << "lengths";
+}
+
+// The obstacle voxels' twin (shaders/voxelizeObstacles.hlsl) against
+// geom/sdk11_interpolate.cpp::voxelizeObstacles: rotated, scaled spheres (tagged and not),
+// a cylinder and a no-move sphere in a rotated grid, all 32^3 texels bit for bit.
+TEST(VulkanRunner, ObstacleVoxelTwinMatchesTheCpuPassBitForBit) {
+  std::string skip;
+  auto run = runnerFor("voxelizeObstacles", &skip);
+  if (!run) GTEST_SKIP() << "no Vulkan device here: " << skip;
+  CbOnceOnly cb;
+  cb.g_NumSphereImplicits = 3;
+  cb.g_NumCylinderImplicits = 1;
+  cb.g_NumSphereNoMoveImplicits = 1;
+  const Float4x4 spheres[3] = {
+      multiply(multiply(d3dxScaling(2.4f, 2.8f, 3.0f), d3dxRotationY(0.3f)), d3dxTranslation(0.02f, 1.1f, 0.16f)),
+      multiply(multiply(d3dxScaling(1.2f, 1.0f, 1.1f), d3dxRotationX(-0.4f)), d3dxTranslation(0.0f, -0.8f, -1.3f)),
+      multiply(d3dxScaling(1.5f, 1.5f, 1.5f), d3dxTranslation(3.0f, 0.0f, 0.0f))};
+  for (int s = 0; s < 3; ++s) cb.CollisionSphereInverseTransformations[size_t(s)] = inverse(spheres[s]);
+  cb.CollisionCylinderInverseTransformations[0] =
+      inverse(multiply(multiply(d3dxScaling(1.6f, 2.8f, 1.6f), d3dxRotationZ(0.2f)), d3dxTranslation(0.0f, -1.5f, -0.5f)));
+  cb.SphereNoMoveImplicitInverseTransform[0] = inverse(multiply(d3dxScaling(0.8f, 0.8f, 0.8f), d3dxTranslation(-3.0f, 1.0f, 0.5f)));
+  std::vector<Implicit> implicits(5);
+  implicits[0] = {Implicit::Type::kSphere, {}, true};
+  implicits[1] = {Implicit::Type::kSphere, {}, true};
+  implicits[2] = {Implicit::Type::kSphere, {}, false};  // not an interpolation obstacle: not voxelized
+  implicits[3] = {Implicit::Type::kCylinder, {}, true};
+  implicits[4] = {Implicit::Type::kSphereNoMove, {}, true};
+  const Float4x4 gridToWorld = multiply(multiply(d3dxScaling(12.0f, 12.0f, 12.0f), d3dxRotationY(0.5f)), d3dxTranslation(0.1f, -0.3f, 0.2f));
+  const ObstacleTexture cpu = voxelizeObstacles(cb, implicits, gridToWorld, 10.4f);
+  const float inside = roundToHalf(10.4f * 2 + 0.0001f);
+  const uint32_t sphereTags = 0x3, cylinderTags = 0x1, noMoveTags = 0x1;
+  std::vector<float> gpuOut(cpu.texels.size(), -1.0f);
+  run->setBuffer("Texture_Voxelized_Obstacles", gpuOut.data(), gpuOut.size() * sizeof(float));
+  run->setUniformMembers("Obstacles", {bytesOf(gridToWorld.m.data(), 64), bytesOf(cb.CollisionSphereInverseTransformations.data(), 640),
+                                       bytesOf(cb.CollisionCylinderInverseTransformations.data(), 640),
+                                       bytesOf(cb.SphereNoMoveImplicitInverseTransform[0].m.data(), 64), bytesOf(&cb.g_NumSphereImplicits, 4),
+                                       bytesOf(&cb.g_NumCylinderImplicits, 4), bytesOf(&cb.g_NumSphereNoMoveImplicits, 4),
+                                       bytesOf(&sphereTags, 4), bytesOf(&cylinderTags, 4), bytesOf(&noMoveTags, 4), bytesOf(&inside, 4)});
+  run->dispatch(1, 32, 32);
+  run->read("Texture_Voxelized_Obstacles", gpuOut.data(), gpuOut.size() * sizeof(float));
+  size_t filled = 0, differing = 0;
+  for (size_t t = 0; t < cpu.texels.size(); ++t) {
+    filled += cpu.texels[t] > 0.0f;
+    differing += std::memcmp(&cpu.texels[t], &gpuOut[t], 4) != 0;
+  }
+  EXPECT_GT(filled, 1000u);  // the implicits cover part of the grid
+  EXPECT_EQ(differing, 0u) << "on " << run->deviceName();
 }
