@@ -78,11 +78,12 @@ struct Fixture {
 };
 
 TEST(Sdk11Interpolate, CountsComeFromTheRawMapsByTruncation) {
-  // byte 128: int(float(128 / 255.0) 80) = 40 per guide, int(.. 45) = 22 per wisp.
-  Fixture s(7, 128, 128);
-  EXPECT_EQ(s.in.g_SStrandsPerMasterStrandCumulative, (std::vector<int32_t>{40, 80, 120}));
-  EXPECT_EQ(s.in.g_MStrandsPerWispCumulative, (std::vector<int32_t>{22}));
-  EXPECT_EQ(s.in.g_MaxSStrandsPerControlHair, 40);
+  // Bytes whose counts round and truncate differently: int(float(200 / 255.0) 80) =
+  // int(62.75) = 62 per guide, int(float(181 / 255.0) 45) = int(31.94) = 31 per wisp.
+  Fixture s(7, 200, 181);
+  EXPECT_EQ(s.in.g_SStrandsPerMasterStrandCumulative, (std::vector<int32_t>{62, 124, 186}));
+  EXPECT_EQ(s.in.g_MStrandsPerWispCumulative, (std::vector<int32_t>{31}));
+  EXPECT_EQ(s.in.g_MaxSStrandsPerControlHair, 62);
   // The wisp's per-guide buffers: first tessellated vertices as floats, counts - 1, least.
   EXPECT_EQ(s.in.g_MasterStrandRootIndices[0], (std::array<float, 3>{0, 13, 26}));
   EXPECT_EQ(s.in.g_MasterStrandLengths[0], (std::array<float, 4>{12, 12, 12, 12}));

@@ -47,6 +47,12 @@ TEST(Sdk11Render, ShadowTermsAreTheSamples) {
   const Vec4f half = renderPS(p, tx, sv, T, 0.5f, 0.5f, {0, 0, 0, 0}, 0.5f, {0.5f, 0.5f}, 3, V, L);
   EXPECT_GT(lit.x, half.x);
   EXPECT_GT(half.x, dark.x);
+  // f(s) = ka b + (1 - s) D + (1 - s)^2 S with D the diffuse and S the highlights (> 0
+  // here), so (f(1/2) - f(1)) / (f(0) - f(1)) = (D/2 + S/4) / (D + S) lies in (1/4, 1/2);
+  // a highlight scaled by (1 - s) instead would make it exactly 1/2.
+  const float ratio = (half.x - dark.x) / (lit.x - dark.x);
+  EXPECT_GT(ratio, 0.25f);
+  EXPECT_LT(ratio, 0.49f);
   // The root darkening is a step below tex.y 0.025: kd, ka, ksP, ksS x 0.75.
   const Vec4f root = renderPS(p, tx, sv, T, 0.5f, 0.02f, {0, 0, 0, 0}, 1.0f, {0.5f, 0.5f}, 3, V, L);
   EXPECT_FLOAT_EQ(root.x, p.ka * 0.75f);
