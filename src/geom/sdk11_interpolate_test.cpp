@@ -206,6 +206,11 @@ TEST(Sdk11Interpolate, MultiStrandWeightsCollisionBlendAndWidthOrder) {
   const float l4 = s.tess.g_TessellatedLengthsToRoots[26 + 4];
   const float clumpX = T[26 + 4].x + 0.5f * (0.7f * (1 - l4) + 0.05f * l4);
   EXPECT_NEAR(half.Position.x, 0.5f * bx + 0.5f * clumpX, 1e-6);
+  // A quarter of the way in (c = 49: linear weight 1/4) the sine smoothing gives
+  // 1/2 + sin(-pi/4) / 2 = 0.1464, not 1/4.
+  const InterpolatedVertex quarter = interpolateDSMultiStrand(s.k, s.tess, s.sv, s.in, s.tin, &width, 0, 7, 4, 49.0f);
+  const double wq = 0.5 + 0.5 * std::sin(-0.25 * 3.14159265358979);
+  EXPECT_NEAR(quarter.Position.x, (1 - wq) * bx + wq * clumpX, 1e-6);
   // EPSILON at vertex lengths.w - 1 = 11 comes after the taper: exactly EPSILON.
   const InterpolatedVertex last = interpolateDSMultiStrand(s.k, s.tess, s.sv, s.in, s.tin, &width, 0, 7, 11, 1000.0f);
   EXPECT_EQ(last.width, kEpsilon);
