@@ -103,7 +103,6 @@ InterpolationInput createInterpolationInput(const HairAsset& a, const Tessellati
     lengths[3] = least;
     in.g_MasterStrandRootIndices.push_back(roots);
     in.g_MasterStrandLengths.push_back(lengths);
-    in.g_MaxMStrandSegments = std::max(in.g_MaxMStrandSegments, int(least) - 1);
   }
   return in;
 }

@@ -42,7 +42,7 @@ struct InterpolationInput {
   std::vector<int32_t> g_MStrandsPerWispCumulative;         // t35 (sic): inclusive cumulative M count per wisp
   std::vector<std::array<float, 3>> g_MasterStrandRootIndices;  // t12: the guides' first tessellated vertex, as floats
   std::vector<std::array<float, 4>> g_MasterStrandLengths;  // t14: (count - 1) per guide, .w the least of the three
-  int g_MaxSStrandsPerControlHair = 0, g_MaxMStrandsPerWisp = 0, g_MaxMStrandSegments = 0;
+  int g_MaxSStrandsPerControlHair = 0, g_MaxMStrandsPerWisp = 0;
   uint32_t totalS() const { return g_SStrandsPerMasterStrandCumulative.empty() ? 0u : uint32_t(g_SStrandsPerMasterStrandCumulative.back()); }
   uint32_t totalM() const { return g_MStrandsPerWispCumulative.empty() ? 0u : uint32_t(g_MStrandsPerWispCumulative.back()); }
 };

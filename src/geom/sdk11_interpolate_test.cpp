@@ -1,5 +1,8 @@
 // The SDK 11 interpolation passes, rule by rule, on crafted buffers (hand-evaluated
-// expressions of Hair.fx's domain shaders and Hair.cpp's host code).
+// expressions of Hair.fx's domain shaders and Hair.cpp's host code). EXPECT_EQ where the
+// test repeats the pass's float operations in its order; EXPECT_NEAR(.., 1e-6) where the
+// hand value is formed differently (in double, or regrouped) from O(1) quantities, whose
+// float rounding stays within a few ulps of 1 (about 1e-7 each).
 #include "geom/sdk11_interpolate.h"
 
 #include <gtest/gtest.h>
@@ -25,23 +28,17 @@ HairAsset threeGuides(int n, float h = 0.5f) {
   return a;
 }
 
-Image8 rawMap(uint8_t value) {
+// A uniform side x side map of `channels` bytes per texel.
+Image8 uniformMap(int side, int channels, uint8_t value, const char* source) {
   Image8 m;
-  m.source = "crafted.raw";
-  m.width = m.height = 256;
-  m.channels = 1;
-  m.texels.assign(256 * 256, value);
+  m.source = source;
+  m.width = m.height = side;
+  m.channels = channels;
+  m.texels.assign(size_t(side) * size_t(side) * size_t(channels), value);
   return m;
 }
-
-Image8 rgbaMap(uint8_t red) {
-  Image8 m;
-  m.source = "crafted.dds";
-  m.width = m.height = 4;
-  m.channels = 4;
-  m.texels.assign(4 * 4 * 4, red);
-  return m;
-}
+Image8 rawMap(uint8_t value) { return uniformMap(256, 1, value, "crafted.raw"); }
+Image8 rgbaMap(uint8_t red) { return uniformMap(4, 4, red, "crafted.dds"); }
 
 using test::framesAlongMinusY;
 

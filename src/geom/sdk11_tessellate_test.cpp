@@ -1,5 +1,8 @@
 // The SDK 11 tessellation passes, rule by rule, on crafted strands (hand-evaluated
 // expressions of Hair.fx / LoadHairFile.cpp).
+// Tolerances: EXPECT_NEAR compares float32 results of O(1) with values formed in double or
+// in another order; 1e-7 to 2e-6 is a few ulps of such values (the bound per test says
+// which).
 #include "geom/sdk11_tessellate.h"
 
 #include <gtest/gtest.h>

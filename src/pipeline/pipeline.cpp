@@ -99,6 +99,7 @@ struct Pipeline::Impl {
   std::optional<HeadAnimation> animation;
   std::optional<Image8> densityMap, thicknessMap, lodDensityMap, lodThicknessMap, hairTexture, stiffnessMap;
   std::optional<LoadedAssets::Sdk11Maps> sdk11Maps;
+  std::unique_ptr<Sdk11Geometry> sdkGeom;  // the sdk11 profile's geometry passes (built once, at load)
   InterpolateParams interpParams;  // the scene's, with maps and eye bound
   AttributeTables tables;
   std::vector<StageInfo> stages;
@@ -194,15 +195,15 @@ struct EngineT : Engine {
   InterpolatedStrands<Real> interp;
   Ribbons ribbons;
   std::vector<Vec4f> scratchPos, scratchTan, scratchAttr;
-  std::unique_ptr<Sdk11Geometry> sdkGeom;  // the sdk11 profile's geometry passes
+  Sdk11Geometry* sdkGeom;                  // the pipeline's, when the profile is sdk11
   TriMesh sdkFace;                         // the render meshes as one (the SDK draws Face.sdkmesh)
 
   EngineT(Pipeline::Impl& impl, const std::vector<float>& rootStiffness)
       : P(impl), off(impl.asset.strandOffsets),
         sim(impl.scene.sim, impl.asset, rootStiffness, impl.stiffnessMap ? &*impl.stiffnessMap : nullptr,
-            impl.animation ? &*impl.animation : nullptr) {
-    if (impl.sdk11Maps) {
-      sdkGeom = std::make_unique<Sdk11Geometry>(impl.asset, *impl.sdk11Maps, impl.scene.sdk11Geometry.curly);
+            impl.animation ? &*impl.animation : nullptr),
+        sdkGeom(impl.sdkGeom.get()) {
+    if (sdkGeom) {
       for (const TriMesh& m : impl.asset.meshes) {
         const uint32_t base = uint32_t(sdkFace.positions.size());
         sdkFace.positions.insert(sdkFace.positions.end(), m.positions.begin(), m.positions.end());
@@ -313,7 +314,7 @@ struct EngineT : Engine {
       const LoadedAssets::Sdk11Maps& maps = *P.sdk11Maps;
       scn.textures.hairTexture = maps.hairTexture ? &*maps.hairTexture : nullptr;
       scn.textures.specularNoise = maps.specularNoise ? &*maps.specularNoise : nullptr;
-      scn.textures.hairSpecMaps = maps.hairSpecMaps;
+      scn.textures.hairSpecMaps = &maps.hairSpecMaps;
       const sdk11::Sdk11Frame f = sdk11::renderSdk11Frame(sc.sdk11Render, scn);
       ImageF& im = out.image;
       im.width = f.width;
@@ -482,14 +483,13 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
     throw Error(cat(s.path, ": the scene's interpolation needs multi-strand triangles, but ", I.asset.triangulationSource));
   // Interpolated sizes depend on maps and LOD: plan them once on the rest pose.
   uint64_t interpStrands = 0, interpVerts = 0;
-  std::optional<Sdk11Geometry> sdkPlan;
   if (sdkGeometry) {
     // The draws at the start-up pose (g_Center at the origin; the LOD factor can change
     // the count later as the head moves).
-    sdkPlan.emplace(I.asset, *I.sdk11Maps, s.sdk11Geometry.curly);
+    I.sdkGeom = std::make_unique<Sdk11Geometry>(I.asset, *I.sdk11Maps, s.sdk11Geometry.curly);
     const double dist = length(Vec3d(s.sdk11Render.eye));
     const float lod = float(std::pow(std::min(1.0, double(20.0f / float(dist))), 1.2));
-    for (const sdk11::PatchDraw& d : sdk11::planDraws(sdkPlan->interpInput, sdkPlan->tessInput, lod)) {
+    for (const sdk11::PatchDraw& d : sdk11::planDraws(I.sdkGeom->interpInput, I.sdkGeom->tessInput, lod)) {
       interpStrands += uint64_t(d.hairs);
       interpVerts += uint64_t(d.hairs) * d.vertices;
     }
@@ -521,9 +521,9 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
     I.stages.push_back({"sim.constraints", sim.distance.str() + " " + sim.shape.str() + collide});
   }
   if (sdkGeometry) {
-    const sdk11::InterpolationInput& ii = sdkPlan->interpInput;
+    const sdk11::InterpolationInput& ii = I.sdkGeom->interpInput;
     I.stages.push_back({"geom.tessellate", cat("sdk11: TessellateSB, TessellateCoordinateFramesSB, TessellateLengths (uniform B-spline, ",
-                                               sdk11::kNumTessellationSegments, " segments, ", sdkPlan->tessInput.vertexCount(), " vertices)")});
+                                               sdk11::kNumTessellationSegments, " segments, ", I.sdkGeom->tessInput.vertexCount(), " vertices)")});
     I.stages.push_back({"geom.interpolate", cat("sdk11 HYBRID: ", ii.totalM(), " M strands over ", ii.g_indices.size(), " wisps, ", ii.totalS(), " S strands over ", I.asset.strandCount(), " guides; obstacle voxels 32^3, "
                                                 "collision blend 60; curls ", s.sdk11Geometry.curly ? "on" : "off")});
   } else {
@@ -586,7 +586,7 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
     if (sim.updateFrames) add("g_HairVertexFrames", "sim", f4, 3 * nv);
   }
   if (sdkGeometry) {
-    const uint64_t tv = sdkPlan->tessInput.vertexCount(), L = sdkPlan->tessInput.g_TessellatedMasterStrandLengthMax;
+    const uint64_t tv = I.sdkGeom->tessInput.vertexCount(), L = I.sdkGeom->tessInput.g_TessellatedMasterStrandLengthMax;
     const std::string ts = "geom.tessellate", is = "geom.interpolate";
     add("g_tessellatedMasterStrandRootIndex", ts, Format::R32_SINT, ng);
     add("g_TessellatedMasterStrand", ts, f4, tv);
@@ -594,11 +594,11 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
     add("g_tessellatedCoordinateFrames", ts, f4, 3 * tv);
     add("g_TessellatedLengthsToRoots", ts, f1, tv);
     add("Texture_Voxelized_Obstacles", is, f1, 32 * 32 * 32);
-    add("g_CollisionsTexture", is, f1, uint64_t(sdk11::kMaxInterpolatedPerWisp) * sdkPlan->interpInput.g_indices.size());
+    add("g_CollisionsTexture", is, f1, uint64_t(sdk11::kMaxInterpolatedPerWisp) * I.sdkGeom->interpInput.g_indices.size());
     add("g_InterpolatedStrandOffsets", is, Format::R32_UINT, interpStrands + 1);
     for (auto* n : {"g_InterpolatedPositionAndWidth", "g_InterpolatedIdAlphaTex", "g_InterpolatedTangent"}) add(n, is, f4, interpVerts);
     add("g_SStrandsPerMasterStrandCumulative", is, Format::R32_SINT, ng);
-    add("g_MStrandsPerWispCumulative", is, Format::R32_SINT, sdkPlan->interpInput.g_indices.size());
+    add("g_MStrandsPerWispCumulative", is, Format::R32_SINT, I.sdkGeom->interpInput.g_indices.size());
     add("g_StrandCircularCoordinates", is, Format::R32G32_FLOAT, 1024);
     add("g_StrandCoordinates", is, Format::R32G32_FLOAT, 1024);
     add("g_strandDeviations", is, Format::R32G32_FLOAT, 1024 * L);

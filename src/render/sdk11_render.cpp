@@ -151,7 +151,7 @@ Vec4f renderPS(const HairShadingParameters& p, const Sdk11Textures& tx, const St
                         (p.specColor[2] + baseColor.z) * 0.5f, (p.specColor[3] + baseColor.w) * 0.5f);
   const auto& tj = sv.g_TangentJitter[size_t(ID) & 1023];
   Vec3f out = baseColor.xyz();
-  Vec4f hairSpecTex = sampleAniso(tx.hairSpecMaps[size_t(ID) & 3], {texX, texY}, dTex);
+  Vec4f hairSpecTex = tx.hairSpecMaps ? sampleAniso((*tx.hairSpecMaps)[size_t(ID) & 3], {texX, texY}, dTex) : Vec4f(1, 1, 1, 1);
   const Vec4f specNoise = sampleLinearWrap(tx.specularNoise, {texX, texY});
   hairSpecTex.x = hairSpecTex.x + 0.5f;
   kd *= hairSpecTex.x;
@@ -339,11 +339,11 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
   equal.depthWrite = false;
   equal.attributes = 8;
   if (drawFace) {
-    // MeshPSShadows (the AO map is not shipped: white, so ambientColor = 1).
+    // MeshPSShadows. meshAOMap.dds is not shipped: its clamp(AO, 0.6, 1) is taken as
+    // white, ambientColor = 1 (docs/sdk11.md, G5).
     fr.faceDraw = drawTriangles(rt, equal, faceVerts, [&](const PixelInput& in) {
       const Vec3f w(in.attr[0], in.attr[1], in.attr[2]), N(in.attr[3], in.attr[4], in.attr[5]);
-      const Vec4f ao = sampleLinearWrap(sc.textures.meshAOMap, {in.attr[6], in.attr[7]});
-      const Vec3f ambientColor(std::clamp(ao.x, 0.6f, 1.0f), std::clamp(ao.y, 0.6f, 1.0f), std::clamp(ao.z, 0.6f, 1.0f));
+      const Vec3f ambientColor(1.0f, 1.0f, 1.0f);
       const float ambient = ambientColor.x * 0.15f;
       const float shadowLit = lit(w, 22);
       const float diffuse = 0.5f * dot(-N, light.vLightDir) + 0.5f;

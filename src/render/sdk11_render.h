@@ -58,9 +58,8 @@ struct Sdk11RenderParams {
 // The textures RenderPS and the meshes read.
 struct Sdk11Textures {
   const Image8* hairTexture = nullptr;              // the preset's hairbase*.dds (samLinear, level 0)
-  std::array<std::vector<Image8>, 4> hairSpecMaps;  // HairSpecMap01..04, every level (samAniso)
+  const std::array<std::vector<Image8>, 4>* hairSpecMaps = nullptr;  // HairSpecMap01..04, every level (samAniso); null: white
   const Image8* specularNoise = nullptr;            // specNoise.dds (level 0)
-  const Image8* meshAOMap = nullptr;                // meshAOMap.dds (not shipped: white)
 };
 
 struct Sdk11Scene {

@@ -1,5 +1,9 @@
 // The SDK 11 frame's passes, rule by rule (hand-evaluated Hair.fx / HairShadows.h
 // expressions on crafted inputs).
+// Tolerances: EXPECT_NEAR compares float32 results with values formed in double or in
+// another order: 1e-7 for O(1) shadow weights, 2e-6 for the light direction (normalized
+// from 20-unit vectors through an inverted matrix), 1e-5 where points of up to 20 units go
+// through two float matrices: a few ulps of each value.
 #include "render/sdk11_render.h"
 
 #include <gtest/gtest.h>

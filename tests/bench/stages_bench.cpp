@@ -141,7 +141,7 @@ void BM_Sdk11Render(benchmark::State& st) {
   scn.scalpMaxRadius = sdk11::scalpMaxRadius(b->la.hair);
   scn.textures.hairTexture = &*b->la.sdk11Maps->hairTexture;
   scn.textures.specularNoise = &*b->la.sdk11Maps->specularNoise;
-  scn.textures.hairSpecMaps = b->la.sdk11Maps->hairSpecMaps;
+  scn.textures.hairSpecMaps = &b->la.sdk11Maps->hairSpecMaps;
   for (auto _ : st) benchmark::DoNotOptimize(sdk11::renderSdk11Frame(p, scn));
 }
 BENCHMARK(BM_Sdk11Render)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
