@@ -67,21 +67,25 @@ add_executable(hairref src/cli/main.cpp)
 install(TARGETS hairref RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 target_link_libraries(hairref PRIVATE hairref_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
 
-# The Vulkan side (src/gpu): a compute runner and the check of the SDK's own simulation
-# shader against the sdk11 passes (docs/sdk11.md). Built when the Vulkan loader is there.
+# The Vulkan side (src/gpu, docs/gpu.md): the compute runner, the GPU build of the sdk11
+# passes (hairref run --backend vulkan) and the check of the SDK's own simulation shader
+# against the sdk11 passes. Built when the Vulkan loader and glslangValidator are there.
 option(HAIRREF_REQUIRE_VULKAN "Fail the configure when the Vulkan side cannot be built (the test command sets it)" OFF)
 find_package(Vulkan COMPONENTS glslangValidator)
 if(HAIRREF_REQUIRE_VULKAN AND NOT (Vulkan_FOUND AND Vulkan_glslangValidator_FOUND))
   message(FATAL_ERROR "HAIRREF_REQUIRE_VULKAN: the Vulkan loader or glslangValidator is missing (bash scripts/setup.sh installs libvulkan-dev glslang-tools mesa-vulkan-drivers)")
 endif()
-if(Vulkan_FOUND)
-  add_library(hairref_gpu STATIC src/gpu/vk_compute.cpp)
+if(Vulkan_FOUND AND Vulkan_glslangValidator_FOUND)
+  set(HAIRREF_SHADER_DIR ${CMAKE_BINARY_DIR}/shaders)
+  add_library(hairref_gpu STATIC src/gpu/vk_compute.cpp src/gpu/sdk11_vulkan.cpp)
   target_include_directories(hairref_gpu PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(hairref_gpu PUBLIC hairref_lib Vulkan::Vulkan)
+  target_compile_definitions(hairref_gpu PRIVATE HAIRREF_SHADER_DIR="${HAIRREF_SHADER_DIR}")
+  target_link_libraries(hairref PRIVATE hairref_gpu)
+  target_compile_definitions(hairref PRIVATE HAIRREF_HAVE_VULKAN=1)
   add_executable(hairref_shader_check src/gpu/sdk11_shader_check.cpp)
   target_link_libraries(hairref_shader_check PRIVATE hairref_gpu CLI11::CLI11)
   # HLSL twins of the CPU passes, compiled to SPIR-V at build time.
-  set(HAIRREF_SHADER_DIR ${CMAKE_BINARY_DIR}/shaders)
   file(GLOB HAIRREF_HLSL CONFIGURE_DEPENDS src/gpu/shaders/*.hlsl)
   file(GLOB HAIRREF_HLSLI CONFIGURE_DEPENDS src/gpu/shaders/*.hlsli)  # shared code the twins include
   set(HAIRREF_SPV)
@@ -95,7 +99,27 @@ if(Vulkan_FOUND)
       DEPENDS ${hlsl} ${HAIRREF_HLSLI} COMMENT "HLSL -> SPIR-V: ${entry}")
     list(APPEND HAIRREF_SPV ${spv})
   endforeach()
+  # The discrimination suite's injected shader bugs, ENTRY:BUG each, built as ENTRY.BUG.spv
+  # with -DHAIRREF_BUG_BUG (gpu/sdk11_vulkan.cpp lists what each one does).
+  set(HAIRREF_SHADER_BUGS
+    UpdateParticlesSimulate:ODD_BEFORE_EVEN UpdateParticlesSimulate:COLLISION_SIGN UpdateParticlesSimulate:ROOT_FREE
+    UpdateParticlesSimulate:TIME_STEP UpdateParticlesSimulate:REST_LENGTH TessellateGSBSplineSB:CATMULL_ROM
+    TessellateVSBSplineSBCFs:NO_GRAM_SCHMIDT voxelizeObstacles:NO_SHRINK)
+  foreach(pair ${HAIRREF_SHADER_BUGS})
+    string(REPLACE ":" ";" parts ${pair})
+    list(GET parts 0 entry)
+    list(GET parts 1 bug)
+    set(spv ${HAIRREF_SHADER_DIR}/${entry}.${bug}.spv)
+    add_custom_command(OUTPUT ${spv}
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${HAIRREF_SHADER_DIR}
+      COMMAND Vulkan::glslangValidator -D -V -e ${entry} -S comp --hlsl-iomap --auto-map-bindings
+              --stb 10 --ssb 20 --suavb 30 --scb 40 -DHAIRREF_BUG_${bug} ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu/shaders/${entry}.hlsl
+              -o ${spv} --quiet
+      DEPENDS src/gpu/shaders/${entry}.hlsl ${HAIRREF_HLSLI} COMMENT "HLSL -> SPIR-V: ${entry} with bug ${bug}")
+    list(APPEND HAIRREF_SPV ${spv})
+  endforeach()
   add_custom_target(hairref_shaders ALL DEPENDS ${HAIRREF_SPV})
+  add_dependencies(hairref hairref_shaders)
 else()
   message(STATUS "Vulkan not found: hairref_shader_check is not built (scripts/setup.sh installs libvulkan-dev)")
 endif()
@@ -105,7 +129,7 @@ if(HAIRREF_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)
   include(GoogleTest)
   file(GLOB HAIRREF_UNIT_TESTS CONFIGURE_DEPENDS src/*/*_test.cpp)
-  if(NOT Vulkan_FOUND)
+  if(NOT TARGET hairref_gpu)
     list(FILTER HAIRREF_UNIT_TESTS EXCLUDE REGEX "src/gpu/")
   endif()
   file(GLOB HAIRREF_SUITE_TESTS CONFIGURE_DEPENDS tests/*_test.cpp)
@@ -117,7 +141,7 @@ if(HAIRREF_BUILD_TESTS)
     HAIRREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     HAIRREF_BINARY_PATH="$<TARGET_FILE:hairref>")
   add_dependencies(hairref_tests hairref)
-  if(Vulkan_FOUND)
+  if(TARGET hairref_gpu)
     target_link_libraries(hairref_tests PRIVATE hairref_gpu)
     target_compile_definitions(hairref_tests PRIVATE HAIRREF_SHADER_DIR="${HAIRREF_SHADER_DIR}")
     add_dependencies(hairref_tests hairref_shaders)

@@ -13,6 +13,9 @@
 #include "oracle/diff.h"
 #include "study/converge.h"
 #include "io/npy.h"
+#ifdef HAIRREF_HAVE_VULKAN
+#include "gpu/sdk11_vulkan.h"
+#endif
 #include <fstream>
 
 using namespace hairref;
@@ -66,6 +69,25 @@ int cmdInfo(const std::string& scenePath, const std::string& assets) {
 
 std::string gSeed;
 int gStart = 0;
+std::string gBackend = "cpu", gDevice, gShaderBug;  // --backend, --device, --inject-shader-bug
+
+// --backend vulkan: the sdk11 passes' GPU twins (gpu/sdk11_vulkan.h), when this build has them.
+void chooseBackend(RunOptions* opt) {
+  if (gBackend == "cpu") {
+    if (!gDevice.empty() || !gShaderBug.empty()) throw Error("--device and --inject-shader-bug need --backend vulkan");
+    return;
+  }
+#ifdef HAIRREF_HAVE_VULKAN
+  gpu::VulkanOptions vo;
+  vo.device = gDevice;
+  vo.bug = gShaderBug;
+  opt->makeSdk11Backend = [vo](const Scene& sc) { return gpu::makeVulkanSdk11Backend(sc, vo); };
+#else
+  (void)opt;
+  throw Error("--backend vulkan: this hairref was built without the Vulkan side (install libvulkan-dev glslang-tools "
+              "mesa-vulkan-drivers, e.g. bash scripts/setup.sh, and rebuild)");
+#endif
+}
 
 int cmdRun(const std::string& scenePath, const std::string& assets, int frames, const std::string& out, int threads,
            const std::string& dump, bool quiet, bool simOnly) {
@@ -82,6 +104,7 @@ int cmdRun(const std::string& scenePath, const std::string& assets, int frames, 
   opt.simOnly = simOnly;
   opt.seedState = gSeed;
   opt.startFrame = uint32_t(gStart);
+  chooseBackend(&opt);
   opt.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
   RunResult r = runScene(sc, opt);
   std::printf("hairref run: %s, %u frame(s) in %.3f s\n", sc.name.c_str(), sc.frames, r.seconds);
@@ -125,6 +148,13 @@ int main(int argc, char** argv) {
                                          "and ...Prev); with --start-frame N+1 --frames 1, diff the result against its frame N+1");
   run->add_option("--start-frame", gStart, "Number of the first frame (head pose and frame folder names)")->check(CLI::Range(0, 100000000));
   run->add_flag("--sim-only", simOnly, "Simulation stages only: no geometry, no image (soaks, simulation studies)");
+  run->add_option("--backend", gBackend, "Where the sdk11 profile's shader passes run: cpu (default) or vulkan (their HLSL twins\n"
+                                         "on a Vulkan device; passes without a twin stay on the CPU). The run folder is the same,\n"
+                                         "so 'hairref diff CPU_RUN/frame_N VULKAN_RUN/frame_N' compares them (docs/gpu.md)")
+      ->check(CLI::IsMember({"cpu", "vulkan"}));
+  run->add_option("--device", gDevice, "Vulkan device: lavapipe (the CPU driver), nvidia, or an index (default: the first)");
+  run->add_option("--inject-shader-bug", gShaderBug, "Run one of the discrimination suite's injected shader bugs (docs/gpu.md\n"
+                                                      "lists them), to see the oracle catch it");
 
   CLI::App* info = app.add_subcommand("info", "Print a scene's assets (strand and vertex counts), the stages that will run,\n"
                                               "their parameters, and every buffer with its layout and size.");

@@ -11,47 +11,13 @@
 #include <fstream>
 
 #include "core/error.h"
-#include "gpu/vk_compute.h"
+#include "gpu/sdk11_vulkan.h"
 #include "pipeline/pipeline.h"
 #include "sim/sdk11_host.h"
 
 using namespace hairref;
 
 namespace {
-
-template <class T>
-std::vector<uint8_t> bytesOf(const T& v) {
-  std::vector<uint8_t> b(sizeof(T));
-  std::memcpy(b.data(), &v, sizeof(T));
-  return b;
-}
-template <class T, size_t N>
-std::vector<uint8_t> bytesOf(const std::array<T, N>& v) {
-  std::vector<uint8_t> b(sizeof(T) * N);
-  std::memcpy(b.data(), v.data(), b.size());
-  return b;
-}
-
-std::vector<std::vector<uint8_t>> perFrameMembers(const sdk11::CbPerFrame& c) {
-  return {bytesOf(c.additionalTransformation.m), bytesOf(c.RootTransformation.m), bytesOf(c.currentHairTransformation.m),
-          bytesOf(c.WorldToGrid.m), bytesOf(c.g_bApplyHorizontalForce), bytesOf(c.g_bAddGravity),
-          bytesOf(c.g_numConstraintIterations), bytesOf(c.g_numCFIterations), bytesOf(c.g_angularStiffness),
-          bytesOf(c.g_gravityStrength), bytesOf(c.TimeStep), bytesOf(c.g_integrate), bytesOf(c.g_bApplyAdditionalTransform),
-          bytesOf(c.g_restoreToDefault), bytesOf(c.g_blendAxis), bytesOf(c.g_addAngularForces)};
-}
-
-std::vector<std::vector<uint8_t>> onceOnlyMembers(const sdk11::CbOnceOnly& c) {
-  auto mats = [](const std::array<sdk11::Float4x4, sdk11::kMaxImplicits>& a) {
-    std::vector<uint8_t> b(sizeof(float) * 16 * a.size());
-    for (size_t i = 0; i < a.size(); ++i) std::memcpy(b.data() + 64 * i, a[i].m.data(), 64);
-    return b;
-  };
-  const int padding = 0;
-  return {bytesOf(c.g_NumSphereImplicits), bytesOf(c.g_NumCylinderImplicits), bytesOf(c.g_NumSphereNoMoveImplicits),
-          bytesOf(padding), mats(c.CollisionSphereTransformations), mats(c.CollisionSphereInverseTransformations),
-          mats(c.CollisionCylinderTransformations), mats(c.CollisionCylinderInverseTransformations),
-          mats(c.SphereNoMoveImplicitInverseTransform)};
-}
 
 int32_t orderedBits(float f) {
   int32_t i;
@@ -122,14 +88,7 @@ int main(int argc, char** argv) {
     gpuRun.setBuffer("particlePositions", b.particlePositions.data(), vecBytes(b.particlePositions));
     gpuRun.setBuffer("previousParticlePositions", b.previousParticlePositions.data(), vecBytes(b.previousParticlePositions));
     gpuRun.setBuffer("g_coordinateFrames", b.g_coordinateFrames.data(), vecBytes(b.g_coordinateFrames));
-    gpuRun.setTexelBuffer("g_SimulationStrandOffsets", b.g_SimulationStrandOffsets.data(), vecBytes(b.g_SimulationStrandOffsets), 0);
-    gpuRun.setTexelBuffer("particleDistanceConstraintLengths", b.particleDistanceConstraintLengths.data(), vecBytes(b.particleDistanceConstraintLengths), 1);
-    gpuRun.setTexelBuffer("g_stiffness", b.g_stiffness.data(), vecBytes(b.g_stiffness), 1);
-    gpuRun.setTexelBuffer("g_OriginalMasterStrand", b.g_OriginalMasterStrand.data(), vecBytes(b.g_OriginalMasterStrand), 4);
-    gpuRun.setTexelBuffer("particleAngularLengthAndStiffness", b.particleAngularLengthAndStiffness.data(), vecBytes(b.particleAngularLengthAndStiffness), 2);
-    std::vector<Vec4f> ov4(b.g_OriginalVectors.size());
-    for (size_t i = 0; i < ov4.size(); ++i) ov4[i] = Vec4f(b.g_OriginalVectors[i], 0.0f);  // float3 read through an RGBA32 view
-    gpuRun.setTexelBuffer("g_OriginalVectors", ov4.data(), vecBytes(ov4), 4);
+    gpu::bindSimulateStatics(gpuRun, b);
     std::vector<float> zeroTex(4 * 2 * 2 * 2, 0.0f);
     const bool wind = sc.sim.sdk11.g_applyHForce;
     if (!wind) gpuRun.setImage3D("g_FluidVelocityTexture", 2, 2, 2, zeroTex.data());
@@ -141,8 +100,8 @@ int main(int argc, char** argv) {
       if (!still && la.animation && !la.animation->increments.empty())
         inc = sdk11::fromRowMajor(la.animation->increments[size_t(f) % la.animation->increments.size()]);
       cpu.frame(inc);
-      gpuRun.setUniformMembers("cbPerFrame", perFrameMembers(cpu.lastPerFrame()));
-      gpuRun.setUniformMembers("cbOnceOnly", onceOnlyMembers(cpu.lastOnceOnly()));
+      gpuRun.setUniformMembers("cbPerFrame", gpu::perFrameMembers(cpu.lastPerFrame()));
+      gpuRun.setUniformMembers("cbOnceOnly", gpu::onceOnlyMembers(cpu.lastOnceOnly()));
       if (wind) {
         const sdk11::VelocityTexture3D& v = cpu.fluid()->velocity();
         gpuRun.setImage3D("g_FluidVelocityTexture", v.width, v.height, v.depth, &v.texels[0].x);

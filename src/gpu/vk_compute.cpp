@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cstring>
 #include <fstream>
+#include <algorithm>
+#include <cctype>
 #include <set>
 
 #include "core/error.h"
@@ -123,20 +125,155 @@ SpirvModule loadSpirv(const std::string& path, bool noContraction) {
   return m;
 }
 
-struct ComputeRunner::Impl {
+struct Device::Impl {
   VkInstance instance = VK_NULL_HANDLE;
   VkPhysicalDevice physical = VK_NULL_HANDLE;
   VkDevice device = VK_NULL_HANDLE;
   VkQueue queue = VK_NULL_HANDLE;
   uint32_t family = 0;
+  VkCommandPool cmdPool = VK_NULL_HANDLE;
+  float timestampPeriod = 0;  // ns per tick; 0 when the queue has no timestamps
+  DeviceInfo info;
+
+  ~Impl() {
+    if (device) {
+      vkDeviceWaitIdle(device);
+      if (cmdPool) vkDestroyCommandPool(device, cmdPool, nullptr);
+      vkDestroyDevice(device, nullptr);
+    }
+    if (instance) vkDestroyInstance(instance, nullptr);
+  }
+};
+
+namespace {
+DeviceInfo describe(VkPhysicalDevice d, int index) {
+  VkPhysicalDeviceProperties p;
+  vkGetPhysicalDeviceProperties(d, &p);
+  DeviceInfo i;
+  i.index = index;
+  i.name = p.deviceName;
+  i.vendorId = p.vendorID;
+  i.deviceId = p.deviceID;
+  i.api = cat(VK_API_VERSION_MAJOR(p.apiVersion), ".", VK_API_VERSION_MINOR(p.apiVersion), ".", VK_API_VERSION_PATCH(p.apiVersion));
+  i.driver = cat("driver version 0x", std::hex, p.driverVersion);
+  if (p.apiVersion >= VK_API_VERSION_1_2) {
+    VkPhysicalDeviceDriverProperties dp{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+    VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+    p2.pNext = &dp;
+    vkGetPhysicalDeviceProperties2(d, &p2);
+    i.driver = cat(dp.driverName, " ", dp.driverInfo);
+  }
+  return i;
+}
+
+VkInstance createInstance() {
+  VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+  app.pApplicationName = "hairref";
+  app.apiVersion = VK_API_VERSION_1_2;
+  VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+  ici.pApplicationInfo = &app;
+  VkInstance instance = VK_NULL_HANDLE;
+  check(vkCreateInstance(&ici, nullptr, &instance),
+        "vkCreateInstance (no Vulkan driver: install mesa-vulkan-drivers for lavapipe, or point VK_DRIVER_FILES at one)");
+  return instance;
+}
+
+std::vector<VkPhysicalDevice> physicalDevices(VkInstance instance) {
+  uint32_t n = 0;
+  vkEnumeratePhysicalDevices(instance, &n, nullptr);
+  std::vector<VkPhysicalDevice> devs(n);
+  vkEnumeratePhysicalDevices(instance, &n, devs.data());
+  return devs;
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+}  // namespace
+
+std::vector<DeviceInfo> listDevices() {
+  VkInstance instance = createInstance();
+  std::vector<DeviceInfo> out;
+  const auto devs = physicalDevices(instance);
+  for (size_t i = 0; i < devs.size(); ++i) out.push_back(describe(devs[i], int(i)));
+  vkDestroyInstance(instance, nullptr);
+  return out;
+}
+
+std::shared_ptr<Device> Device::open(const std::string& selector) {
+  auto d = std::shared_ptr<Device>(new Device);
+  d->impl_ = std::make_unique<Impl>();
+  Impl& I = *d->impl_;
+  I.instance = createInstance();
+  const auto devs = physicalDevices(I.instance);
+  if (devs.empty()) throw Error("Vulkan: no physical device (install mesa-vulkan-drivers for lavapipe, or set VK_DRIVER_FILES)");
+  std::vector<DeviceInfo> infos;
+  for (size_t i = 0; i < devs.size(); ++i) infos.push_back(describe(devs[i], int(i)));
+  const std::string sel = lower(selector);
+  int pick = -1;
+  if (sel.empty()) pick = 0;
+  else if (std::all_of(sel.begin(), sel.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }))
+    pick = std::stoi(sel) < int(devs.size()) ? std::stoi(sel) : -1;
+  else
+    for (const DeviceInfo& i : infos) {
+      const std::string name = lower(i.name);
+      const bool cpu = name.find("llvmpipe") != std::string::npos || name.find("lavapipe") != std::string::npos;
+      if ((sel == "lavapipe" || sel == "llvmpipe") ? cpu : sel == "nvidia" ? i.vendorId == 0x10DE : name.find(sel) != std::string::npos) {
+        pick = i.index;
+        break;
+      }
+    }
+  if (pick < 0) {
+    std::string have;
+    for (const DeviceInfo& i : infos) have += cat(have.empty() ? "" : ", ", i.index, ": ", i.name);
+    throw Error(cat("Vulkan: no device matches '", selector, "' (devices here: ", have, "; use lavapipe, nvidia or an index)"));
+  }
+  I.physical = devs[size_t(pick)];
+  I.info = infos[size_t(pick)];
+  uint32_t qn = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(I.physical, &qn, nullptr);
+  std::vector<VkQueueFamilyProperties> qs(qn);
+  vkGetPhysicalDeviceQueueFamilyProperties(I.physical, &qn, qs.data());
+  I.family = UINT32_MAX;
+  for (uint32_t i = 0; i < qn; ++i)
+    if (qs[i].queueFlags & VK_QUEUE_COMPUTE_BIT) { I.family = i; break; }
+  if (I.family == UINT32_MAX) throw Error(cat("Vulkan: ", I.info.name, " has no compute queue"));
+  VkPhysicalDeviceProperties props;
+  vkGetPhysicalDeviceProperties(I.physical, &props);
+  if (qs[I.family].timestampValidBits > 0) I.timestampPeriod = props.limits.timestampPeriod;
+  const float prio = 1.0f;
+  VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+  qci.queueFamilyIndex = I.family;
+  qci.queueCount = 1;
+  qci.pQueuePriorities = &prio;
+  VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  dci.queueCreateInfoCount = 1;
+  dci.pQueueCreateInfos = &qci;
+  check(vkCreateDevice(I.physical, &dci, nullptr, &I.device), "vkCreateDevice");
+  vkGetDeviceQueue(I.device, I.family, 0, &I.queue);
+  VkCommandPoolCreateInfo cpci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  cpci.queueFamilyIndex = I.family;
+  check(vkCreateCommandPool(I.device, &cpci, nullptr, &I.cmdPool), "vkCreateCommandPool");
+  return d;
+}
+
+Device::~Device() = default;
+const DeviceInfo& Device::info() const { return impl_->info; }
+
+struct ComputeRunner::Impl {
+  std::shared_ptr<Device> owner;
+  Device::Impl* dev = nullptr;
+  VkDevice device = VK_NULL_HANDLE;
   VkShaderModule shader = VK_NULL_HANDLE;
   VkDescriptorSetLayout setLayout = VK_NULL_HANDLE;
   VkPipelineLayout pipelineLayout = VK_NULL_HANDLE;
   VkPipeline pipeline = VK_NULL_HANDLE;
   VkDescriptorPool pool = VK_NULL_HANDLE;
   VkDescriptorSet set = VK_NULL_HANDLE;
-  VkCommandPool cmdPool = VK_NULL_HANDLE;
   VkSampler sampler = VK_NULL_HANDLE;
+  VkQueryPool queries = VK_NULL_HANDLE;
+  double lastGpuSeconds = -1;
   std::vector<ShaderResource> resources;
   struct Bound {
     VkBuffer buffer = VK_NULL_HANDLE;
@@ -146,15 +283,13 @@ struct ComputeRunner::Impl {
     VkImage image = VK_NULL_HANDLE;
     VkImageView imageView = VK_NULL_HANDLE;
     VkDeviceMemory imageMemory = VK_NULL_HANDLE;
+    int extent[3] = {0, 0, 0};
   };
   std::map<std::string, Bound> bound;
 
   // Also runs when the runner's constructor throws part way (impl_ is already built).
   ~Impl() {
-    if (!device) {
-      if (instance) vkDestroyInstance(instance, nullptr);
-      return;
-    }
+    if (!device) return;
     vkDeviceWaitIdle(device);
     for (auto& [n, b] : bound) {
       if (b.view) vkDestroyBufferView(device, b.view, nullptr);
@@ -164,15 +299,13 @@ struct ComputeRunner::Impl {
       if (b.image) vkDestroyImage(device, b.image, nullptr);
       if (b.imageMemory) vkFreeMemory(device, b.imageMemory, nullptr);
     }
+    if (queries) vkDestroyQueryPool(device, queries, nullptr);
     if (sampler) vkDestroySampler(device, sampler, nullptr);
-    if (cmdPool) vkDestroyCommandPool(device, cmdPool, nullptr);
     if (pool) vkDestroyDescriptorPool(device, pool, nullptr);
     if (pipeline) vkDestroyPipeline(device, pipeline, nullptr);
     if (pipelineLayout) vkDestroyPipelineLayout(device, pipelineLayout, nullptr);
     if (setLayout) vkDestroyDescriptorSetLayout(device, setLayout, nullptr);
     if (shader) vkDestroyShaderModule(device, shader, nullptr);
-    vkDestroyDevice(device, nullptr);
-    vkDestroyInstance(instance, nullptr);
   }
 
   // One descriptor of the set: exactly one of the three infos is given.
@@ -196,7 +329,7 @@ struct ComputeRunner::Impl {
   }
   uint32_t memoryType(uint32_t bits, VkMemoryPropertyFlags want) const {
     VkPhysicalDeviceMemoryProperties mp;
-    vkGetPhysicalDeviceMemoryProperties(physical, &mp);
+    vkGetPhysicalDeviceMemoryProperties(dev->physical, &mp);
     for (uint32_t i = 0; i < mp.memoryTypeCount; ++i)
       if ((bits & (1u << i)) && (mp.memoryTypes[i].propertyFlags & want) == want) return i;
     throw Error("Vulkan runner: no suitable memory type");
@@ -225,7 +358,7 @@ struct ComputeRunner::Impl {
   }
   VkCommandBuffer begin() {
     VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
-    ai.commandPool = cmdPool;
+    ai.commandPool = dev->cmdPool;
     ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
     ai.commandBufferCount = 1;
     VkCommandBuffer cb;
@@ -244,48 +377,25 @@ struct ComputeRunner::Impl {
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cb;
     const auto t0 = std::chrono::steady_clock::now();
-    check(vkQueueSubmit(queue, 1, &si, fence), "vkQueueSubmit");
+    check(vkQueueSubmit(dev->queue, 1, &si, fence), "vkQueueSubmit");
     check(vkWaitForFences(device, 1, &fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     vkDestroyFence(device, fence, nullptr);
-    vkFreeCommandBuffers(device, cmdPool, 1, &cb);
+    vkFreeCommandBuffers(device, dev->cmdPool, 1, &cb);
     return s;
   }
 };
 
-ComputeRunner::ComputeRunner(const SpirvModule& module, const std::string& entry) : impl_(std::make_unique<Impl>()) {
+ComputeRunner::ComputeRunner(const SpirvModule& module, const std::string& entry)
+    : ComputeRunner(Device::open(), module, entry) {}
+
+ComputeRunner::ComputeRunner(std::shared_ptr<Device> device, const SpirvModule& module, const std::string& entry)
+    : impl_(std::make_unique<Impl>()) {
   Impl& I = *impl_;
+  I.owner = std::move(device);
+  I.dev = I.owner->impl_.get();
+  I.device = I.dev->device;
   I.resources = module.resources;
-  VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
-  app.pApplicationName = "hairref";
-  app.apiVersion = VK_API_VERSION_1_1;
-  VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
-  ici.pApplicationInfo = &app;
-  check(vkCreateInstance(&ici, nullptr, &I.instance), "vkCreateInstance (is a Vulkan driver installed? VK_DRIVER_FILES)");
-  uint32_t n = 0;
-  vkEnumeratePhysicalDevices(I.instance, &n, nullptr);
-  if (n == 0) throw Error("Vulkan: no physical device (install mesa-vulkan-drivers for lavapipe, or set VK_DRIVER_FILES)");
-  std::vector<VkPhysicalDevice> devs(n);
-  vkEnumeratePhysicalDevices(I.instance, &n, devs.data());
-  I.physical = devs[0];
-  uint32_t qn = 0;
-  vkGetPhysicalDeviceQueueFamilyProperties(I.physical, &qn, nullptr);
-  std::vector<VkQueueFamilyProperties> qs(qn);
-  vkGetPhysicalDeviceQueueFamilyProperties(I.physical, &qn, qs.data());
-  I.family = UINT32_MAX;
-  for (uint32_t i = 0; i < qn; ++i)
-    if (qs[i].queueFlags & VK_QUEUE_COMPUTE_BIT) { I.family = i; break; }
-  if (I.family == UINT32_MAX) throw Error("Vulkan: the device has no compute queue");
-  const float prio = 1.0f;
-  VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
-  qci.queueFamilyIndex = I.family;
-  qci.queueCount = 1;
-  qci.pQueuePriorities = &prio;
-  VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-  dci.queueCreateInfoCount = 1;
-  dci.pQueueCreateInfos = &qci;
-  check(vkCreateDevice(I.physical, &dci, nullptr, &I.device), "vkCreateDevice");
-  vkGetDeviceQueue(I.device, I.family, 0, &I.queue);
   VkShaderModuleCreateInfo smi{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
   smi.codeSize = module.words.size() * 4;
   smi.pCode = module.words.data();
@@ -335,9 +445,12 @@ ComputeRunner::ComputeRunner(const SpirvModule& module, const std::string& entry
   dsa.descriptorSetCount = 1;
   dsa.pSetLayouts = &I.setLayout;
   check(vkAllocateDescriptorSets(I.device, &dsa, &I.set), "vkAllocateDescriptorSets");
-  VkCommandPoolCreateInfo cpci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
-  cpci.queueFamilyIndex = I.family;
-  check(vkCreateCommandPool(I.device, &cpci, nullptr, &I.cmdPool), "vkCreateCommandPool");
+  if (I.dev->timestampPeriod > 0) {
+    VkQueryPoolCreateInfo qpi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+    qpi.queryType = VK_QUERY_TYPE_TIMESTAMP;
+    qpi.queryCount = 2;
+    check(vkCreateQueryPool(I.device, &qpi, nullptr, &I.queries), "vkCreateQueryPool");
+  }
   VkSamplerCreateInfo sci{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
   sci.magFilter = sci.minFilter = VK_FILTER_LINEAR;
   sci.mipmapMode = VK_SAMPLER_MIPMAP_MODE_NEAREST;
@@ -354,11 +467,15 @@ ComputeRunner::ComputeRunner(const SpirvModule& module, const std::string& entry
 
 ComputeRunner::~ComputeRunner() = default;
 
-std::string ComputeRunner::deviceName() const {
-  VkPhysicalDeviceProperties p;
-  vkGetPhysicalDeviceProperties(impl_->physical, &p);
-  return p.deviceName;
+std::string ComputeRunner::deviceName() const { return impl_->dev->info.name; }
+
+bool ComputeRunner::has(const std::string& name) const {
+  for (auto& r : impl_->resources)
+    if (r.name == name) return true;
+  return false;
 }
+
+double ComputeRunner::lastGpuSeconds() const { return impl_->lastGpuSeconds; }
 
 void ComputeRunner::setBuffer(const std::string& name, const void* data, size_t bytes) {
   Impl& I = *impl_;
@@ -412,7 +529,19 @@ void ComputeRunner::setImage3D(const std::string& name, int w, int h, int d, con
   if (r.kind != ResourceKind::kSampledImage3D) throw Error(cat("Vulkan runner: '", name, "' is not a 3D texture"));
   Impl::Bound& b = I.bound[name];
   const size_t bytes = size_t(w) * size_t(h) * size_t(d) * 16;
+  if (b.image && (b.extent[0] != w || b.extent[1] != h || b.extent[2] != d)) {
+    vkDeviceWaitIdle(I.device);
+    vkDestroyImageView(I.device, b.imageView, nullptr);
+    vkDestroyImage(I.device, b.image, nullptr);
+    vkFreeMemory(I.device, b.imageMemory, nullptr);
+    b.imageView = VK_NULL_HANDLE;
+    b.image = VK_NULL_HANDLE;
+    b.imageMemory = VK_NULL_HANDLE;
+  }
   if (!b.image) {
+    b.extent[0] = w;
+    b.extent[1] = h;
+    b.extent[2] = d;
     VkImageCreateInfo ii{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
     ii.imageType = VK_IMAGE_TYPE_3D;
     ii.format = VK_FORMAT_R32G32B32A32_SFLOAT;
@@ -480,12 +609,25 @@ double ComputeRunner::dispatch(uint32_t gx, uint32_t gy, uint32_t gz) {
   VkCommandBuffer cb = I.begin();
   vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, I.pipeline);
   vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, I.pipelineLayout, 0, 1, &I.set, 0, nullptr);
+  if (I.queries) {
+    vkCmdResetQueryPool(cb, I.queries, 0, 2);
+    vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, I.queries, 0);
+  }
   vkCmdDispatch(cb, gx, gy, gz);
+  if (I.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, I.queries, 1);
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
   vkCmdPipelineBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
-  return I.submit(cb);
+  const double wall = I.submit(cb);
+  I.lastGpuSeconds = -1;
+  if (I.queries) {
+    uint64_t ticks[2];
+    if (vkGetQueryPoolResults(I.device, I.queries, 0, 2, sizeof ticks, ticks, sizeof(uint64_t),
+                              VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT) == VK_SUCCESS)
+      I.lastGpuSeconds = double(ticks[1] - ticks[0]) * double(I.dev->timestampPeriod) * 1e-9;
+  }
+  return wall;
 }
 
 }  // namespace hairref::gpu

@@ -21,9 +21,9 @@ using namespace hairref::sdk11;
 namespace {
 // A runner for one compiled twin, or null when this machine has no Vulkan device (the test
 // command sets HAIRREF_REQUIRE_VULKAN, and then a missing device is a failure).
-std::unique_ptr<gpu::ComputeRunner> runnerFor(const std::string& entry, std::string* skip) {
+std::unique_ptr<gpu::ComputeRunner> runnerFor(const std::string& entry, std::string* skip, bool arithmetic = true) {
   gpu::SpirvModule mod = gpu::loadSpirv(std::string(HAIRREF_SHADER_DIR) + "/" + entry + ".spv", true);
-  EXPECT_GT(mod.noContractionAdded, 0u);
+  if (arithmetic) EXPECT_GT(mod.noContractionAdded, 0u);
   try {
     return std::make_unique<gpu::ComputeRunner>(mod, entry);
   } catch (const Error& e) {
@@ -35,51 +35,36 @@ std::unique_ptr<gpu::ComputeRunner> runnerFor(const std::string& entry, std::str
 std::vector<uint8_t> bytesOf(const void* p, size_t n) { return std::vector<uint8_t>((const uint8_t*)p, (const uint8_t*)p + n); }
 }  // namespace
 
-TEST(VulkanRunner, ConstraintTwinsMatchTheCpuPassesBitForBit) {
+// The driver's asin, sin and cos against the C library's (rule N7) on [0, 1], the range
+// the frame rotation feeds them: UpdateParticlesSimulate's g_coordinateFrames can differ
+// from the CPU's only through these (docs/gpu.md). Printed, and bounded from above so a
+// driver far worse than measured fails.
+TEST(VulkanRunner, TranscendentalsAgainstTheCLibrary) {
   std::string skip;
-  std::unique_ptr<gpu::ComputeRunner> run = runnerFor("sdk11_constraints", &skip);
+  auto run = runnerFor("transcendentals", &skip, false);
   if (!run) GTEST_SKIP() << "no Vulkan device here: " << skip;
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
-  const int pairs = 4096;
-  std::vector<Vec4f> particles(2 * pairs);
-  std::vector<float> rest(pairs);
-  for (int i = 0; i < pairs; ++i) {
-    particles[size_t(2 * i)] = Vec4f(u(rng), u(rng), u(rng), i % 5 == 0 ? -1.0f : 0.0f);
-    particles[size_t(2 * i + 1)] = Vec4f(u(rng), u(rng), u(rng), i % 7 == 0 ? -1.0f : 1.0f);
-    rest[size_t(i)] = 0.5f + 0.25f * u(rng);
-  }
-  CbOnceOnly once;
-  once.g_NumSphereImplicits = 1;
-  once.CollisionSphereTransformations[0] =
-      multiply(multiply(d3dxScaling(1.1f, 0.8f, 1.3f), d3dxRotationY(0.7f)), d3dxTranslation(0.1f, -0.2f, 0.3f));
-  once.CollisionSphereInverseTransformations[0] = inverse(once.CollisionSphereTransformations[0]);
-  const float stiffness = 0.7f;
-  // GPU.
-  run->setBuffer("particles", particles.data(), particles.size() * sizeof(Vec4f));
-  run->setTexelBuffer("restLengths", rest.data(), rest.size() * sizeof(float), 1);
-  const int count = pairs;
-  run->setUniformMembers("Constants", {bytesOf(once.CollisionSphereTransformations[0].m.data(), 64),
-                                       bytesOf(once.CollisionSphereInverseTransformations[0].m.data(), 64), bytesOf(&count, 4),
-                                       bytesOf(&stiffness, 4)});
-  run->dispatch(uint32_t((pairs + 63) / 64));
-  std::vector<Vec4f> gpuOut(particles.size());
-  run->read("particles", gpuOut.data(), gpuOut.size() * sizeof(Vec4f));
-  // CPU.
-  size_t differing = 0, pushed = 0;
-  for (int i = 0; i < pairs; ++i) {
-    Vec4f p0 = particles[size_t(2 * i)], p1 = particles[size_t(2 * i + 1)];
-    distanceConstraint(p0, p1, rest[size_t(i)], stiffness);
-    for (Vec4f* p : {&p0, &p1}) {
-      const Vec3f push = sphereConstraint(*p, once, 0, SimulateFixes{}, nullptr);
-      pushed += push.x != 0.0f || push.y != 0.0f || push.z != 0.0f;
-      p->setXyz(p->xyz() + push);
+  const uint32_t n = 1 << 16;
+  std::vector<Vec4f> v(n);
+  for (uint32_t i = 0; i < n; ++i) v[i] = Vec4f(float(i) / float(n - 1), 0, 0, 0);
+  run->setBuffer("values", v.data(), v.size() * sizeof(Vec4f));
+  run->setUniformMembers("Count", {bytesOf(&n, 4)});
+  run->dispatch((n + 63) / 64);
+  std::vector<Vec4f> out(n);
+  run->read("values", out.data(), out.size() * sizeof(Vec4f));
+  double err[3] = {0, 0, 0};
+  uint32_t identical[3] = {0, 0, 0};
+  for (uint32_t i = 0; i < n; ++i) {
+    const float x = v[i].x, ref[3] = {std::asin(x), std::sin(x), std::cos(x)}, got[3] = {out[i].x, out[i].y, out[i].z};
+    for (int k = 0; k < 3; ++k) {
+      err[k] = std::max(err[k], std::fabs(double(got[k]) - double(ref[k])));
+      identical[k] += std::memcmp(&got[k], &ref[k], 4) == 0;
     }
-    differing += std::memcmp(&p0, &gpuOut[size_t(2 * i)], 16) != 0;
-    differing += std::memcmp(&p1, &gpuOut[size_t(2 * i + 1)], 16) != 0;
   }
-  EXPECT_GT(pushed, 500u);  // the sphere path is exercised
-  EXPECT_EQ(differing, 0u) << "on " << run->deviceName();
+  std::printf("%s: max |error| asin %.3g, sin %.3g, cos %.3g; bit-identical %u, %u, %u of %u\n", run->deviceName().c_str(), err[0],
+              err[1], err[2], identical[0], identical[1], identical[2], n);
+  EXPECT_LT(err[0], 1e-3);  // lavapipe (LLVM 15): 3.9e-4, a polynomial, not the C library's asin
+  EXPECT_LT(err[1], 1e-5);
+  EXPECT_LT(err[2], 1e-5);
 }
 
 // The tessellation passes' twins (shaders/Tessellate*.hlsl, named after the SDK passes)

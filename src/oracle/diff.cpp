@@ -187,6 +187,20 @@ std::map<std::string, Tolerance> defaultTolerances() {
                    "an approximate rsqrt moves a normalized component by ~1e-6)"};
   t["~Frame"] = t["~Tangent"];
   t["~Frame"].reason = "unit frame axes: as for tangents";
+  // The sdk11 frames rotate by asin(|x0 x x1|) each step; a GPU's asin is a polynomial, not
+  // the C library's (lavapipe: 3.9e-4 at worst, VulkanRunner.TranscendentalsAgainstTheCLibrary;
+  // fxc expands asin into one as well). Measured, the Vulkan build against the CPU on the
+  // SDK asset over 30 moving frames (docs/gpu.md): frames 4.4e-4, tessellated frames
+  // 2.5e-3 (Gram-Schmidt of a y nearly along the chord), interpolated positions 2.4e-3
+  // (clump offsets along those frames). The floors are 4x those.
+  t["g_coordinateFrames"] = {16, 2e-3, 4096, 0.0,
+                             "sdk11 frames (unit axes): GPU asin is a polynomial; 4.4e-4 measured on lavapipe over 30 frames, 4x margin"};
+  t["g_tessellatedCoordinateFrames"] = {16, 1e-2, 4096, 0.0,
+                                        "tessellated sdk11 frames: the simulated frames' asin error through Gram-Schmidt; 2.5e-3 measured, 4x margin"};
+  t["g_InterpolatedPositionAndWidth"] = {16, 1e-2, 4096, 0.0,
+                                         "interpolated positions (hair units, head ~10): clump offsets along the tessellated frames; 2.4e-3 measured, 4x margin"};
+  t["coverage"] = {16, 1e-6, 4096, 0.001,
+                   "hair coverage in 1/8 steps (8x MSAA): a sample at a strip's edge flips when a vertex moves by 1e-4; 0.1% of pixels may"};
   t["image"] = {64, 1e-4, 1 << 20, 0.001,
                 "linear colour: shading uses pow/exp from the C library (rule N7) and ray hits flip at edges; 0.1% of "
                 "pixel components may differ more (silhouette samples)"};
@@ -305,7 +319,14 @@ RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::ma
     nlohmann::json m = nlohmann::json::parse(readWholeFile((fs::path(ref) / "manifest.json").string()));
     std::map<std::string, std::string> indexedBy;
     for (auto& b : m["buffers"]) indexedBy[b["name"].get<std::string>()] = b.value("indexed_by", std::string());
-    for (auto& [n, p] : rf) {
+    // In the reference manifest's order: the pipeline's, stage by stage.
+    std::vector<std::string> order;
+    for (auto& b : m["buffers"])
+      if (rf.count(b["name"].get<std::string>())) order.push_back(b["name"].get<std::string>());
+    for (auto& [n, p] : rf)
+      if (std::find(order.begin(), order.end(), n) == order.end()) order.push_back(n);
+    for (const std::string& n : order) {
+      const std::string& p = rf[n];
       if (!cf.count(n)) {
         r.buffers.push_back({n, Verdict::kUnusable, "missing in the candidate", {}, toleranceFor(tol, n)});
         continue;
@@ -354,7 +375,10 @@ RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::ma
       one(fs::path(ref).stem().string(), ref, cand, nullptr);
     }
   }
-  for (auto& b : r.buffers) r.verdict = worse(r.verdict, b.verdict);
+  for (auto& b : r.buffers) {
+    r.verdict = worse(r.verdict, b.verdict);
+    if (r.firstDivergent.empty() && (b.verdict == Verdict::kFail || b.verdict == Verdict::kUnusable)) r.firstDivergent = b.name;
+  }
   return r;
 }
 
@@ -433,6 +457,7 @@ std::string diffTable(const RunDiff& d) {
     }
     if (!b.message.empty()) os << "    " << b.message << "\n";
   }
+  if (!d.firstDivergent.empty()) os << "first divergent buffer (pipeline order): " << d.firstDivergent << "\n";
   os << "verdict: " << verdictName(d.verdict) << "\n";
   return os.str();
 }
@@ -440,6 +465,7 @@ std::string diffTable(const RunDiff& d) {
 std::string diffJson(const RunDiff& d) {
   nlohmann::json j;
   j["verdict"] = verdictName(d.verdict);
+  j["first_divergent"] = d.firstDivergent;
   for (auto& b : d.buffers) {
     nlohmann::json jb{{"name", b.name}, {"verdict", verdictName(b.verdict)}, {"message", b.message},
                       {"tolerance", {{"max_ulp", b.tolerance.maxUlp}, {"abs_floor", b.tolerance.absFloor},

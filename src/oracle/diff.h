@@ -68,8 +68,9 @@ const Tolerance& toleranceFor(const std::map<std::string, Tolerance>& t, const s
 Buffer readRawBuffer(const std::string& binPath, const std::string& layoutJsonPath);
 
 struct RunDiff {
-  std::vector<BufferDiff> buffers;
+  std::vector<BufferDiff> buffers;  // run folders: in the reference manifest's (pipeline) order, then the image planes
   Verdict verdict = Verdict::kPass;
+  std::string firstDivergent;       // the first buffer that fails or is unusable, in that order ("" none)
 };
 // Two run-frame folders (manifest.json + .npy) or two .npy files; buffers paired by name.
 RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::map<std::string, Tolerance>& tol);

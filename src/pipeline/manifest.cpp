@@ -5,6 +5,7 @@
 #include "core/sha256.h"
 #include "hairref/build_info.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/sdk11_backend.h"
 
 namespace hairref {
 
@@ -59,6 +60,20 @@ std::string manifestJson(const Pipeline& p, const FrameOutput& f, const std::vec
                                        {"penetrating_after", f.interp.penetratingAfter}, {"lod_factor", f.interp.lodFactor}}},
                       {"render", {{"rays", f.render.rays}, {"hair_hits", f.render.hairHits}, {"mesh_hits", f.render.meshHits},
                                   {"ribbon_degenerate", f.ribbonDegenerate}}}};
+  if (const Sdk11Backend* b = p.sdk11Backend()) {
+    json passes = json::object();
+    for (auto& [pass, where] : b->passes) passes[pass] = where;
+    json gpu = {{"name", b->name}, {"passes", passes}, {"note", "passes not listed run on the CPU, fed with the backend's read-back buffers"}};
+    for (auto& [k, v] : b->manifest) gpu[k] = v;
+    if (b->deviceSeconds) {
+      json dev = json::object();
+      for (auto& [pass, sec] : b->deviceSeconds()) dev[pass] = sec;
+      gpu["device_seconds_cumulative"] = dev;
+    }
+    j["backend"] = gpu;
+  } else {
+    j["backend"] = {{"name", "cpu"}};
+  }
   json times = json::object();
   for (auto& t : p.stageTimes()) times[t.stage] = {{"seconds_total", t.seconds}, {"calls", t.calls}};
   j["timings"] = {{"frame_seconds", frameSeconds}, {"stages_cumulative", times}};

@@ -91,6 +91,7 @@ struct Engine {
   virtual uint64_t heldBytes(const std::string& stage) const = 0;
   virtual std::vector<DenseGridView> grids() const = 0;
   virtual void seed(const Buffer& pos, const Buffer& prev) = 0;
+  virtual void setSdk11Dispatch(sdk11::Simulation::Dispatch d) = 0;
 };
 
 struct Pipeline::Impl {
@@ -100,6 +101,7 @@ struct Pipeline::Impl {
   std::optional<Image8> densityMap, thicknessMap, lodDensityMap, lodThicknessMap, hairTexture, stiffnessMap;
   std::optional<LoadedAssets::Sdk11Maps> sdk11Maps;
   std::unique_ptr<Sdk11Geometry> sdkGeom;  // the sdk11 profile's geometry passes (built once, at load)
+  std::shared_ptr<Sdk11Backend> backend;   // where the sdk11 passes run (null: the CPU)
   InterpolateParams interpParams;  // the scene's, with maps and eye bound
   AttributeTables tables;
   std::vector<StageInfo> stages;
@@ -405,6 +407,8 @@ struct EngineT : Engine {
   }
 
   // .vdb export of the grids the frame has (density, wind velocity).
+  void setSdk11Dispatch(sdk11::Simulation::Dispatch d) override { sim.setSdk11Dispatch(std::move(d)); }
+
   void seed(const Buffer& pos, const Buffer& prev) override {
     SimState<Real>& st = sim.state();
     for (const Buffer* b : {&pos, &prev}) {
@@ -685,11 +689,26 @@ FrameOutput Pipeline::runFrame(uint32_t frame, bool simOnly) { return impl_->eng
 std::vector<DenseGridView> Pipeline::grids() const { return impl_->engine->grids(); }
 void Pipeline::seedState(const Buffer& pos, const Buffer& prev) { impl_->engine->seed(pos, prev); }
 
+void Pipeline::useSdk11Backend(std::shared_ptr<Sdk11Backend> backend) {
+  Impl& I = *impl_;
+  if (!I.sdkGeom) throw Error(cat(I.scene.path, ": a backend runs the sdk11 profile's passes; this scene's profile is '", I.scene.profile, "'"));
+  I.backend = std::move(backend);
+  I.sdkGeom->backend = I.backend.get();
+  I.engine->setSdk11Dispatch(I.backend ? I.backend->updateParticlesSimulate : sdk11::Simulation::Dispatch{});
+}
+
+const Sdk11Backend* Pipeline::sdk11Backend() const { return impl_->backend.get(); }
+
 RunResult runScene(const Scene& sc, const RunOptions& opt) {
   Stopwatch total;
   ThreadLimit limit(opt.threads);
   auto log = [&](const std::string& s) { if (opt.log && !opt.quiet) opt.log(s); };
   Pipeline p(sc, loadSceneAssets(sc));
+  if (opt.makeSdk11Backend) {
+    p.useSdk11Backend(opt.makeSdk11Backend(sc));
+    const Sdk11Backend& b = *p.sdk11Backend();
+    log(cat("backend ", b.name, ": ", b.manifest.at("device"), " (", b.manifest.at("driver"), ")"));
+  }
   if (!opt.dump.empty()) p.selectDumps(opt.dump);
   if (!opt.seedState.empty()) {
     // The positions under the profile's buffer names (the sdk11 profile's are the shader's).

@@ -19,6 +19,8 @@
 
 namespace hairref {
 
+struct Sdk11Backend;  // pipeline/sdk11_backend.h
+
 // Loads every file the scene names (strands, obstacles, meshes, animation, triangulation).
 struct LoadedAssets {
   HairAsset hair;
@@ -84,6 +86,10 @@ class Pipeline {
   // One-step diffs: replace the simulation state with a candidate's dumped buffers
   // (g_HairVertexPositions and ...Prev of its frame N); the next runFrame steps from it.
   void seedState(const Buffer& pos, const Buffer& prev);
+  // The sdk11 profile's shader passes on a backend (pipeline/sdk11_backend.h; the Vulkan
+  // build is gpu/sdk11_vulkan.h). Throws when the scene is not the sdk11 profile.
+  void useSdk11Backend(std::shared_ptr<Sdk11Backend> backend);
+  const Sdk11Backend* sdk11Backend() const;
   // simOnly: simulation stages only (no geometry, no image): soaks and sim studies.
   FrameOutput runFrame(uint32_t frame, bool simOnly = false);
   // The grids of the last frame (density, wind velocity) for .vdb export.
@@ -104,6 +110,8 @@ struct RunOptions {
   bool simOnly = false;            // simulation only: no geometry, no image
   std::string seedState;           // folder with a candidate's frame N (one-step diffs)
   uint32_t startFrame = 0;         // first frame to run (N + 1 when seeding from frame N)
+  // The sdk11 passes on a backend (hairref run --backend vulkan); null: all on the CPU.
+  std::function<std::shared_ptr<Sdk11Backend>(const Scene&)> makeSdk11Backend;
   std::function<void(const std::string&)> log;  // progress and summary lines (stderr in the CLI)
 };
 

@@ -18,9 +18,13 @@ Sdk11Geometry::Sdk11Geometry(const HairAsset& asset, const LoadedAssets::Sdk11Ma
 
 void Sdk11Geometry::frame(const sdk11::Simulation& sim, const Vec3d& eye) {
   const sdk11::SimulateBuffers& b = sim.buffers();
-  sdk11::tessellateGSBSplineSB(tessInput, b.particlePositions, &tess);
-  sdk11::tessellateVSBSplineSBCFs(tessInput, b.g_coordinateFrames, &tess);
-  sdk11::tessellateVSBSplineLengths(tessInput, &tess);
+  if (backend && backend->tessellate) {
+    backend->tessellate(tessInput, b, &tess);
+  } else {
+    sdk11::tessellateGSBSplineSB(tessInput, b.particlePositions, &tess);
+    sdk11::tessellateVSBSplineSBCFs(tessInput, b.g_coordinateFrames, &tess);
+    sdk11::tessellateVSBSplineLengths(tessInput, &tess);
+  }
   // OnFrameMove's LOD: g_Center = the origin under g_TotalTransform, the previous frame's
   // (OnFrameMove runs before the frame composes its increment).
   const auto& T = sim.previousTotalTransform().m;
@@ -29,7 +33,9 @@ void Sdk11Geometry::frame(const sdk11::Simulation& sim, const Vec3d& eye) {
   constants.g_fNumHairsLOD = float(std::pow(std::min(1.0, double(20.0f / dist)), 1.2));
   constants.g_fWidthHairsLOD = 1.0f / std::clamp(constants.g_fNumHairsLOD, 0.1f, 1.0f);
   constants.WorldToGrid = sim.lastPerFrame().WorldToGrid;
-  obstacles = sdk11::voxelizeObstacles(sim.lastOnceOnly(), sim.implicits(), sim.gridToWorld(), constants.g_densityThreshold);
+  obstacles = backend && backend->voxelizeObstacles
+                  ? backend->voxelizeObstacles(sim.lastOnceOnly(), sim.implicits(), sim.gridToWorld(), constants.g_densityThreshold)
+                  : sdk11::voxelizeObstacles(sim.lastOnceOnly(), sim.implicits(), sim.gridToWorld(), constants.g_densityThreshold);
   const sdk11::StrandVariables& sv = sim.strandVariables();
   collisions = sdk11::renderCollisions(constants, tessInput, tess, sv, interpInput, obstacles);
   sdk11::renderInterpolatedHair(constants, tessInput, tess, sv, interpInput, collisions, &maps->thicknessClump,

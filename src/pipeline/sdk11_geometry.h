@@ -9,6 +9,7 @@
 #include "geom/sdk11_interpolate.h"
 #include "geom/sdk11_tessellate.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/sdk11_backend.h"
 #include "sim/sdk11_host.h"
 
 namespace hairref {
@@ -22,6 +23,7 @@ struct Sdk11Geometry {
   sdk11::CollisionsTexture collisions;
   sdk11::InterpolatedHair hair;
   const LoadedAssets::Sdk11Maps* maps = nullptr;
+  const Sdk11Backend* backend = nullptr;  // runs the passes it has twins for (null: all on the CPU)
 
   Sdk11Geometry(const HairAsset& asset, const LoadedAssets::Sdk11Maps& maps, bool curly);
   // eye: the camera (for the LOD factors, from |eye - g_Center|).

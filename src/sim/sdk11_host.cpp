@@ -440,7 +440,8 @@ SimulateDiagnostics Simulation::frame(const Float4x4& increment) {
   cb_.g_integrate = frame_ < 5 ? 0 : 1;
   cb_.g_blendAxis = p_.g_blendAxis;
   cb_.g_addAngularForces = p_.g_addAngularForces ? 1 : 0;
-  const SimulateDiagnostics d = updateParticlesSimulate(cb_, once_, b_, fluid_ ? &fluid_->velocity() : nullptr, p_.fixes);
+  const VelocityTexture3D* wind = fluid_ ? &fluid_->velocity() : nullptr;
+  const SimulateDiagnostics d = dispatch_ ? dispatch_(cb_, once_, b_, wind) : updateParticlesSimulate(cb_, once_, b_, wind, p_.fixes);
   // End of the frame: g_RootTransform = g_Transform (the simulation ran this frame).
   g_RootTransform_ = increment;
   return d;

@@ -8,6 +8,7 @@
 // docs/sdk11.md maps each function to its SDK source and lists what stays open.
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -148,6 +149,13 @@ class Simulation {
   // frame counter), to resume at a later frame from a seeded state (one-step diffs).
   void skipFrame(const Float4x4& increment);
 
+  // Where the dispatch runs: the CPU pass (updateParticlesSimulate) unless a backend sets
+  // its own (gpu/sdk11_vulkan.h runs the shader's twin on a Vulkan device). It gets the
+  // frame's constants and the wind texture (null without wind) and updates the buffers.
+  using Dispatch = std::function<SimulateDiagnostics(const CbPerFrame&, const CbOnceOnly&, SimulateBuffers&,
+                                                     const VelocityTexture3D*)>;
+  void setDispatch(Dispatch d) { dispatch_ = std::move(d); }
+
   const SimulateBuffers& buffers() const { return b_; }
   SimulateBuffers& buffers() { return b_; }
   const Float4x4& totalTransform() const { return g_TotalTransform_; }
@@ -177,6 +185,7 @@ class Simulation {
   MsvcRand rand_;  // the C library's rand(): the loader's frames, CreateBuffers' tables, then the wind
   std::unique_ptr<Fluid> fluid_;
   FluidStepInfo fluidInfo_;
+  Dispatch dispatch_;
 };
 
 }  // namespace hairref::sdk11

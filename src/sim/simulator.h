@@ -82,6 +82,10 @@ class Simulator {
   const WindDiagnostics& windDiagnostics() const { return windDiag_; }
   // The SDK 11 simulation's buffers and constants (sdk11 profile), else null.
   const sdk11::Simulation* sdk11() const { return sdk_.get(); }
+  // The sdk11 dispatch on a backend (sdk11::Simulation::setDispatch); no-op in other profiles.
+  void setSdk11Dispatch(sdk11::Simulation::Dispatch d) {
+    if (sdk_) sdk_->setDispatch(std::move(d));
+  }
   uint64_t skippedSteps() const { return skipped_; }
   // Bytes held per sub-stage ("sim.density", "sim.wind", ...) or all ("").
   uint64_t heldBytes(const std::string& stage = "") const;

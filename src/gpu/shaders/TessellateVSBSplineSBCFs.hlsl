@@ -3,12 +3,11 @@
 // chord to the next tessellated vertex (0 past the buffer's end, as Load returns), then
 // GramSchmidtOrthoNormalize.
 #include "sdk11_bspline.hlsli"
+#include "sdk11_math.hlsli"
 
 StructuredBuffer<float4> g_coordinateFramesSB : register(t1);
 StructuredBuffer<float4> g_TessellatedMasterStrand : register(t2);
 RWStructuredBuffer<float4> g_tessellatedCoordinateFrames : register(u0);
-
-float3 normalize3(float3 v) { return v * (1.0 / sqrt(dot(v, v))); }
 
 [numthreads(64, 1, 1)]
 void TessellateVSBSplineSBCFs(uint3 id : SV_DispatchThreadID)
@@ -24,7 +23,9 @@ void TessellateVSBSplineSBCFs(uint3 id : SV_DispatchThreadID)
     float3 y = float3(0, 0, 0), z = float3(0, 0, 0);
     for (int c = 0; c < 4; ++c) y = y + g_coordinateFramesSB[3 * i[c] + 1].xyz * b[c];
     for (int k = 0; k < 4; ++k) z = z + g_coordinateFramesSB[3 * i[k] + 2].xyz * b[k];
+#ifndef HAIRREF_BUG_NO_GRAM_SCHMIDT  // injected bug (gpu/sdk11_vulkan.h): y not made orthogonal to x
     y = y - x * dot(x, y);
+#endif
     y = normalize3(y);
     z = (z - x * dot(x, z)) - y * dot(y, z);
     z = normalize3(z);

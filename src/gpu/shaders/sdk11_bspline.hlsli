@@ -15,10 +15,17 @@ cbuffer Tessellation : register(b0)
     uint g_NumTessellatedMasterStrandVertices;
 }
 
+#ifdef HAIRREF_BUG_CATMULL_ROM  // injected bug (gpu/sdk11_vulkan.h): the Catmull-Rom basis instead of the B-spline's
+static const float4x4 basisMatrix = float4x4(-0.5, 1.5, -1.5, 0.5,
+                                              1.0, -2.5, 2.0, -0.5,
+                                             -0.5, 0, 0.5, 0,
+                                              0, 1, 0, 0);
+#else
 static const float4x4 basisMatrix = float4x4(-1 / 6.0, 3 / 6.0, -3 / 6.0, 1 / 6.0,
                                               3 / 6.0, -6 / 6.0, 3 / 6.0, 0,
                                              -3 / 6.0, 0, 3 / 6.0, 0,
                                               1 / 6.0, 4 / 6.0, 1 / 6.0, 0);
+#endif
 
 float4 bsplineBasis(float u)
 {

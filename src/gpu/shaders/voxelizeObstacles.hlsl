@@ -26,10 +26,15 @@ void voxelizeObstacles(uint3 id : SV_DispatchThreadID)
     uint i = id.x, j = id.y, k = id.z;
     float3 g = float3((i + 0.5) / n - 0.5, 0.5 - (j + 0.5) / n, float(k) / n - 0.5);
     float3 p = mul(float4(g, 1), GridToWorld).xyz;
+#ifdef HAIRREF_BUG_NO_SHRINK  // injected bug (gpu/sdk11_vulkan.h): the spheres voxelized at full size
+    const float shrink = 1.0;
+#else
+    const float shrink = 1.2;
+#endif
     bool inside = false;
     for (int s = 0; s < 9 && !inside; ++s)
         if (s < g_NumSphereImplicits && ((sphereTags >> s) & 1))
-            inside = length(mul(float4(p, 1), CollisionSphereInverseTransformations[s]).xyz * 1.2) < 1;
+            inside = length(mul(float4(p, 1), CollisionSphereInverseTransformations[s]).xyz * shrink) < 1;
     for (int c = 0; c < 3 && !inside; ++c)
         if (c < g_NumCylinderImplicits && ((cylinderTags >> c) & 1))
         {

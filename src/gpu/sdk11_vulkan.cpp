@@ -1,0 +1,248 @@
+#include "gpu/sdk11_vulkan.h"
+
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "core/error.h"
+#include "core/sha256.h"
+#include "sim/sdk11_fluid.h"
+
+namespace hairref::gpu {
+
+const std::vector<ShaderBug>& shaderBugs() {
+  static const std::vector<ShaderBug> bugs = {
+      {"ODD_BEFORE_EVEN", "UpdateParticlesSimulate", "the odd distance batch runs before the even one", "particlePositions"},
+      {"COLLISION_SIGN", "UpdateParticlesSimulate", "the sphere push points inward", "particlePositions"},
+      {"ROOT_FREE", "UpdateParticlesSimulate", "the second pinned vertex of each strand integrates as free", "particlePositions"},
+      {"TIME_STEP", "UpdateParticlesSimulate", "TimeStep x 1.001 in the Verlet step", "particlePositions"},
+      {"REST_LENGTH", "UpdateParticlesSimulate", "strand 10's fourth rest length 1% long", "particlePositions"},
+      {"CATMULL_ROM", "TessellateGSBSplineSB", "the Catmull-Rom basis instead of the B-spline's", "g_TessellatedMasterStrand"},
+      {"NO_GRAM_SCHMIDT", "TessellateVSBSplineSBCFs", "the frame's y axis not made orthogonal to x", "g_tessellatedCoordinateFrames"},
+      {"NO_SHRINK", "voxelizeObstacles", "the spheres voxelized at full size, not 1/1.2", "Texture_Voxelized_Obstacles"},
+  };
+  return bugs;
+}
+
+namespace {
+
+template <class T>
+std::vector<uint8_t> bytesOf(const T* p, size_t count = 1) {
+  std::vector<uint8_t> b(sizeof(T) * count);
+  std::memcpy(b.data(), p, b.size());
+  return b;
+}
+template <class V>
+size_t bytes(const V& v) {
+  return v.size() * sizeof(v[0]);
+}
+
+std::string shaderFolder(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("HAIRREF_SHADER_DIR")) return env;
+  return HAIRREF_SHADER_DIR;
+}
+
+// The passes of one run on one device, with the device time each has taken.
+struct VulkanSdk11 {
+  std::shared_ptr<Device> device;
+  std::unique_ptr<ComputeRunner> simulate, position, frames, lengths, voxels;
+  std::map<std::string, std::string> shaderHashes;
+  std::map<std::string, double> seconds;
+  bool simulateBound = false, tessellationBound = false, haveWindImage = false;
+  uint32_t tessellatedVertices = 0;
+
+  std::unique_ptr<ComputeRunner> load(const std::string& dir, const std::string& entry, const std::string& bug) {
+    const std::string file = bug.empty() ? entry + ".spv" : entry + "." + bug + ".spv";
+    const std::string path = (std::filesystem::path(dir) / file).string();
+    if (!std::filesystem::exists(path))
+      throw Error(cat(path, ": no such shader (build the Vulkan side: bash scripts/build.sh with libvulkan-dev and glslang-tools "
+                            "installed, or set HAIRREF_SHADER_DIR to the build's shaders folder)"));
+    const SpirvModule m = loadSpirv(path, true);
+    shaderHashes[entry] = sha256Hex(m.words.data(), m.words.size() * 4);
+    return std::make_unique<ComputeRunner>(device, m, entry);
+  }
+  void timed(const std::string& pass, ComputeRunner& r, uint32_t gx, uint32_t gy = 1, uint32_t gz = 1) {
+    const double wall = r.dispatch(gx, gy, gz);
+    const double gpu = r.lastGpuSeconds();
+    seconds[pass] += gpu >= 0 ? gpu : wall;
+  }
+
+  sdk11::SimulateDiagnostics updateParticlesSimulate(const sdk11::CbPerFrame& cb, const sdk11::CbOnceOnly& once,
+                                                     sdk11::SimulateBuffers& b, const sdk11::VelocityTexture3D* wind) {
+    ComputeRunner& r = *simulate;
+    for (uint32_t g = 0; g < b.strandCount(); ++g) {
+      const int32_t start = g > 0 ? b.g_SimulationStrandOffsets[g - 1] : 0;
+      if (b.g_SimulationStrandOffsets[g] - start > sdk11::kBlockSize)
+        throw Error(cat("UpdateParticlesSimulate (Vulkan): strand ", g, " has ", b.g_SimulationStrandOffsets[g] - start,
+                        " vertices; a thread group holds at most ", sdk11::kBlockSize, " (BLOCK_SIZE)"));
+    }
+    if (!simulateBound) bindSimulateStatics(r, b);
+    simulateBound = true;
+    r.setBuffer("particlePositions", b.particlePositions.data(), bytes(b.particlePositions));
+    r.setBuffer("previousParticlePositions", b.previousParticlePositions.data(), bytes(b.previousParticlePositions));
+    r.setBuffer("g_coordinateFrames", b.g_coordinateFrames.data(), bytes(b.g_coordinateFrames));
+    const uint32_t zero[4] = {0, 0, 0, 0};
+    r.setBuffer("g_SimulateDiagnostics", zero, sizeof zero);
+    r.setUniformMembers("cbPerFrame", perFrameMembers(cb));
+    r.setUniformMembers("cbOnceOnly", onceOnlyMembers(once));
+    if (cb.g_bApplyHorizontalForce && wind) {
+      r.setImage3D("g_FluidVelocityTexture", wind->width, wind->height, wind->depth, &wind->texels[0].x);
+      haveWindImage = false;
+    } else if (!haveWindImage) {
+      const std::vector<float> none(4 * 8, 0.0f);
+      r.setImage3D("g_FluidVelocityTexture", 2, 2, 2, none.data());
+      haveWindImage = true;
+    }
+    timed("UpdateParticlesSimulate", r, b.strandCount());
+    r.read("particlePositions", b.particlePositions.data(), bytes(b.particlePositions));
+    r.read("previousParticlePositions", b.previousParticlePositions.data(), bytes(b.previousParticlePositions));
+    r.read("g_coordinateFrames", b.g_coordinateFrames.data(), bytes(b.g_coordinateFrames));
+    uint32_t counts[4];
+    r.read("g_SimulateDiagnostics", counts, sizeof counts);
+    sdk11::SimulateDiagnostics d;
+    d.nonFinite = counts[0];
+    d.sphereCentres = counts[1];
+    d.cylinderAxes = counts[2];
+    return d;
+  }
+
+  void tessellate(const sdk11::TessellationInput& in, const sdk11::SimulateBuffers& b, sdk11::TessellatedBuffers* out) {
+    const uint32_t n = in.vertexCount();
+    if (!tessellationBound) {
+      for (ComputeRunner* r : {position.get(), frames.get(), lengths.get()}) {
+        r->setBuffer("g_TessellatedMasterStrandVBInitial", in.g_TessellatedMasterStrandVBInitial.data(), bytes(in.g_TessellatedMasterStrandVBInitial));
+        r->setUniformMembers("Tessellation", {bytesOf(&n)});
+      }
+      lengths->setBuffer("g_LengthsToRoots", in.g_LengthsToRoots.data(), bytes(in.g_LengthsToRoots));
+      tessellatedVertices = n;
+      tessellationBound = true;
+    }
+    out->g_TessellatedMasterStrand.resize(n);
+    out->g_TessellatedTangents.resize(n);
+    out->g_tessellatedCoordinateFrames.resize(3 * size_t(n));
+    out->g_TessellatedLengthsToRoots.resize(n);
+    const uint32_t groups = (n + 63) / 64;
+    position->setBuffer("g_MasterStrandSB", b.particlePositions.data(), bytes(b.particlePositions));
+    position->setBuffer("g_TessellatedMasterStrand", out->g_TessellatedMasterStrand.data(), bytes(out->g_TessellatedMasterStrand));
+    position->setBuffer("g_TessellatedTangents", out->g_TessellatedTangents.data(), bytes(out->g_TessellatedTangents));
+    timed("TessellateGSBSplineSB", *position, groups);
+    position->read("g_TessellatedMasterStrand", out->g_TessellatedMasterStrand.data(), bytes(out->g_TessellatedMasterStrand));
+    position->read("g_TessellatedTangents", out->g_TessellatedTangents.data(), bytes(out->g_TessellatedTangents));
+    frames->setBuffer("g_coordinateFramesSB", b.g_coordinateFrames.data(), bytes(b.g_coordinateFrames));
+    frames->setBuffer("g_TessellatedMasterStrand", out->g_TessellatedMasterStrand.data(), bytes(out->g_TessellatedMasterStrand));
+    frames->setBuffer("g_tessellatedCoordinateFrames", out->g_tessellatedCoordinateFrames.data(), bytes(out->g_tessellatedCoordinateFrames));
+    timed("TessellateVSBSplineSBCFs", *frames, groups);
+    frames->read("g_tessellatedCoordinateFrames", out->g_tessellatedCoordinateFrames.data(), bytes(out->g_tessellatedCoordinateFrames));
+    lengths->setBuffer("g_TessellatedLengthsToRoots", out->g_TessellatedLengthsToRoots.data(), bytes(out->g_TessellatedLengthsToRoots));
+    timed("TessellateVSBSplineLengths", *lengths, groups);
+    lengths->read("g_TessellatedLengthsToRoots", out->g_TessellatedLengthsToRoots.data(), bytes(out->g_TessellatedLengthsToRoots));
+  }
+
+  sdk11::ObstacleTexture voxelizeObstacles(const sdk11::CbOnceOnly& cb, const std::vector<sdk11::Implicit>& implicits,
+                                           const sdk11::Float4x4& gridToWorld, float densityThreshold) {
+    // The tags as bit masks, by kind in file order (the CPU pass's sphere/cylinder/noMove flags).
+    uint32_t tags[3] = {0, 0, 0};
+    int counts[3] = {0, 0, 0};
+    for (const sdk11::Implicit& im : implicits) {
+      const int kind = im.type == sdk11::Implicit::Type::kSphere ? 0 : im.type == sdk11::Implicit::Type::kCylinder ? 1 : 2;
+      if (im.barycentricObstacle) tags[kind] |= 1u << counts[kind];
+      ++counts[kind];
+    }
+    const float inside = sdk11::roundToHalf(densityThreshold * 2 + 0.0001f);
+    sdk11::ObstacleTexture o;
+    const int n = sdk11::ObstacleTexture::kSize;
+    o.texels.assign(size_t(n) * n * n, 0.0f);
+    ComputeRunner& r = *voxels;
+    r.setBuffer("Texture_Voxelized_Obstacles", o.texels.data(), bytes(o.texels));
+    r.setUniformMembers("Obstacles", {bytesOf(&gridToWorld), bytesOf(cb.CollisionSphereInverseTransformations.data(), sdk11::kMaxImplicits),
+                                      bytesOf(cb.CollisionCylinderInverseTransformations.data(), sdk11::kMaxImplicits),
+                                      bytesOf(&cb.SphereNoMoveImplicitInverseTransform[0]), bytesOf(&cb.g_NumSphereImplicits),
+                                      bytesOf(&cb.g_NumCylinderImplicits), bytesOf(&cb.g_NumSphereNoMoveImplicits),
+                                      bytesOf(&tags[0]), bytesOf(&tags[1]), bytesOf(&tags[2]), bytesOf(&inside)});
+    timed("voxelizeObstacles", r, 1, uint32_t(n), uint32_t(n));
+    r.read("Texture_Voxelized_Obstacles", o.texels.data(), bytes(o.texels));
+    return o;
+  }
+};
+
+}  // namespace
+
+std::vector<std::vector<uint8_t>> perFrameMembers(const sdk11::CbPerFrame& c) {
+  return {bytesOf(&c.additionalTransformation), bytesOf(&c.RootTransformation),
+          bytesOf(&c.currentHairTransformation), bytesOf(&c.WorldToGrid), bytesOf(&c.g_bApplyHorizontalForce),
+          bytesOf(&c.g_bAddGravity), bytesOf(&c.g_numConstraintIterations), bytesOf(&c.g_numCFIterations),
+          bytesOf(&c.g_angularStiffness), bytesOf(&c.g_gravityStrength), bytesOf(&c.TimeStep), bytesOf(&c.g_integrate),
+          bytesOf(&c.g_bApplyAdditionalTransform), bytesOf(&c.g_restoreToDefault), bytesOf(&c.g_blendAxis),
+          bytesOf(&c.g_addAngularForces)};
+}
+
+std::vector<std::vector<uint8_t>> onceOnlyMembers(const sdk11::CbOnceOnly& c) {
+  const int padding = 0;
+  const size_t k = sdk11::kMaxImplicits;
+  return {bytesOf(&c.g_NumSphereImplicits), bytesOf(&c.g_NumCylinderImplicits), bytesOf(&c.g_NumSphereNoMoveImplicits),
+          bytesOf(&padding), bytesOf(c.CollisionSphereTransformations.data(), k),
+          bytesOf(c.CollisionSphereInverseTransformations.data(), k), bytesOf(c.CollisionCylinderTransformations.data(), k),
+          bytesOf(c.CollisionCylinderInverseTransformations.data(), k), bytesOf(c.SphereNoMoveImplicitInverseTransform.data(), k)};
+}
+
+void bindSimulateStatics(ComputeRunner& r, const sdk11::SimulateBuffers& b) {
+  r.setTexelBuffer("g_SimulationStrandOffsets", b.g_SimulationStrandOffsets.data(), bytes(b.g_SimulationStrandOffsets), 0);
+  r.setTexelBuffer("particleDistanceConstraintLengths", b.particleDistanceConstraintLengths.data(), bytes(b.particleDistanceConstraintLengths), 1);
+  r.setTexelBuffer("g_stiffness", b.g_stiffness.data(), bytes(b.g_stiffness), 1);
+  r.setTexelBuffer("g_OriginalMasterStrand", b.g_OriginalMasterStrand.data(), bytes(b.g_OriginalMasterStrand), 4);
+  r.setTexelBuffer("particleAngularLengthAndStiffness", b.particleAngularLengthAndStiffness.data(), bytes(b.particleAngularLengthAndStiffness), 2);
+  std::vector<Vec4f> ov4(b.g_OriginalVectors.size());
+  for (size_t i = 0; i < ov4.size(); ++i) ov4[i] = Vec4f(b.g_OriginalVectors[i], 0.0f);  // float3 read through an RGBA32 view
+  r.setTexelBuffer("g_OriginalVectors", ov4.data(), bytes(ov4), 4);
+}
+
+std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const VulkanOptions& opt) {
+  if (sc.sim.profile != SimProfile::kSdk11)
+    throw Error(cat(sc.path, ": --backend vulkan runs the sdk11 profile's shaders; this scene's profile is '", sc.profile,
+                    "' (use a scene with [sim] profile = \"sdk11\", e.g. data/scenes/nvidia-longhair-sdk11.toml)"));
+  const sdk11::SimulateFixes& fx = sc.sim.sdk11.fixes;
+  if (fx.sphereCentre || fx.cylinderAxis || fx.frameAngle || fx.filterFractionBits)
+    throw Error(cat(sc.path, ": the Vulkan shaders are the SDK's rules; they have none of hairref's fixes (sim.sdk11 fix_*: turn them off)"));
+  const ShaderBug* bug = nullptr;
+  if (!opt.bug.empty()) {
+    std::string names;
+    for (const ShaderBug& b : shaderBugs()) {
+      if (b.name == opt.bug) bug = &b;
+      names += cat(names.empty() ? "" : ", ", b.name);
+    }
+    if (!bug) throw Error(cat("unknown shader bug '", opt.bug, "' (there are: ", names, ")"));
+  }
+  auto v = std::make_shared<VulkanSdk11>();
+  v->device = Device::open(opt.device);
+  const std::string dir = shaderFolder(opt.shaderDir);
+  auto variant = [&](const std::string& entry) { return bug && bug->entry == entry ? bug->name : std::string(); };
+  v->simulate = v->load(dir, "UpdateParticlesSimulate", variant("UpdateParticlesSimulate"));
+  v->position = v->load(dir, "TessellateGSBSplineSB", variant("TessellateGSBSplineSB"));
+  v->frames = v->load(dir, "TessellateVSBSplineSBCFs", variant("TessellateVSBSplineSBCFs"));
+  v->lengths = v->load(dir, "TessellateVSBSplineLengths", variant("TessellateVSBSplineLengths"));
+  v->voxels = v->load(dir, "voxelizeObstacles", variant("voxelizeObstacles"));
+
+  auto b = std::make_shared<Sdk11Backend>();
+  b->name = "vulkan";
+  const DeviceInfo& di = v->device->info();
+  b->manifest = {{"device", di.name}, {"driver", di.driver}, {"vulkan_api", di.api}, {"device_index", cat(di.index)},
+                 {"vendor_id", cat("0x", std::hex, di.vendorId)}, {"shader_dir", dir}, {"injected_bug", bug ? bug->name : "none"}};
+  for (auto& [entry, hash] : v->shaderHashes) b->manifest["spirv_sha256." + entry] = hash;
+  for (const char* pass : {"UpdateParticlesSimulate", "TessellateGSBSplineSB", "TessellateVSBSplineSBCFs", "TessellateVSBSplineLengths",
+                           "voxelizeObstacles"})
+    b->passes[pass] = "vulkan";
+  b->updateParticlesSimulate = [v](const sdk11::CbPerFrame& cb, const sdk11::CbOnceOnly& once, sdk11::SimulateBuffers& buf,
+                                   const sdk11::VelocityTexture3D* wind) { return v->updateParticlesSimulate(cb, once, buf, wind); };
+  b->tessellate = [v](const sdk11::TessellationInput& in, const sdk11::SimulateBuffers& buf, sdk11::TessellatedBuffers* out) {
+    v->tessellate(in, buf, out);
+  };
+  b->voxelizeObstacles = [v](const sdk11::CbOnceOnly& cb, const std::vector<sdk11::Implicit>& im, const sdk11::Float4x4& g, float t) {
+    return v->voxelizeObstacles(cb, im, g, t);
+  };
+  b->deviceSeconds = [v] { return v->seconds; };
+  return b;
+}
+
+}  // namespace hairref::gpu

@@ -1,0 +1,168 @@
+// The Vulkan build of the sdk11 passes (gpu/sdk11_vulkan.h) on this machine's Vulkan
+// device (lavapipe in CI) against the CPU passes: the simulation twin bit for bit on its
+// own (angular forces and wind on, so every branch runs), then whole runs diffed by the
+// oracle with its default tolerances (they must pass), then each injected shader bug
+// (they must fail, naming the buffer the bug writes first).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+
+#include "core/error.h"
+#include "gpu/sdk11_vulkan.h"
+#include "io/npy.h"
+#include "oracle/diff.h"
+#include "pipeline/pipeline.h"
+#include "test_util.h"
+
+using namespace hairref;
+namespace fs = std::filesystem;
+
+namespace {
+
+// The built-in procedural head under the sdk11 profile with the wind, the frame small and
+// without shadows (it is the CPU's either way; the passes under test come first).
+Scene proceduralSdk11(uint32_t frames) {
+  SceneOverrides ov;
+  ov.frames = frames;
+  Scene sc = loadScene(hairref::test::sourceDir() + "/data/scenes/procedural-sdk11.toml", ov);
+  sc.sdk11Render.width = 64;
+  sc.sdk11Render.height = 48;
+  sc.sdk11Render.shadows = false;
+  return sc;
+}
+
+// A Vulkan backend, or null (the test skips) where this machine has no device; the test
+// command sets HAIRREF_REQUIRE_VULKAN, and then a missing device is a failure.
+std::shared_ptr<Sdk11Backend> backendOrSkip(const Scene& sc, const std::string& bug, std::string* why) {
+  try {
+    return gpu::makeVulkanSdk11Backend(sc, {"", bug, HAIRREF_SHADER_DIR});
+  } catch (const Error& e) {
+    if (std::getenv("HAIRREF_REQUIRE_VULKAN")) ADD_FAILURE() << e.what();
+    *why = e.what();
+    return nullptr;
+  }
+}
+
+std::string runTo(const Scene& sc, const std::string& name, std::shared_ptr<Sdk11Backend> backend) {
+  RunOptions opt;
+  opt.outDir = hairref::test::tempDir(name);
+  opt.quiet = true;
+  if (backend) opt.makeSdk11Backend = [backend](const Scene&) { return backend; };
+  return runScene(sc, opt).outDir;
+}
+
+}  // namespace
+
+// 8 steps of a turning, moving head (the roots follow, the implicits move, the wind
+// blows) on the CPU and through the twin; returns the largest position difference and the
+// count of float4 that differ in some bit.
+struct SimCompare {
+  double maxAbs = 0;
+  uint64_t differing = 0;
+  std::vector<Vec4f> gpuPositions;
+};
+SimCompare compareSimulation(const Scene& sc, const Sdk11Backend& backend) {
+  LoadedAssets la = loadSceneAssets(sc);
+  sdk11::Simulation cpu(sc.sim.sdk11, la.hair, nullptr), gpu(sc.sim.sdk11, la.hair, nullptr);
+  gpu.setDispatch(backend.updateParticlesSimulate);
+  const sdk11::Float4x4 inc = sdk11::multiply(sdk11::d3dxRotationY(0.03f), sdk11::d3dxTranslation(0.05f, 0.0f, 0.02f));
+  SimCompare c;
+  for (int f = 0; f < 8; ++f) {
+    cpu.frame(inc);
+    gpu.frame(inc);
+    EXPECT_TRUE(cpu.fluid());
+  }
+  const auto& a = cpu.buffers().particlePositions;
+  const auto& b = gpu.buffers().particlePositions;
+  for (size_t i = 0; i < a.size(); ++i) {
+    c.differing += std::memcmp(&a[i], &b[i], sizeof(Vec4f)) != 0;
+    for (int k = 0; k < 3; ++k) c.maxAbs = std::max(c.maxAbs, std::fabs(double(a[i].xyz()[k]) - double(b[i].xyz()[k])));
+  }
+  c.gpuPositions = b;
+  return c;
+}
+
+TEST(VulkanBackend, SimulationTwinIsBitIdenticalUnderMotionAndWind) {
+  const Scene sc = proceduralSdk11(1);
+  std::string why;
+  auto backend = backendOrSkip(sc, "", &why);
+  if (!backend) GTEST_SKIP() << why;
+  const SimCompare c = compareSimulation(sc, *backend);
+  EXPECT_EQ(c.differing, 0u) << backend->manifest.at("device") << ": max |difference| " << c.maxAbs;
+}
+
+// AddAngularForces is off in the SDK but the twin has it: with it on, the positions follow
+// the frames, whose asin differs on the GPU (VulkanRunner.TranscendentalsAgainstTheCLibrary),
+// so they cannot be bit for bit; they stay within 1e-3 hair units (measured 2.1e-4)
+// while the forces themselves move the hair by far more than that (so the branch runs).
+TEST(VulkanBackend, SimulationTwinWithAngularForcesStaysClose) {
+  Scene sc = proceduralSdk11(1);
+  std::string why;
+  auto backend = backendOrSkip(sc, "", &why);
+  if (!backend) GTEST_SKIP() << why;
+  const SimCompare off = compareSimulation(sc, *backend);
+  sc.sim.sdk11.g_addAngularForces = true;
+  const SimCompare on = compareSimulation(sc, *backend);
+  double moved = 0;
+  for (size_t i = 0; i < on.gpuPositions.size(); ++i)
+    for (int k = 0; k < 3; ++k) moved = std::max(moved, std::fabs(double(on.gpuPositions[i].xyz()[k]) - double(off.gpuPositions[i].xyz()[k])));
+  std::printf("angular forces: CPU vs GPU max |difference| %.3g; the forces move the hair by %.3g\n", on.maxAbs, moved);
+  EXPECT_LT(on.maxAbs, 1e-3);
+  EXPECT_GT(moved, 100 * on.maxAbs);
+}
+
+TEST(VulkanBackend, RunPassesTheOracleWithDefaultTolerances) {
+  const Scene sc = proceduralSdk11(6);  // past the four frames without integration
+  std::string why;
+  auto backend = backendOrSkip(sc, "", &why);
+  if (!backend) GTEST_SKIP() << why;
+  const std::string cpu = runTo(sc, "vk_cpu", nullptr), gpu = runTo(sc, "vk_gpu", backend);
+  const auto tol = defaultTolerances();
+  for (uint32_t f = 0; f < sc.frames; ++f) {
+    const std::string frame = cat("frame_", f < 10 ? "000" : "00", f);
+    const RunDiff d = diffPaths(cpu + "/" + frame, gpu + "/" + frame, tol);
+    EXPECT_NE(d.verdict, Verdict::kFail) << frame << "\n" << diffTable(d);
+    EXPECT_TRUE(d.firstDivergent.empty()) << frame;
+    bool sawPositions = false, sawVoxels = false;
+    for (const BufferDiff& b : d.buffers) {
+      sawPositions |= b.name == "particlePositions";
+      sawVoxels |= b.name == "Texture_Voxelized_Obstacles";
+      if (b.name == "particlePositions" || b.name == "g_TessellatedMasterStrand" || b.name == "Texture_Voxelized_Obstacles")
+        for (const FieldDiff& fd : b.fields) EXPECT_EQ(fd.maxUlp, 0) << b.name << " " << frame << ": bit for bit on lavapipe (measured)";
+    }
+    EXPECT_TRUE(sawPositions && sawVoxels);
+  }
+  // The manifest says where each pass ran.
+  const std::string m = hairref::test::readFile(gpu + "/frame_0000/manifest.json");
+  EXPECT_NE(m.find("\"UpdateParticlesSimulate\": \"vulkan\""), std::string::npos);
+  EXPECT_NE(m.find("spirv_sha256.UpdateParticlesSimulate"), std::string::npos);
+}
+
+TEST(VulkanBackend, EveryInjectedShaderBugFailsNamingItsBuffer) {
+  const Scene sc = proceduralSdk11(2);
+  std::string why;
+  if (!backendOrSkip(sc, "", &why)) GTEST_SKIP() << why;
+  const std::string cpu = runTo(sc, "bug_cpu", nullptr);
+  {  // the reference has something inside the voxelized obstacles, so NO_SHRINK can show
+    const Buffer v = readNpy(cpu + "/frame_0000/Texture_Voxelized_Obstacles.npy");
+    size_t filled = 0;
+    for (size_t i = 0; i < v.count; ++i) filled += v.as<float>()[i] > 0.0f;
+    ASSERT_GT(filled, 100u);
+  }
+  const auto tol = defaultTolerances();
+  for (const gpu::ShaderBug& bug : gpu::shaderBugs()) {
+    ASSERT_TRUE(fs::exists(cat(HAIRREF_SHADER_DIR, "/", bug.entry, ".", bug.name, ".spv"))) << bug.name << ": CMakeLists.txt builds it";
+    const std::string gpu = runTo(sc, "bug_" + bug.name, backendOrSkip(sc, bug.name, &why));
+    // The first frame where the bug shows: frame 0 for all but the collision sign (a
+    // vertex has to reach a sphere first).
+    std::string first;
+    for (uint32_t f = 0; f < sc.frames && first.empty(); ++f) {
+      const std::string frame = cat("frame_000", f);
+      const RunDiff d = diffPaths(cpu + "/" + frame, gpu + "/" + frame, tol);
+      if (d.verdict == Verdict::kFail) first = d.firstDivergent;
+    }
+    EXPECT_EQ(first, bug.firstDivergent) << bug.name << " (" << bug.what << ")";
+  }
+}

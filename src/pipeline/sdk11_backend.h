@@ -1,0 +1,33 @@
+#pragma once
+// Where the sdk11 profile's shader passes run. Without a backend every pass is the CPU's
+// (sim/sdk11_simulate.h, geom/sdk11_tessellate.h, geom/sdk11_interpolate.h); a backend
+// replaces the passes it has twins for (gpu/sdk11_vulkan.h: the Vulkan build) and the
+// others stay on the CPU, fed with the backend's read-back buffers. The run folder is the
+// same either way, so `hairref diff CPU_RUN GPU_RUN` compares the two pass by pass.
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "geom/sdk11_interpolate.h"
+#include "geom/sdk11_tessellate.h"
+#include "sim/sdk11_host.h"
+
+namespace hairref {
+
+struct Sdk11Backend {
+  std::string name;                             // "vulkan"
+  std::map<std::string, std::string> manifest;  // device, driver, shader hashes, injected bug
+  // The passes it runs (SDK pass name -> backend); the others run on the CPU.
+  std::map<std::string, std::string> passes;
+  sdk11::Simulation::Dispatch updateParticlesSimulate;
+  // TessellateGSBSplineSB, TessellateVSBSplineSBCFs, TessellateVSBSplineLengths.
+  std::function<void(const sdk11::TessellationInput&, const sdk11::SimulateBuffers&, sdk11::TessellatedBuffers*)> tessellate;
+  std::function<sdk11::ObstacleTexture(const sdk11::CbOnceOnly&, const std::vector<sdk11::Implicit>&,
+                                       const sdk11::Float4x4& gridToWorld, float densityThreshold)>
+      voxelizeObstacles;
+  // Device time per pass, summed since the start (seconds; empty without timestamps).
+  std::function<std::map<std::string, double>()> deviceSeconds;
+};
+
+}  // namespace hairref
