@@ -129,8 +129,9 @@ TEST(VulkanBackend, RunPassesTheOracleWithDefaultTolerances) {
     for (const BufferDiff& b : d.buffers) {
       sawPositions |= b.name == "particlePositions";
       sawVoxels |= b.name == "Texture_Voxelized_Obstacles";
-      if (b.name == "particlePositions" || b.name == "g_TessellatedMasterStrand" || b.name == "Texture_Voxelized_Obstacles")
+      if (b.name == "particlePositions" || b.name == "g_TessellatedMasterStrand" || b.name == "Texture_Voxelized_Obstacles") {
         for (const FieldDiff& fd : b.fields) EXPECT_EQ(fd.maxUlp, 0) << b.name << " " << frame << ": bit for bit on lavapipe (measured)";
+      }
     }
     EXPECT_TRUE(sawPositions && sawVoxels);
   }

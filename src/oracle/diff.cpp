@@ -199,6 +199,14 @@ std::map<std::string, Tolerance> defaultTolerances() {
                                         "tessellated sdk11 frames: the simulated frames' asin error through Gram-Schmidt; 2.5e-3 measured, 4x margin"};
   t["g_InterpolatedPositionAndWidth"] = {16, 1e-2, 4096, 0.0,
                                          "interpolated positions (hair units, head ~10): clump offsets along the tessellated frames; 2.4e-3 measured, 4x margin"};
+  // The frame's inputs inherit those differences: the light-view depth of the hair moves
+  // with the positions, a texel at a strip's edge can flip to empty, and a PCF tap (1/36)
+  // flips where a depth crosses the comparison (measured on the SDK asset: z 2.4e-3, 2 of
+  // 1M texels emptied, 0.04% of vertices off by a tap or more).
+  t["g_ShadowMap"] = {16, 1e-2, 4096, 1e-4,
+                      "light-view depth of the hair: positions move by 2.4e-3 (4x margin); 0.01% of texels may flip at strip edges (2 of 1M measured)"};
+  t["g_HairVertexShadow"] = {16, 0.03, 4096, 0.002,
+                             "ShadowPCF per vertex: one tap (1/36 = 0.028) may flip anywhere; more on 0.2% of vertices (0.04% measured)"};
   t["coverage"] = {16, 1e-6, 4096, 0.001,
                    "hair coverage in 1/8 steps (8x MSAA): a sample at a strip's edge flips when a vertex moves by 1e-4; 0.1% of pixels may"};
   t["image"] = {64, 1e-4, 1 << 20, 0.001,
