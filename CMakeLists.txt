@@ -104,7 +104,8 @@ if(Vulkan_FOUND AND Vulkan_glslangValidator_FOUND)
   set(HAIRREF_SHADER_BUGS
     UpdateParticlesSimulate:ODD_BEFORE_EVEN UpdateParticlesSimulate:COLLISION_SIGN UpdateParticlesSimulate:ROOT_FREE
     UpdateParticlesSimulate:TIME_STEP UpdateParticlesSimulate:REST_LENGTH TessellateGSBSplineSB:CATMULL_ROM
-    TessellateVSBSplineSBCFs:NO_GRAM_SCHMIDT voxelizeObstacles:NO_SHRINK)
+    TessellateVSBSplineSBCFs:NO_GRAM_SCHMIDT voxelizeObstacles:NO_SHRINK fluidJacobiSweep:JACOBI_NO_BOUNDARY
+    fluidAdvectVelocity:ADVECT_FORWARD)
   foreach(pair ${HAIRREF_SHADER_BUGS})
     string(REPLACE ":" ";" parts ${pair})
     list(GET parts 0 entry)

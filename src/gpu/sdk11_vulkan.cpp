@@ -21,6 +21,8 @@ const std::vector<ShaderBug>& shaderBugs() {
       {"CATMULL_ROM", "TessellateGSBSplineSB", "the Catmull-Rom basis instead of the B-spline's", "g_TessellatedMasterStrand"},
       {"NO_GRAM_SCHMIDT", "TessellateVSBSplineSBCFs", "the frame's y axis not made orthogonal to x", "g_tessellatedCoordinateFrames"},
       {"NO_SHRINK", "voxelizeObstacles", "the spheres voxelized at full size, not 1/1.2", "Texture_Voxelized_Obstacles"},
+      {"JACOBI_NO_BOUNDARY", "fluidJacobiSweep", "boundary neighbours at pressure 0, not the centre's", "RENDER_TARGET_PRESSURE"},
+      {"ADVECT_FORWARD", "fluidAdvectVelocity", "the velocity traced forward (+dt v), not back", "RENDER_TARGET_PRESSURE"},
   };
   return bugs;
 }
@@ -48,6 +50,7 @@ std::string shaderFolder(const std::string& given) {
 struct VulkanSdk11 {
   std::shared_ptr<Device> device;
   std::unique_ptr<ComputeRunner> simulate, position, frames, lengths, voxels;
+  std::unique_ptr<ComputeRunner> fluidVoxels, advect, impulse, divergence, jacobi, project;  // the wind's passes
   std::map<std::string, std::string> shaderHashes;
   std::map<std::string, double> seconds;
   bool simulateBound = false, tessellationBound = false, haveWindImage = false;
@@ -140,6 +143,63 @@ struct VulkanSdk11 {
     lengths->read("g_TessellatedLengthsToRoots", out->g_TessellatedLengthsToRoots.data(), bytes(out->g_TessellatedLengthsToRoots));
   }
 
+  // One step of the wind's passes on the textures of f (the host logic stays in Fluid::step).
+  void fluidStep(const sdk11::Fluid::PassArgs& a, sdk11::Fluid& f) {
+    sdk11::Fluid::Textures t = f.textures();
+    const sdk11::FluidParams& p = f.params();
+    const int n = p.size, halfFloat = p.halfFloatStorage ? 1 : 0;
+    if (p.filterFractionBits) throw Error("the Vulkan fluid filters with exact weights; sim.sdk11 filter bits are not supported there");
+    const float invRho = 1.0f / p.rho;
+    const Vec4f center(a.center, 0.0f), color(a.color, 0.0f);
+    auto constants = [&](ComputeRunner& r, int direction) {
+      r.setUniformMembers("Fluid", {bytesOf(&a.gridToWorld), bytesOf(a.implicits->CollisionSphereInverseTransformations.data(), sdk11::kMaxImplicits),
+                                    bytesOf(a.implicits->CollisionCylinderInverseTransformations.data(), sdk11::kMaxImplicits),
+                                    bytesOf(&a.implicits->g_NumSphereImplicits), bytesOf(&a.implicits->g_NumCylinderImplicits), bytesOf(&n),
+                                    bytesOf(&halfFloat), bytesOf(&p.timestep), bytesOf(&invRho), bytesOf(&a.radius), bytesOf(&direction),
+                                    bytesOf(&center), bytesOf(&color)});
+    };
+    const uint32_t gx = uint32_t((n + 31) / 32), gy = uint32_t(n), gz = uint32_t(n);
+    constants(*fluidVoxels, 0);
+    fluidVoxels->setBuffer("OBSTACLES", t.obstacles.data(), bytes(t.obstacles));
+    timed("fluidVoxelizeObstacles", *fluidVoxels, gx, gy, gz);
+    fluidVoxels->read("OBSTACLES", t.obstacles.data(), bytes(t.obstacles));
+    constants(*advect, 0);
+    advect->setBuffer("VELOCITY0", t.velocity0.data(), bytes(t.velocity0));
+    advect->setBuffer("OBSTACLES", t.obstacles.data(), bytes(t.obstacles));
+    advect->setBuffer("VELOCITY1", t.velocity1.data(), bytes(t.velocity1));
+    timed("fluidAdvectVelocity", *advect, gx, gy, gz);
+    advect->read("VELOCITY1", t.velocity1.data(), bytes(t.velocity1));
+    constants(*impulse, 0);
+    impulse->setBuffer("OBSTACLES", t.obstacles.data(), bytes(t.obstacles));
+    impulse->setBuffer("VELOCITY1", t.velocity1.data(), bytes(t.velocity1));
+    timed("fluidGaussianImpulse", *impulse, gx, gy, gz);
+    impulse->read("VELOCITY1", t.velocity1.data(), bytes(t.velocity1));
+    constants(*divergence, 0);
+    divergence->setBuffer("VELOCITY1", t.velocity1.data(), bytes(t.velocity1));
+    divergence->setBuffer("OBSTACLES", t.obstacles.data(), bytes(t.obstacles));
+    divergence->setBuffer("DIVERGENCE", t.divergence.data(), bytes(t.divergence));
+    timed("fluidDivergence", *divergence, gx, gy, gz);
+    divergence->read("DIVERGENCE", t.divergence.data(), bytes(t.divergence));
+    jacobi->setBuffer("OBSTACLES", t.obstacles.data(), bytes(t.obstacles));
+    jacobi->setBuffer("DIVERGENCE", t.divergence.data(), bytes(t.divergence));
+    jacobi->setBuffer("PRESSURE", t.pressure.data(), bytes(t.pressure));
+    jacobi->setBuffer("TEMPSCALAR", t.tempScalar.data(), bytes(t.tempScalar));
+    for (int it = 0; double(it) < double(p.jacobiIterations) / 2.0; ++it)  // Fluid::jacobi's rounds
+      for (int direction = 0; direction < 2; ++direction) {
+        constants(*jacobi, direction);
+        timed("fluidJacobiSweep", *jacobi, gx, gy, gz);
+      }
+    jacobi->read("PRESSURE", t.pressure.data(), bytes(t.pressure));
+    jacobi->read("TEMPSCALAR", t.tempScalar.data(), bytes(t.tempScalar));
+    constants(*project, 0);
+    project->setBuffer("VELOCITY1", t.velocity1.data(), bytes(t.velocity1));
+    project->setBuffer("OBSTACLES", t.obstacles.data(), bytes(t.obstacles));
+    project->setBuffer("PRESSURE", t.pressure.data(), bytes(t.pressure));
+    project->setBuffer("VELOCITY0", t.velocity0.data(), bytes(t.velocity0));
+    timed("fluidProject", *project, gx, gy, gz);
+    project->read("VELOCITY0", t.velocity0.data(), bytes(t.velocity0));
+  }
+
   sdk11::ObstacleTexture voxelizeObstacles(const sdk11::CbOnceOnly& cb, const std::vector<sdk11::Implicit>& implicits,
                                            const sdk11::Float4x4& gridToWorld, float densityThreshold) {
     // The tags as bit masks, by kind in file order (the CPU pass's sphere/cylinder/noMove flags).
@@ -223,6 +283,12 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
   v->frames = v->load(dir, "TessellateVSBSplineSBCFs", variant("TessellateVSBSplineSBCFs"));
   v->lengths = v->load(dir, "TessellateVSBSplineLengths", variant("TessellateVSBSplineLengths"));
   v->voxels = v->load(dir, "voxelizeObstacles", variant("voxelizeObstacles"));
+  v->fluidVoxels = v->load(dir, "fluidVoxelizeObstacles", variant("fluidVoxelizeObstacles"));
+  v->advect = v->load(dir, "fluidAdvectVelocity", variant("fluidAdvectVelocity"));
+  v->impulse = v->load(dir, "fluidGaussianImpulse", variant("fluidGaussianImpulse"));
+  v->divergence = v->load(dir, "fluidDivergence", variant("fluidDivergence"));
+  v->jacobi = v->load(dir, "fluidJacobiSweep", variant("fluidJacobiSweep"));
+  v->project = v->load(dir, "fluidProject", variant("fluidProject"));
 
   auto b = std::make_shared<Sdk11Backend>();
   b->name = "vulkan";
@@ -231,10 +297,12 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
                  {"vendor_id", cat("0x", std::hex, di.vendorId)}, {"shader_dir", dir}, {"injected_bug", bug ? bug->name : "none"}};
   for (auto& [entry, hash] : v->shaderHashes) b->manifest["spirv_sha256." + entry] = hash;
   for (const char* pass : {"UpdateParticlesSimulate", "TessellateGSBSplineSB", "TessellateVSBSplineSBCFs", "TessellateVSBSplineLengths",
-                           "voxelizeObstacles"})
+                           "voxelizeObstacles", "fluidVoxelizeObstacles", "fluidAdvectVelocity", "fluidGaussianImpulse",
+                           "fluidDivergence", "fluidJacobiSweep", "fluidProject"})
     b->passes[pass] = "vulkan";
   b->updateParticlesSimulate = [v](const sdk11::CbPerFrame& cb, const sdk11::CbOnceOnly& once, sdk11::SimulateBuffers& buf,
                                    const sdk11::VelocityTexture3D* wind) { return v->updateParticlesSimulate(cb, once, buf, wind); };
+  b->fluidPasses = [v](const sdk11::Fluid::PassArgs& a, sdk11::Fluid& f) { v->fluidStep(a, f); };
   b->tessellate = [v](const sdk11::TessellationInput& in, const sdk11::SimulateBuffers& buf, sdk11::TessellatedBuffers* out) {
     v->tessellate(in, buf, out);
   };

@@ -6,7 +6,9 @@
 // without a twin yet stay on the CPU, and every GPU buffer is read back after its pass
 // so the run folder has it under the SDK's name.
 //
-// GPU passes: UpdateParticlesSimulate; TessellateGSBSplineSB, TessellateVSBSplineSBCFs,
+// GPU passes: the wind's six (fluidVoxelizeObstacles, fluidAdvectVelocity,
+// fluidGaussianImpulse, fluidDivergence, fluidJacobiSweep, fluidProject);
+// UpdateParticlesSimulate; TessellateGSBSplineSB, TessellateVSBSplineSBCFs,
 // TessellateVSBSplineLengths; voxelizeObstacles. docs/gpu.md has the table.
 #include <memory>
 #include <string>

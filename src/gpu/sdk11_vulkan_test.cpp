@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <set>
 
 #include "core/error.h"
 #include "gpu/sdk11_vulkan.h"
@@ -129,8 +130,15 @@ TEST(VulkanBackend, RunPassesTheOracleWithDefaultTolerances) {
     for (const BufferDiff& b : d.buffers) {
       sawPositions |= b.name == "particlePositions";
       sawVoxels |= b.name == "Texture_Voxelized_Obstacles";
-      if (b.name == "particlePositions" || b.name == "g_TessellatedMasterStrand" || b.name == "Texture_Voxelized_Obstacles") {
+      static const std::set<std::string> exact = {"RENDER_TARGET_OBSTACLES", "particlePositions", "g_TessellatedMasterStrand",
+                                                  "Texture_Voxelized_Obstacles"};
+      if (exact.count(b.name)) {
         for (const FieldDiff& fd : b.fields) EXPECT_EQ(fd.maxUlp, 0) << b.name << " " << frame << ": bit for bit on lavapipe (measured)";
+      }
+      // The impulse's exp is the driver's (VulkanRunner.TranscendentalsAgainstTheCLibrary), so
+      // a wind value can land one R16 step away: 4.8e-7 at most, measured.
+      if (b.name == "RENDER_TARGET_PRESSURE" || b.name == "g_FluidVelocityTexture") {
+        for (const FieldDiff& fd : b.fields) EXPECT_LT(fd.maxAbs, 1e-6) << b.name << " " << frame;
       }
     }
     EXPECT_TRUE(sawPositions && sawVoxels);

@@ -23,7 +23,9 @@ namespace {
 // command sets HAIRREF_REQUIRE_VULKAN, and then a missing device is a failure).
 std::unique_ptr<gpu::ComputeRunner> runnerFor(const std::string& entry, std::string* skip, bool arithmetic = true) {
   gpu::SpirvModule mod = gpu::loadSpirv(std::string(HAIRREF_SHADER_DIR) + "/" + entry + ".spv", true);
-  if (arithmetic) EXPECT_GT(mod.noContractionAdded, 0u);
+  if (arithmetic) {
+    EXPECT_GT(mod.noContractionAdded, 0u);
+  }
   try {
     return std::make_unique<gpu::ComputeRunner>(mod, entry);
   } catch (const Error& e) {
@@ -35,9 +37,9 @@ std::unique_ptr<gpu::ComputeRunner> runnerFor(const std::string& entry, std::str
 std::vector<uint8_t> bytesOf(const void* p, size_t n) { return std::vector<uint8_t>((const uint8_t*)p, (const uint8_t*)p + n); }
 }  // namespace
 
-// The driver's asin, sin and cos against the C library's (rule N7) on [0, 1], the range
-// the frame rotation feeds them: UpdateParticlesSimulate's g_coordinateFrames can differ
-// from the CPU's only through these (docs/gpu.md). Printed, and bounded from above so a
+// The driver's asin, sin, cos and exp against the C library's (rule N7) on [0, 1] (exp on
+// [-4, 0]), the ranges the frame rotation and the wind's impulse feed them: the Vulkan
+// build's frames and wind differ from the CPU's only through these (docs/gpu.md). Printed, and bounded from above so a
 // driver far worse than measured fails.
 TEST(VulkanRunner, TranscendentalsAgainstTheCLibrary) {
   std::string skip;
@@ -51,20 +53,22 @@ TEST(VulkanRunner, TranscendentalsAgainstTheCLibrary) {
   run->dispatch((n + 63) / 64);
   std::vector<Vec4f> out(n);
   run->read("values", out.data(), out.size() * sizeof(Vec4f));
-  double err[3] = {0, 0, 0};
-  uint32_t identical[3] = {0, 0, 0};
+  double err[4] = {0, 0, 0, 0};
+  uint32_t identical[4] = {0, 0, 0, 0};
   for (uint32_t i = 0; i < n; ++i) {
-    const float x = v[i].x, ref[3] = {std::asin(x), std::sin(x), std::cos(x)}, got[3] = {out[i].x, out[i].y, out[i].z};
-    for (int k = 0; k < 3; ++k) {
+    const float x = v[i].x, ref[4] = {std::asin(x), std::sin(x), std::cos(x), std::exp(-4.0f * x)};
+    const float got[4] = {out[i].x, out[i].y, out[i].z, out[i].w};
+    for (int k = 0; k < 4; ++k) {
       err[k] = std::max(err[k], std::fabs(double(got[k]) - double(ref[k])));
       identical[k] += std::memcmp(&got[k], &ref[k], 4) == 0;
     }
   }
-  std::printf("%s: max |error| asin %.3g, sin %.3g, cos %.3g; bit-identical %u, %u, %u of %u\n", run->deviceName().c_str(), err[0],
-              err[1], err[2], identical[0], identical[1], identical[2], n);
+  std::printf("%s: max |error| asin %.3g, sin %.3g, cos %.3g, exp %.3g; bit-identical %u, %u, %u, %u of %u\n",
+              run->deviceName().c_str(), err[0], err[1], err[2], err[3], identical[0], identical[1], identical[2], identical[3], n);
   EXPECT_LT(err[0], 1e-3);  // lavapipe (LLVM 15): 3.9e-4, a polynomial, not the C library's asin
   EXPECT_LT(err[1], 1e-5);
   EXPECT_LT(err[2], 1e-5);
+  EXPECT_LT(err[3], 1e-5);
 }
 
 // The tessellation passes' twins (shaders/Tessellate*.hlsl, named after the SDK passes)

@@ -91,7 +91,7 @@ struct Engine {
   virtual uint64_t heldBytes(const std::string& stage) const = 0;
   virtual std::vector<DenseGridView> grids() const = 0;
   virtual void seed(const Buffer& pos, const Buffer& prev) = 0;
-  virtual void setSdk11Dispatch(sdk11::Simulation::Dispatch d) = 0;
+  virtual void setSdk11Passes(sdk11::Simulation::Dispatch d, sdk11::Fluid::Passes fluid) = 0;
 };
 
 struct Pipeline::Impl {
@@ -127,6 +127,14 @@ void dumpSdk11(const sdk11::Simulation& sdk, const Want& dump, FrameOutput* out)
   const std::string st = "sim.update_particles", ix = "g_StrandOffsets";
   auto add = [&](Buffer bf) { out->buffers.push_back(std::move(bf)); };
   const Format f4 = Format::R32G32B32A32_FLOAT;
+  // The wind first: stepFluidSimulation runs before the dispatch.
+  if (const sdk11::Fluid* f = sdk.fluid()) {
+    const int n = f->params().size;
+    const std::string grid = cat(n, "^3, x fastest, texture rows = y", f->params().halfFloatStorage ? ", values of R16 half floats" : "");
+    if (dump("RENDER_TARGET_OBSTACLES")) add(buf("RENDER_TARGET_OBSTACLES", "sim.wind", Format::R32_FLOAT, f->obstacles(), "1 fluid, 128/255 boundary, 0 interior (R8_UNORM), " + grid));
+    if (dump("RENDER_TARGET_PRESSURE")) add(buf("RENDER_TARGET_PRESSURE", "sim.wind", Format::R32_FLOAT, f->pressure(), "pressure after the Jacobi sweeps (warm-started), " + grid));
+    if (dump("g_FluidVelocityTexture")) add(buf("g_FluidVelocityTexture", "sim.wind", f4, f->velocity().texels, "t4: RENDER_TARGET_VELOCITY0 after the projection, cells per time step, " + grid));
+  }
   if (dump("particlePositions")) add(buf("particlePositions", st, f4, b.particlePositions, "u0: guide vertices, hair space; w < 0 pinned", ix));
   if (dump("previousParticlePositions")) add(buf("previousParticlePositions", st, f4, b.previousParticlePositions, "u1: the positions at the step's start", ix));
   if (dump("g_coordinateFrames")) add(buf("g_coordinateFrames", st, f4, b.g_coordinateFrames, "u2: 3 float4 per vertex (x, y, z axes), zero at tips"));
@@ -135,13 +143,6 @@ void dumpSdk11(const sdk11::Simulation& sdk, const Want& dump, FrameOutput* out)
   if (dump("g_stiffness")) add(buf("g_stiffness", st, Format::R32_FLOAT, b.g_stiffness, "t2: per-vertex stiffness (CreateForceVB)", ix));
   if (dump("g_OriginalMasterStrand")) add(buf("g_OriginalMasterStrand", st, f4, b.g_OriginalMasterStrand, "t3: rest pose, hair space", ix));
   if (dump("particleAngularLengthAndStiffness")) add(buf("particleAngularLengthAndStiffness", st, Format::R32G32_FLOAT, b.particleAngularLengthAndStiffness, "t5: (|P[i] - P[i+2]| at rest, spring stiffness)", ix));
-  if (const sdk11::Fluid* f = sdk.fluid()) {
-    const int n = f->params().size;
-    const std::string grid = cat(n, "^3, x fastest, texture rows = y", f->params().halfFloatStorage ? ", values of R16 half floats" : "");
-    if (dump("g_FluidVelocityTexture")) add(buf("g_FluidVelocityTexture", "sim.wind", f4, f->velocity().texels, "t4: RENDER_TARGET_VELOCITY0 after the projection, cells per time step, " + grid));
-    if (dump("RENDER_TARGET_PRESSURE")) add(buf("RENDER_TARGET_PRESSURE", "sim.wind", Format::R32_FLOAT, f->pressure(), "pressure after the Jacobi sweeps (warm-started), " + grid));
-    if (dump("RENDER_TARGET_OBSTACLES")) add(buf("RENDER_TARGET_OBSTACLES", "sim.wind", Format::R32_FLOAT, f->obstacles(), "1 fluid, 128/255 boundary, 0 interior (R8_UNORM), " + grid));
-  }
 }
 
 // The sdk11 geometry's resources under the SDK's names (docs/sdk11.md).
@@ -407,7 +408,9 @@ struct EngineT : Engine {
   }
 
   // .vdb export of the grids the frame has (density, wind velocity).
-  void setSdk11Dispatch(sdk11::Simulation::Dispatch d) override { sim.setSdk11Dispatch(std::move(d)); }
+  void setSdk11Passes(sdk11::Simulation::Dispatch d, sdk11::Fluid::Passes fluid) override {
+    sim.setSdk11Passes(std::move(d), std::move(fluid));
+  }
 
   void seed(const Buffer& pos, const Buffer& prev) override {
     SimState<Real>& st = sim.state();
@@ -568,18 +571,18 @@ Pipeline::Pipeline(const Scene& sc, LoadedAssets la) : impl_(std::make_unique<Im
   add("g_StrandOffsets", "sim", Format::R32_UINT, ng + 1);
   if (sim.profile == SimProfile::kSdk11) {
     const std::string st = "sim.update_particles";
+    if (sim.sdk11.g_applyHForce) {  // the wind first, as the frame runs it
+      const uint64_t c = uint64_t(sim.sdk11.fluid.size) * uint64_t(sim.sdk11.fluid.size) * uint64_t(sim.sdk11.fluid.size);
+      add("RENDER_TARGET_OBSTACLES", "sim.wind", Format::R32_FLOAT, c);
+      add("RENDER_TARGET_PRESSURE", "sim.wind", Format::R32_FLOAT, c);
+      add("g_FluidVelocityTexture", "sim.wind", f4, c);
+    }
     for (auto* n : {"particlePositions", "previousParticlePositions", "g_OriginalMasterStrand"}) add(n, st, f4, nv);
     add("g_coordinateFrames", st, f4, 3 * nv);
     add("g_SimulationStrandOffsets", st, Format::R32_SINT, ng);
     add("particleDistanceConstraintLengths", st, Format::R32_FLOAT, nv);
     add("g_stiffness", st, Format::R32_FLOAT, nv);
     add("particleAngularLengthAndStiffness", st, Format::R32G32_FLOAT, nv);
-    if (sim.sdk11.g_applyHForce) {
-      const uint64_t c = uint64_t(sim.sdk11.fluid.size) * uint64_t(sim.sdk11.fluid.size) * uint64_t(sim.sdk11.fluid.size);
-      add("g_FluidVelocityTexture", "sim.wind", f4, c);
-      add("RENDER_TARGET_PRESSURE", "sim.wind", Format::R32_FLOAT, c);
-      add("RENDER_TARGET_OBSTACLES", "sim.wind", Format::R32_FLOAT, c);
-    }
   } else {
     add("g_HairVertexPositions.after_integrate", "sim.integrate", f4, nv);
     add("g_HairVertexPositions", "sim", f4, nv);
@@ -694,7 +697,8 @@ void Pipeline::useSdk11Backend(std::shared_ptr<Sdk11Backend> backend) {
   if (!I.sdkGeom) throw Error(cat(I.scene.path, ": a backend runs the sdk11 profile's passes; this scene's profile is '", I.scene.profile, "'"));
   I.backend = std::move(backend);
   I.sdkGeom->backend = I.backend.get();
-  I.engine->setSdk11Dispatch(I.backend ? I.backend->updateParticlesSimulate : sdk11::Simulation::Dispatch{});
+  if (I.backend) I.engine->setSdk11Passes(I.backend->updateParticlesSimulate, I.backend->fluidPasses);
+  else I.engine->setSdk11Passes({}, {});
 }
 
 const Sdk11Backend* Pipeline::sdk11Backend() const { return impl_->backend.get(); }

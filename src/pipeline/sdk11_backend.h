@@ -21,6 +21,8 @@ struct Sdk11Backend {
   // The passes it runs (SDK pass name -> backend); the others run on the CPU.
   std::map<std::string, std::string> passes;
   sdk11::Simulation::Dispatch updateParticlesSimulate;
+  // The wind fluid's passes (voxelized obstacles, advection, impulse, divergence, Jacobi, projection).
+  sdk11::Fluid::Passes fluidPasses;
   // TessellateGSBSplineSB, TessellateVSBSplineSBCFs, TessellateVSBSplineLengths.
   std::function<void(const sdk11::TessellationInput&, const sdk11::SimulateBuffers&, sdk11::TessellatedBuffers*)> tessellate;
   std::function<sdk11::ObstacleTexture(const sdk11::CbOnceOnly&, const std::vector<sdk11::Implicit>&,

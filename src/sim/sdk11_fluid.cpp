@@ -202,7 +202,6 @@ FluidStepInfo Fluid::step(const CbOnceOnly& implicits, const Float4x4& gridToWor
     if (c >= float(n_)) c = float(n_ - 1);
     info.impulseCell[a] = int(c);  // Impulse(int x, int y, int z)
   }
-  voxelizeObstacles(implicits, gridToWorld, &info);
   ++time_;
   if (!offsetsDrawn_) {  // the two static initializers, in declaration order
     prevRandOffset_ = (random01() - 0.5f) * p_.g_windImpulseRandomness;
@@ -224,16 +223,27 @@ FluidStepInfo Fluid::step(const CbOnceOnly& implicits, const Float4x4& gridToWor
   const float gridDiagonal = std::sqrt(float(3 * n_ * n_));
   const float lower = float(0.065 * 166 / double(gridDiagonal)), upper = float(0.025 * 166 / double(gridDiagonal));
   info.impulseSize = windScale * upper + (1.0f - windScale) * lower;
-  // ---- Fluid::Update: advect, impulse (AddExternalForces), divergence, pressure, project
-  advectVelocity();
   // The centre's three lilrand() draws are constructor arguments: MSVC evaluates them right to left.
+  // (Fluid::Update draws them after the advection, which draws nothing: the order of the
+  // draws is the SDK's.)
   const float jz = lilrand(), jy = lilrand(), jx = lilrand();
   info.center = Vec3f(float(info.impulseCell[0]) + jx * p_.randCenterScale, float(info.impulseCell[1]) + jy * p_.randCenterScale,
                       float(info.impulseCell[2]) + jz * p_.randCenterScale);
-  gaussianImpulse(info.center, color, info.impulseSize);
-  divergence();
-  jacobi();
-  project();
+  // ---- the obstacles, then Fluid::Update: advect, impulse (AddExternalForces), divergence, pressure, project
+  if (passes_) {
+    passes_({&implicits, gridToWorld, info.center, color, info.impulseSize}, *this);
+  } else {
+    voxelizeObstacles(implicits, gridToWorld, nullptr);
+    advectVelocity();
+    gaussianImpulse(info.center, color, info.impulseSize);
+    divergence();
+    jacobi();
+    project();
+  }
+  for (float v : obstacles_) {
+    info.boundaryCells += v == kObstacleBoundary;
+    info.interiorCells += v == kObstacleInterior;
+  }
   // Diagnostic: the divergence left in VELOCITY0 over fluid cells (same stencil, double).
   for (int k = 1; k < n_ - 1; ++k)
     for (int j = 1; j < n_ - 1; ++j)

@@ -23,6 +23,7 @@
 // Arithmetic: float32, unfused, in the shaders' order (sdk11_simulate.h); exp from the C
 // library (rule N7). Determinism: bitwise (cells of a pass are independent).
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "sim/sdk11_simulate.h"
@@ -66,6 +67,23 @@ class Fluid {
   // rand: the C library's rand() the host shares with the loader (draw order below).
   FluidStepInfo step(const CbOnceOnly& implicits, const Float4x4& gridToWorld, MsvcRand* rand);
 
+  // Where the passes run: the CPU's (below) unless a backend sets its own (gpu/sdk11_vulkan.h
+  // runs their twins on a Vulkan device). The host logic (the impulse's centre, colour and
+  // size, the random draws) stays in step(); the passes get it and update textures().
+  struct PassArgs {
+    const CbOnceOnly* implicits = nullptr;
+    Float4x4 gridToWorld;
+    Vec3f center, color;
+    float radius = 0;
+  };
+  using Passes = std::function<void(const PassArgs&, Fluid&)>;
+  void setPasses(Passes p) { passes_ = std::move(p); }
+  struct Textures {  // the render targets, [(z n + y) n + x]
+    std::vector<Vec4f>&velocity0, &velocity1;
+    std::vector<float>&pressure, &tempScalar, &divergence, &obstacles;
+  };
+  Textures textures() { return {vel0_.texels, vel1_, pressure_, temp_, div_, obstacles_}; }
+
   const FluidParams& params() const { return p_; }
   // VELOCITY0 as the hair samples it (g_FluidVelocityTexture).
   const VelocityTexture3D& velocity() const { return vel0_; }
@@ -100,6 +118,7 @@ class Fluid {
   VelocityTexture3D vel0_;
   std::vector<Vec4f> vel1_;
   std::vector<float> pressure_, temp_, div_, obstacles_;
+  Passes passes_;
   int time_ = 0;                      // stepFluidSimulation's static counter
   bool offsetsDrawn_ = false;
   float prevRandOffset_ = 0, currRandOffset_ = 0;

@@ -155,6 +155,10 @@ class Simulation {
   using Dispatch = std::function<SimulateDiagnostics(const CbPerFrame&, const CbOnceOnly&, SimulateBuffers&,
                                                      const VelocityTexture3D*)>;
   void setDispatch(Dispatch d) { dispatch_ = std::move(d); }
+  // The wind fluid's passes likewise (Fluid::setPasses); no-op without the wind.
+  void setFluidPasses(Fluid::Passes p) {
+    if (fluid_) fluid_->setPasses(std::move(p));
+  }
 
   const SimulateBuffers& buffers() const { return b_; }
   SimulateBuffers& buffers() { return b_; }

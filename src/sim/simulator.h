@@ -82,9 +82,12 @@ class Simulator {
   const WindDiagnostics& windDiagnostics() const { return windDiag_; }
   // The SDK 11 simulation's buffers and constants (sdk11 profile), else null.
   const sdk11::Simulation* sdk11() const { return sdk_.get(); }
-  // The sdk11 dispatch on a backend (sdk11::Simulation::setDispatch); no-op in other profiles.
-  void setSdk11Dispatch(sdk11::Simulation::Dispatch d) {
-    if (sdk_) sdk_->setDispatch(std::move(d));
+  // The sdk11 dispatch and fluid passes on a backend (sdk11::Simulation::setDispatch,
+  // setFluidPasses); no-op in other profiles.
+  void setSdk11Passes(sdk11::Simulation::Dispatch d, sdk11::Fluid::Passes fluid) {
+    if (!sdk_) return;
+    sdk_->setDispatch(std::move(d));
+    sdk_->setFluidPasses(std::move(fluid));
   }
   uint64_t skippedSteps() const { return skipped_; }
   // Bytes held per sub-stage ("sim.density", "sim.wind", ...) or all ("").
