@@ -105,7 +105,8 @@ if(Vulkan_FOUND AND Vulkan_glslangValidator_FOUND)
     UpdateParticlesSimulate:ODD_BEFORE_EVEN UpdateParticlesSimulate:COLLISION_SIGN UpdateParticlesSimulate:ROOT_FREE
     UpdateParticlesSimulate:TIME_STEP UpdateParticlesSimulate:REST_LENGTH TessellateGSBSplineSB:CATMULL_ROM
     TessellateVSBSplineSBCFs:NO_GRAM_SCHMIDT voxelizeObstacles:NO_SHRINK fluidJacobiSweep:JACOBI_NO_BOUNDARY
-    fluidAdvectVelocity:ADVECT_FORWARD)
+    fluidAdvectVelocity:ADVECT_FORWARD InterpolateDSSingleStrand:CLUMP_RADIUS_FLIP InterpolateDSMultiStrand:BARY_SWAP
+    InterpolateDSMultiStrandCollisionsWithGS:COLLISION_THRESHOLD)
   foreach(pair ${HAIRREF_SHADER_BUGS})
     string(REPLACE ":" ";" parts ${pair})
     list(GET parts 0 entry)

@@ -322,24 +322,24 @@ std::vector<PatchDraw> planDraws(const InterpolationInput& in, const Tessellatio
   return draws;
 }
 
-void renderInterpolatedHair(const InterpolateConstants& k, const TessellationInput& tin, const TessellatedBuffers& t,
-                            const StrandVariables& sv, const InterpolationInput& in, const CollisionsTexture& collisions,
-                            const Image8* clumpMapRGBA, const Image8* baryMapRGBA, InterpolatedHair* out) {
+std::vector<StrandDraw> layoutInterpolatedHair(const InterpolateConstants& k, const TessellationInput& tin,
+                                               const StrandVariables& sv, const InterpolationInput& in, InterpolatedHair* out) {
   const std::vector<PatchDraw> draws = planDraws(in, tin, k.g_fNumHairsLOD);
   out->offsets.assign(1, 0);
   out->multi.clear();
   out->guide.clear();
   out->mStrands = out->sStrands = out->extraDraws = 0;
-  std::vector<uint32_t> drawFirstStrand;
+  std::vector<StrandDraw> strands;
   for (const PatchDraw& d : draws) {
-    drawFirstStrand.push_back(uint32_t(out->multi.size()));
     if (d.extra) out->extraDraws += uint32_t(d.hairs);
     for (int h = 0; h < d.hairs; ++h) {
+      const int iHair = d.hairIndex(h);
+      strands.push_back({d.multi, d.patch, d.firstID + iHair, collisionColumn(iHair), d.vertices});
       out->offsets.push_back(out->offsets.back() + d.vertices);
       out->multi.push_back(d.multi ? 1 : 0);
       uint32_t g = d.patch;
       if (d.multi) {
-        const auto& c = sv.g_StrandCoordinates[size_t(d.firstID + d.hairIndex(h)) & 1023];
+        const auto& c = sv.g_StrandCoordinates[size_t(d.firstID + iHair) & 1023];
         g = in.g_indices[d.patch][size_t(findClosestIndex(c[0], c[1], (1 - c[0]) - c[1]))];
       }
       out->guide.push_back(g);
@@ -347,19 +347,20 @@ void renderInterpolatedHair(const InterpolateConstants& k, const TessellationInp
     }
   }
   out->vertices.resize(out->offsets.back());
-  parallelFor(draws.size(), [&](size_t di) {
-    const PatchDraw& d = draws[di];
-    for (int h = 0; h < d.hairs; ++h) {
-      const uint32_t s = drawFirstStrand[di] + uint32_t(h);
-      const int iHair = d.hairIndex(h);
-      const int32_t ID = d.firstID + iHair;
-      const int column = collisionColumn(iHair);
-      for (uint32_t v = 0; v < d.vertices; ++v)
-        out->vertices[out->offsets[s] + v] =
-            d.multi ? interpolateDSMultiStrand(k, t, sv, in, tin, baryMapRGBA, d.patch, ID, v, collisions.at(int(d.patch), column))
-                    : interpolateDSSingleStrand(k, tin, t, sv, in, clumpMapRGBA, d.patch, ID, v);
-    }
-  });
+  return strands;
+}
+
+void renderInterpolatedHair(const InterpolateConstants& k, const TessellationInput& tin, const TessellatedBuffers& t,
+                            const StrandVariables& sv, const InterpolationInput& in, const CollisionsTexture& collisions,
+                            const Image8* clumpMapRGBA, const Image8* baryMapRGBA, InterpolatedHair* out) {
+  const std::vector<StrandDraw> strands = layoutInterpolatedHair(k, tin, sv, in, out);
+  parallelFor(strands.size(), [&](size_t s) {
+    const StrandDraw& d = strands[s];
+    for (uint32_t v = 0; v < d.vertices; ++v)
+      out->vertices[out->offsets[s] + v] =
+          d.multi ? interpolateDSMultiStrand(k, t, sv, in, tin, baryMapRGBA, d.patch, d.ID, v, collisions.at(int(d.patch), d.column))
+                  : interpolateDSSingleStrand(k, tin, t, sv, in, clumpMapRGBA, d.patch, d.ID, v);
+  }, 16);
 }
 
 }  // namespace hairref::sdk11

@@ -166,6 +166,20 @@ struct PatchDraw {
 };
 std::vector<PatchDraw> planDraws(const InterpolationInput& in, const TessellationInput& tin, float numHairsLOD);
 
+// One drawn strand of the frame (an isoline of a patch), as the domain shader sees it.
+struct StrandDraw {
+  bool multi;
+  uint32_t patch;     // wisp (M) or guide (S)
+  int32_t ID;         // InstanceID: firstID + the isoline's hair index
+  int column;         // its collision-texture column (M)
+  uint32_t vertices;  // isoline vertices
+};
+// The host's half of the draws (the hull shaders' counts and the tessellator's isolines):
+// every drawn strand in draw order, and out's offsets, kinds and guides (its vertices
+// sized, not filled).
+std::vector<StrandDraw> layoutInterpolatedHair(const InterpolateConstants& k, const TessellationInput& tin,
+                                               const StrandVariables& sv, const InterpolationInput& in, InterpolatedHair* out);
+
 // The frame's M then S draws.
 void renderInterpolatedHair(const InterpolateConstants& k, const TessellationInput& tin, const TessellatedBuffers& t,
                             const StrandVariables& sv, const InterpolationInput& in, const CollisionsTexture& collisions,

@@ -23,6 +23,11 @@ const std::vector<ShaderBug>& shaderBugs() {
       {"NO_SHRINK", "voxelizeObstacles", "the spheres voxelized at full size, not 1/1.2", "Texture_Voxelized_Obstacles"},
       {"JACOBI_NO_BOUNDARY", "fluidJacobiSweep", "boundary neighbours at pressure 0, not the centre's", "RENDER_TARGET_PRESSURE"},
       {"ADVECT_FORWARD", "fluidAdvectVelocity", "the velocity traced forward (+dt v), not back", "RENDER_TARGET_PRESSURE"},
+      {"CLUMP_RADIUS_FLIP", "InterpolateDSSingleStrand", "the clump radius tapers the wrong way (root and tip widths swapped)",
+       "g_InterpolatedPositionAndWidth"},
+      {"BARY_SWAP", "InterpolateDSMultiStrand", "two barycentric weights swapped", "g_InterpolatedPositionAndWidth"},
+      {"COLLISION_THRESHOLD", "InterpolateDSMultiStrandCollisionsWithGS", "a vertex collides at any density above 0",
+       "g_CollisionsTexture"},
   };
   return bugs;
 }
@@ -51,6 +56,8 @@ struct VulkanSdk11 {
   std::shared_ptr<Device> device;
   std::unique_ptr<ComputeRunner> simulate, position, frames, lengths, voxels;
   std::unique_ptr<ComputeRunner> fluidVoxels, advect, impulse, divergence, jacobi, project;  // the wind's passes
+  std::unique_ptr<ComputeRunner> collide, single, multi;  // the interpolation's
+  bool interpolationBound = false;
   std::map<std::string, std::string> shaderHashes;
   std::map<std::string, double> seconds;
   bool simulateBound = false, tessellationBound = false, haveWindImage = false;
@@ -200,6 +207,151 @@ struct VulkanSdk11 {
     project->read("VELOCITY0", t.velocity0.data(), bytes(t.velocity0));
   }
 
+  // The interpolation twins' draw table entry (sdk11_interpolate.hlsli StrandDraw).
+  struct GpuDraw {
+    uint32_t patch;
+    int32_t ID;
+    uint32_t vertices, first;
+    float collision;
+    uint32_t column, pad0 = 0, pad1 = 0;
+  };
+  static void setIfUsed(ComputeRunner& r, const std::string& name, const void* data, size_t n) {
+    if (r.has(name)) r.setBuffer(name, data, n);
+  }
+  void interpolationConstants(ComputeRunner& r, const sdk11::InterpolateConstants& k, const sdk11::StrandVariables& sv,
+                              const Image8* map) {
+    const int curly = k.doCurlyHair ? 1 : 0, lengthMax = int(sv.lengthMax);
+    const int w = map ? map->width : 1, h = map ? map->height : 1;
+    const float threshold = k.g_densityThreshold * 1.8f;
+    r.setUniformMembers("Interpolate", {bytesOf(&k.WorldToGrid), bytesOf(&k.g_clumpWidth), bytesOf(&k.g_topWidth), bytesOf(&k.g_bottomWidth),
+                                        bytesOf(&k.g_thinning), bytesOf(&k.g_lt), bytesOf(&k.g_lv), bytesOf(&k.g_fWidthHairsLOD),
+                                        bytesOf(&k.g_maxLengthToRoot), bytesOf(&curly), bytesOf(&lengthMax), bytesOf(&w), bytesOf(&h),
+                                        bytesOf(&threshold)});
+  }
+  // The static inputs, once: strand variables, the wisps and guides, the maps as float texels.
+  void bindInterpolationStatics(const sdk11::TessellationInput& tin, const sdk11::StrandVariables& sv, const sdk11::InterpolationInput& in,
+                                const Image8* clumpMap, const Image8* baryMap) {
+    std::vector<std::array<int32_t, 2>> guides(tin.g_tessellatedMasterStrandRootIndex.size());
+    for (uint32_t g = 0; g < guides.size(); ++g) guides[g] = {int32_t(tin.first(g)), int32_t(tin.count(g))};
+    std::vector<std::array<uint32_t, 4>> indices;
+    for (const auto& w : in.g_indices) indices.push_back({w[0], w[1], w[2], 0});
+    std::vector<std::array<float, 4>> roots;
+    for (const auto& r : in.g_MasterStrandRootIndices) roots.push_back({r[0], r[1], r[2], 0.0f});
+    auto texels = [](const Image8* img) {  // sampleLinearWrap's texel values; a missing map is white
+      if (!img) return std::vector<Vec4f>(1, Vec4f(1, 1, 1, 1));
+      std::vector<Vec4f> t(size_t(img->width) * size_t(img->height));
+      for (size_t i = 0; i < t.size(); ++i) {
+        const uint8_t* p = &img->texels[i * size_t(img->channels)];
+        const float r = float(p[0]) / 255.0f;
+        t[i] = img->channels < 4 ? Vec4f(r, r, r, 1.0f) : Vec4f(r, float(p[1]) / 255.0f, float(p[2]) / 255.0f, float(p[3]) / 255.0f);
+      }
+      return t;
+    };
+    const std::vector<Vec4f> clump = texels(clumpMap), bary = texels(baryMap);
+    for (ComputeRunner* r : {collide.get(), single.get(), multi.get()}) {
+      setIfUsed(*r, "g_StrandCircularCoordinates", sv.g_StrandCircularCoordinates.data(), bytes(sv.g_StrandCircularCoordinates));
+      setIfUsed(*r, "g_StrandCoordinates", sv.g_StrandCoordinates.data(), bytes(sv.g_StrandCoordinates));
+      setIfUsed(*r, "g_strandDeviations", sv.g_strandDeviations.data(), bytes(sv.g_strandDeviations));
+      setIfUsed(*r, "g_curlDeviations", sv.g_curlDeviations.data(), bytes(sv.g_curlDeviations));
+      setIfUsed(*r, "g_StrandLengths", sv.g_StrandLengths.data(), bytes(sv.g_StrandLengths));
+      setIfUsed(*r, "g_Attributes", in.g_Attributes.data(), bytes(in.g_Attributes));
+      setIfUsed(*r, "g_Lengths", tin.g_Lengths.data(), bytes(tin.g_Lengths));
+      setIfUsed(*r, "g_GuideVertices", guides.data(), bytes(guides));
+      setIfUsed(*r, "g_indices", indices.data(), bytes(indices));
+      setIfUsed(*r, "g_MasterStrandRootIndices", roots.data(), bytes(roots));
+      setIfUsed(*r, "g_MasterStrandLengths", in.g_MasterStrandLengths.data(), bytes(in.g_MasterStrandLengths));
+    }
+    single->setBuffer("densityThicknessMap", clump.data(), bytes(clump));
+    multi->setBuffer("densityThicknessMap", bary.data(), bytes(bary));
+  }
+  void bindTessellated(ComputeRunner& r, const sdk11::TessellatedBuffers& t) {
+    setIfUsed(r, "g_TessellatedMasterStrand", t.g_TessellatedMasterStrand.data(), bytes(t.g_TessellatedMasterStrand));
+    setIfUsed(r, "g_TessellatedTangents", t.g_TessellatedTangents.data(), bytes(t.g_TessellatedTangents));
+    setIfUsed(r, "g_tessellatedCoordinateFrames", t.g_tessellatedCoordinateFrames.data(), bytes(t.g_tessellatedCoordinateFrames));
+    setIfUsed(r, "g_TessellatedLengthsToRoots", t.g_TessellatedLengthsToRoots.data(), bytes(t.g_TessellatedLengthsToRoots));
+  }
+  static std::vector<GpuDraw> drawTable(const std::vector<sdk11::StrandDraw>& strands, const sdk11::InterpolatedHair& layout, bool multi,
+                                        const sdk11::CollisionsTexture* collisions, uint32_t* base) {
+    std::vector<GpuDraw> out;
+    *base = UINT32_MAX;
+    for (size_t s = 0; s < strands.size(); ++s) {
+      const sdk11::StrandDraw& d = strands[s];
+      if (d.multi != multi) continue;
+      if (d.vertices > 128) throw Error(cat("interpolation (Vulkan): a strand of ", d.vertices, " vertices; a thread group holds 128"));
+      if (*base == UINT32_MAX) *base = layout.offsets[s];
+      out.push_back({d.patch, d.ID, d.vertices, layout.offsets[s] - *base,
+                     collisions ? collisions->at(int(d.patch), d.column) : 0.0f, uint32_t(d.column)});
+    }
+    if (*base == UINT32_MAX) *base = 0;
+    return out;
+  }
+
+  sdk11::CollisionsTexture renderCollisions(const sdk11::InterpolateConstants& k, const sdk11::TessellationInput& tin,
+                                            const sdk11::TessellatedBuffers& t, const sdk11::StrandVariables& sv,
+                                            const sdk11::InterpolationInput& in, const sdk11::ObstacleTexture& obstacles,
+                                            const Image8* clumpMap, const Image8* baryMap) {
+    if (!interpolationBound) bindInterpolationStatics(tin, sv, in, clumpMap, baryMap);
+    interpolationBound = true;
+    sdk11::InterpolatedHair layout;
+    const std::vector<sdk11::StrandDraw> strands = sdk11::layoutInterpolatedHair(k, tin, sv, in, &layout);
+    uint32_t base = 0;
+    const std::vector<GpuDraw> draws = drawTable(strands, layout, true, nullptr, &base);
+    sdk11::CollisionsTexture ct;
+    ct.wisps = int(in.g_indices.size());
+    ct.texels.assign(size_t(ct.wisps) * sdk11::kMaxInterpolatedPerWisp, 1000.0f);
+    ComputeRunner& r = *collide;
+    interpolationConstants(r, k, sv, nullptr);
+    bindTessellated(r, t);
+    r.setBuffer("Texture_Voxelized_Obstacles", obstacles.texels.data(), bytes(obstacles.texels));
+    r.setBuffer("g_CollisionsTexture", ct.texels.data(), bytes(ct.texels));
+    if (!draws.empty()) {
+      r.setBuffer("g_StrandDraws", draws.data(), bytes(draws));
+      timed("InterpolateDSMultiStrandCollisionsWithGS", r, uint32_t(draws.size()));
+      r.read("g_CollisionsTexture", ct.texels.data(), bytes(ct.texels));  // float bits, min-combined as unsigned
+    }
+    return ct;
+  }
+
+  void renderInterpolatedHair(const sdk11::InterpolateConstants& k, const sdk11::TessellationInput& tin, const sdk11::TessellatedBuffers& t,
+                              const sdk11::StrandVariables& sv, const sdk11::InterpolationInput& in,
+                              const sdk11::CollisionsTexture& collisions, const Image8* clumpMap, const Image8* baryMap,
+                              sdk11::InterpolatedHair* out) {
+    if (!interpolationBound) bindInterpolationStatics(tin, sv, in, clumpMap, baryMap);
+    interpolationBound = true;
+    const std::vector<sdk11::StrandDraw> strands = sdk11::layoutInterpolatedHair(k, tin, sv, in, out);
+    std::vector<Vec4f> pw, ia, tg;
+    auto pass = [&](ComputeRunner& r, bool isMulti, const Image8* map, const char* name) {
+      uint32_t base = 0;
+      const std::vector<GpuDraw> draws = drawTable(strands, *out, isMulti, isMulti ? &collisions : nullptr, &base);
+      if (draws.empty()) return;
+      const size_t n = draws.back().first + draws.back().vertices;
+      pw.assign(n, Vec4f(0, 0, 0, 0));
+      ia = pw;
+      tg = pw;
+      interpolationConstants(r, k, sv, map);
+      bindTessellated(r, t);
+      r.setBuffer("g_StrandDraws", draws.data(), bytes(draws));
+      r.setBuffer("g_InterpolatedPositionAndWidth", pw.data(), bytes(pw));
+      r.setBuffer("g_InterpolatedIdAlphaTex", ia.data(), bytes(ia));
+      r.setBuffer("g_InterpolatedTangent", tg.data(), bytes(tg));
+      timed(name, r, uint32_t(draws.size()));
+      r.read("g_InterpolatedPositionAndWidth", pw.data(), bytes(pw));
+      r.read("g_InterpolatedIdAlphaTex", ia.data(), bytes(ia));
+      r.read("g_InterpolatedTangent", tg.data(), bytes(tg));
+      for (size_t i = 0; i < n; ++i) {
+        sdk11::InterpolatedVertex& v = out->vertices[base + i];
+        v.Position = pw[i].xyz();
+        v.width = pw[i].w;
+        std::memcpy(&v.ID, &ia[i].x, sizeof v.ID);
+        v.tex = ia[i].z;
+        v.scalpTexcoords = Vec2f(ia[i].w, tg[i].w);
+        v.Tangent = tg[i].xyz();
+      }
+    };
+    pass(*multi, true, baryMap, "InterpolateDSMultiStrand");
+    pass(*single, false, clumpMap, "InterpolateDSSingleStrand");
+  }
+
   sdk11::ObstacleTexture voxelizeObstacles(const sdk11::CbOnceOnly& cb, const std::vector<sdk11::Implicit>& implicits,
                                            const sdk11::Float4x4& gridToWorld, float densityThreshold) {
     // The tags as bit masks, by kind in file order (the CPU pass's sphere/cylinder/noMove flags).
@@ -289,6 +441,9 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
   v->divergence = v->load(dir, "fluidDivergence", variant("fluidDivergence"));
   v->jacobi = v->load(dir, "fluidJacobiSweep", variant("fluidJacobiSweep"));
   v->project = v->load(dir, "fluidProject", variant("fluidProject"));
+  v->collide = v->load(dir, "InterpolateDSMultiStrandCollisionsWithGS", variant("InterpolateDSMultiStrandCollisionsWithGS"));
+  v->single = v->load(dir, "InterpolateDSSingleStrand", variant("InterpolateDSSingleStrand"));
+  v->multi = v->load(dir, "InterpolateDSMultiStrand", variant("InterpolateDSMultiStrand"));
 
   auto b = std::make_shared<Sdk11Backend>();
   b->name = "vulkan";
@@ -298,7 +453,8 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
   for (auto& [entry, hash] : v->shaderHashes) b->manifest["spirv_sha256." + entry] = hash;
   for (const char* pass : {"UpdateParticlesSimulate", "TessellateGSBSplineSB", "TessellateVSBSplineSBCFs", "TessellateVSBSplineLengths",
                            "voxelizeObstacles", "fluidVoxelizeObstacles", "fluidAdvectVelocity", "fluidGaussianImpulse",
-                           "fluidDivergence", "fluidJacobiSweep", "fluidProject"})
+                           "fluidDivergence", "fluidJacobiSweep", "fluidProject", "InterpolateDSMultiStrandCollisionsWithGS",
+                           "InterpolateDSMultiStrand", "InterpolateDSSingleStrand"})
     b->passes[pass] = "vulkan";
   b->updateParticlesSimulate = [v](const sdk11::CbPerFrame& cb, const sdk11::CbOnceOnly& once, sdk11::SimulateBuffers& buf,
                                    const sdk11::VelocityTexture3D* wind) { return v->updateParticlesSimulate(cb, once, buf, wind); };
@@ -308,6 +464,14 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
   };
   b->voxelizeObstacles = [v](const sdk11::CbOnceOnly& cb, const std::vector<sdk11::Implicit>& im, const sdk11::Float4x4& g, float t) {
     return v->voxelizeObstacles(cb, im, g, t);
+  };
+  b->renderCollisions = [v](const sdk11::InterpolateConstants& k, const sdk11::TessellationInput& tin, const sdk11::TessellatedBuffers& t,
+                            const sdk11::StrandVariables& sv, const sdk11::InterpolationInput& in, const sdk11::ObstacleTexture& o,
+                            const Image8* clump, const Image8* bary) { return v->renderCollisions(k, tin, t, sv, in, o, clump, bary); };
+  b->renderInterpolatedHair = [v](const sdk11::InterpolateConstants& k, const sdk11::TessellationInput& tin, const sdk11::TessellatedBuffers& t,
+                                  const sdk11::StrandVariables& sv, const sdk11::InterpolationInput& in, const sdk11::CollisionsTexture& c,
+                                  const Image8* clump, const Image8* bary, sdk11::InterpolatedHair* out) {
+    v->renderInterpolatedHair(k, tin, t, sv, in, c, clump, bary, out);
   };
   b->deviceSeconds = [v] { return v->seconds; };
   return b;

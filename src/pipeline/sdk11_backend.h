@@ -28,6 +28,17 @@ struct Sdk11Backend {
   std::function<sdk11::ObstacleTexture(const sdk11::CbOnceOnly&, const std::vector<sdk11::Implicit>&,
                                        const sdk11::Float4x4& gridToWorld, float densityThreshold)>
       voxelizeObstacles;
+  // InterpolateDSMultiStrandCollisionsWithGS, then InterpolateDSMultiStrand and
+  // InterpolateDSSingleStrand (the draws' layout is the host's, as the hull shaders' counts).
+  std::function<sdk11::CollisionsTexture(const sdk11::InterpolateConstants&, const sdk11::TessellationInput&,
+                                         const sdk11::TessellatedBuffers&, const sdk11::StrandVariables&,
+                                         const sdk11::InterpolationInput&, const sdk11::ObstacleTexture&, const Image8* clumpMap,
+                                         const Image8* baryMap)>
+      renderCollisions;
+  std::function<void(const sdk11::InterpolateConstants&, const sdk11::TessellationInput&, const sdk11::TessellatedBuffers&,
+                     const sdk11::StrandVariables&, const sdk11::InterpolationInput&, const sdk11::CollisionsTexture&,
+                     const Image8* clumpMap, const Image8* baryMap, sdk11::InterpolatedHair*)>
+      renderInterpolatedHair;
   // Device time per pass, summed since the start (seconds; empty without timestamps).
   std::function<std::map<std::string, double>()> deviceSeconds;
 };

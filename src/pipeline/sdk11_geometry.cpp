@@ -37,9 +37,11 @@ void Sdk11Geometry::frame(const sdk11::Simulation& sim, const Vec3d& eye) {
                   ? backend->voxelizeObstacles(sim.lastOnceOnly(), sim.implicits(), sim.gridToWorld(), constants.g_densityThreshold)
                   : sdk11::voxelizeObstacles(sim.lastOnceOnly(), sim.implicits(), sim.gridToWorld(), constants.g_densityThreshold);
   const sdk11::StrandVariables& sv = sim.strandVariables();
-  collisions = sdk11::renderCollisions(constants, tessInput, tess, sv, interpInput, obstacles);
-  sdk11::renderInterpolatedHair(constants, tessInput, tess, sv, interpInput, collisions, &maps->thicknessClump,
-                                &maps->thicknessBarycentric, &hair);
+  const Image8 *clump = &maps->thicknessClump, *bary = &maps->thicknessBarycentric;
+  if (backend && backend->renderCollisions) collisions = backend->renderCollisions(constants, tessInput, tess, sv, interpInput, obstacles, clump, bary);
+  else collisions = sdk11::renderCollisions(constants, tessInput, tess, sv, interpInput, obstacles);
+  if (backend && backend->renderInterpolatedHair) backend->renderInterpolatedHair(constants, tessInput, tess, sv, interpInput, collisions, clump, bary, &hair);
+  else sdk11::renderInterpolatedHair(constants, tessInput, tess, sv, interpInput, collisions, clump, bary, &hair);
 }
 
 }  // namespace hairref
