@@ -150,7 +150,9 @@ TEST(VulkanBackend, RunPassesTheOracleWithDefaultTolerances) {
 }
 
 TEST(VulkanBackend, EveryInjectedShaderBugFailsNamingItsBuffer) {
-  const Scene sc = proceduralSdk11(2);
+  // Four frames: the procedural head's wind is weak (texels near R16's smallest steps), and
+  // the fluid bugs need three frames to reach 64 half-float steps; the others show in frame 0.
+  const Scene sc = proceduralSdk11(4);
   std::string why;
   if (!backendOrSkip(sc, "", &why)) GTEST_SKIP() << why;
   const std::string cpu = runTo(sc, "bug_cpu", nullptr);
@@ -163,11 +165,11 @@ TEST(VulkanBackend, EveryInjectedShaderBugFailsNamingItsBuffer) {
   const auto tol = defaultTolerances();
   for (const gpu::ShaderBug& bug : gpu::shaderBugs()) {
     ASSERT_TRUE(fs::exists(cat(HAIRREF_SHADER_DIR, "/", bug.entry, ".", bug.name, ".spv"))) << bug.name << ": CMakeLists.txt builds it";
-    const std::string gpu = runTo(sc, "bug_" + bug.name, backendOrSkip(sc, bug.name, &why));
-    // The first frame where the bug shows: frame 0 for all but the collision sign (a
-    // vertex has to reach a sphere first).
-    std::string first;
-    for (uint32_t f = 0; f < sc.frames && first.empty(); ++f) {
+    Scene run = sc;
+    run.frames = bug.entry.rfind("fluid", 0) == 0 ? 4 : 2;
+    const std::string gpu = runTo(run, "bug_" + bug.name, backendOrSkip(run, bug.name, &why));
+    std::string first;  // in the first frame that fails
+    for (uint32_t f = 0; f < run.frames && first.empty(); ++f) {
       const std::string frame = cat("frame_000", f);
       const RunDiff d = diffPaths(cpu + "/" + frame, gpu + "/" + frame, tol);
       if (d.verdict == Verdict::kFail) first = d.firstDivergent;

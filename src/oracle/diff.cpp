@@ -199,6 +199,15 @@ std::map<std::string, Tolerance> defaultTolerances() {
                                         "tessellated sdk11 frames: the simulated frames' asin error through Gram-Schmidt; 2.5e-3 measured, 4x margin"};
   t["g_InterpolatedPositionAndWidth"] = {16, 1e-2, 4096, 0.0,
                                          "interpolated positions (hair units, head ~10): clump offsets along the tessellated frames; 2.4e-3 measured, 4x margin"};
+  // The wind's textures hold R16 half floats, whose ulp is 2^13 float32 ulps: one rounding
+  // step apart is 8,192 "ulps" here. The impulse's exp is the driver's (lavapipe 1.8e-7 off
+  // the C library's), so a texel lands one step away, and the advection carries and grows
+  // that: over 30 frames of the SDK asset at most 64 half steps beyond 0.04% of texels.
+  const Tolerance r16 = {32768, 4e-6, 524288, 0.001,
+                         "R16 texels: pass 4 half-float steps (2^13 float ulps each; floor 4e-6, 64 of the smallest steps), warn 64; "
+                         "0.1% may go further (0.04% measured over 30 frames: the driver's exp moves a texel one step and advection grows it)"};
+  t["RENDER_TARGET_PRESSURE"] = r16;
+  t["g_FluidVelocityTexture"] = r16;
   // The frame's inputs inherit those differences: the light-view depth of the hair moves
   // with the positions, a texel at a strip's edge can flip to empty, and a PCF tap (1/36)
   // flips where a depth crosses the comparison (measured on the SDK asset: z 2.4e-3, 2 of
