@@ -177,3 +177,19 @@ TEST(VulkanBackend, EveryInjectedShaderBugFailsNamingItsBuffer) {
     EXPECT_EQ(first, bug.firstDivergent) << bug.name << " (" << bug.what << ")";
   }
 }
+
+// The CLI's errors for what the Vulkan build cannot do: a device that is not there (the
+// message lists the ones there are), a scene of another profile, an unknown bug name.
+TEST(VulkanBackend, CliSaysWhatIsWrong) {
+  const std::string src = hairref::test::sourceDir(), out = hairref::test::tempDir("vk_cli");
+  std::string text;
+  EXPECT_EQ(hairref::test::runCli("run " + src + "/data/scenes/procedural-sdk11.toml --frames 1 --backend vulkan --device 99 --out " + out, &text), 1);
+  EXPECT_NE(text.find("no device matches '99'"), std::string::npos) << text;
+  EXPECT_NE(text.find("devices here:"), std::string::npos) << text;
+  EXPECT_EQ(hairref::test::runCli("run " + src + "/data/scenes/default.toml --frames 1 --backend vulkan --out " + out, &text), 1);
+  EXPECT_NE(text.find("runs the sdk11 profile's shaders"), std::string::npos) << text;
+  EXPECT_EQ(hairref::test::runCli("run " + src + "/data/scenes/procedural-sdk11.toml --frames 1 --backend vulkan --inject-shader-bug NOPE --out " + out, &text), 1);
+  EXPECT_NE(text.find("unknown shader bug 'NOPE' (there are: ODD_BEFORE_EVEN"), std::string::npos) << text;
+  EXPECT_EQ(hairref::test::runCli("run " + src + "/data/scenes/procedural-sdk11.toml --frames 1 --device lavapipe --out " + out, &text), 1);
+  EXPECT_NE(text.find("need --backend vulkan"), std::string::npos) << text;
+}
