@@ -86,15 +86,26 @@ if(Vulkan_FOUND AND Vulkan_glslangValidator_FOUND)
   add_executable(hairref_shader_check src/gpu/sdk11_shader_check.cpp)
   target_link_libraries(hairref_shader_check PRIVATE hairref_gpu CLI11::CLI11)
   # HLSL twins of the CPU passes, compiled to SPIR-V at build time.
+  # The stage from the name: ...VS a vertex shader, ...PS (or ...PSSmall) a pixel shader, else compute.
+  function(hairref_shader_stage entry out)
+    set(stage comp)
+    if(entry MATCHES "VS$")
+      set(stage vert)
+    elseif(entry MATCHES "PS(Small)?$")
+      set(stage frag)
+    endif()
+    set(${out} ${stage} PARENT_SCOPE)
+  endfunction()
   file(GLOB HAIRREF_HLSL CONFIGURE_DEPENDS src/gpu/shaders/*.hlsl)
   file(GLOB HAIRREF_HLSLI CONFIGURE_DEPENDS src/gpu/shaders/*.hlsli)  # shared code the twins include
   set(HAIRREF_SPV)
   foreach(hlsl ${HAIRREF_HLSL})
     get_filename_component(entry ${hlsl} NAME_WE)
     set(spv ${HAIRREF_SHADER_DIR}/${entry}.spv)
+    hairref_shader_stage(${entry} stage)
     add_custom_command(OUTPUT ${spv}
       COMMAND ${CMAKE_COMMAND} -E make_directory ${HAIRREF_SHADER_DIR}
-      COMMAND Vulkan::glslangValidator -D -V -e ${entry} -S comp --hlsl-iomap --auto-map-bindings
+      COMMAND Vulkan::glslangValidator -D -V -e ${entry} -S ${stage} --hlsl-iomap --auto-map-bindings
               --stb 10 --ssb 20 --suavb 30 --scb 40 ${hlsl} -o ${spv} --quiet
       DEPENDS ${hlsl} ${HAIRREF_HLSLI} COMMENT "HLSL -> SPIR-V: ${entry}")
     list(APPEND HAIRREF_SPV ${spv})
@@ -106,15 +117,16 @@ if(Vulkan_FOUND AND Vulkan_glslangValidator_FOUND)
     UpdateParticlesSimulate:TIME_STEP UpdateParticlesSimulate:REST_LENGTH TessellateGSBSplineSB:CATMULL_ROM
     TessellateVSBSplineSBCFs:NO_GRAM_SCHMIDT voxelizeObstacles:NO_SHRINK fluidJacobiSweep:JACOBI_NO_BOUNDARY
     fluidAdvectVelocity:ADVECT_FORWARD InterpolateDSSingleStrand:CLUMP_RADIUS_FLIP InterpolateDSMultiStrand:BARY_SWAP
-    InterpolateDSMultiStrandCollisionsWithGS:COLLISION_THRESHOLD)
+    InterpolateDSMultiStrandCollisionsWithGS:COLLISION_THRESHOLD InterpolateGSDepthVS:SHADOW_STRIP_WIDTH)
   foreach(pair ${HAIRREF_SHADER_BUGS})
     string(REPLACE ":" ";" parts ${pair})
     list(GET parts 0 entry)
     list(GET parts 1 bug)
     set(spv ${HAIRREF_SHADER_DIR}/${entry}.${bug}.spv)
+    hairref_shader_stage(${entry} stage)
     add_custom_command(OUTPUT ${spv}
       COMMAND ${CMAKE_COMMAND} -E make_directory ${HAIRREF_SHADER_DIR}
-      COMMAND Vulkan::glslangValidator -D -V -e ${entry} -S comp --hlsl-iomap --auto-map-bindings
+      COMMAND Vulkan::glslangValidator -D -V -e ${entry} -S ${stage} --hlsl-iomap --auto-map-bindings
               --stb 10 --ssb 20 --suavb 30 --scb 40 -DHAIRREF_BUG_${bug} ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu/shaders/${entry}.hlsl
               -o ${spv} --quiet
       DEPENDS src/gpu/shaders/${entry}.hlsl ${HAIRREF_HLSLI} COMMENT "HLSL -> SPIR-V: ${entry} with bug ${bug}")

@@ -81,7 +81,7 @@ int main(int argc, char** argv) {
     LoadedAssets la = loadSceneAssets(sc);
     sdk11::Simulation cpu(sc.sim.sdk11, la.hair, la.stiffnessMap ? &*la.stiffnessMap : nullptr);
     gpu::SpirvModule mod = gpu::loadSpirv(spv, !keepContraction);
-    gpu::ComputeRunner gpuRun(mod, entry);
+    gpu::ShaderRunner gpuRun(mod, entry);
     std::fprintf(stderr, "device: %s; %u arithmetic results marked NoContraction\n", gpuRun.deviceName().c_str(), mod.noContractionAdded);
     const sdk11::SimulateBuffers& b = cpu.buffers();
     auto vecBytes = [](const auto& v) { return v.size() * sizeof(v[0]); };

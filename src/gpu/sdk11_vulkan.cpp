@@ -1,5 +1,6 @@
 #include "gpu/sdk11_vulkan.h"
 
+#include <cfloat>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -28,6 +29,7 @@ const std::vector<ShaderBug>& shaderBugs() {
       {"BARY_SWAP", "InterpolateDSMultiStrand", "two barycentric weights swapped", "g_InterpolatedPositionAndWidth"},
       {"COLLISION_THRESHOLD", "InterpolateDSMultiStrandCollisionsWithGS", "a vertex collides at any density above 0",
        "g_CollisionsTexture"},
+      {"SHADOW_STRIP_WIDTH", "InterpolateGSDepthVS", "the strips twice as wide in the shadow map", "g_ShadowMap"},
   };
   return bugs;
 }
@@ -54,26 +56,31 @@ std::string shaderFolder(const std::string& given) {
 // The passes of one run on one device, with the device time each has taken.
 struct VulkanSdk11 {
   std::shared_ptr<Device> device;
-  std::unique_ptr<ComputeRunner> simulate, position, frames, lengths, voxels;
-  std::unique_ptr<ComputeRunner> fluidVoxels, advect, impulse, divergence, jacobi, project;  // the wind's passes
-  std::unique_ptr<ComputeRunner> collide, single, multi;  // the interpolation's
+  std::unique_ptr<ShaderRunner> simulate, position, frames, lengths, voxels;
+  std::unique_ptr<ShaderRunner> fluidVoxels, advect, impulse, divergence, jacobi, project;  // the wind's passes
+  std::unique_ptr<ShaderRunner> collide, single, multi;  // the interpolation's
+  std::unique_ptr<ShaderRunner> shadow;                   // the shadow map's depth pass (graphics)
+  SpirvModule shadowVS, shadowPS;
   bool interpolationBound = false;
   std::map<std::string, std::string> shaderHashes;
   std::map<std::string, double> seconds;
   bool simulateBound = false, tessellationBound = false, haveWindImage = false;
   uint32_t tessellatedVertices = 0;
 
-  std::unique_ptr<ComputeRunner> load(const std::string& dir, const std::string& entry, const std::string& bug) {
+  SpirvModule module(const std::string& dir, const std::string& entry, const std::string& bug) {
     const std::string file = bug.empty() ? entry + ".spv" : entry + "." + bug + ".spv";
     const std::string path = (std::filesystem::path(dir) / file).string();
     if (!std::filesystem::exists(path))
       throw Error(cat(path, ": no such shader (build the Vulkan side: bash scripts/build.sh with libvulkan-dev and glslang-tools "
                             "installed, or set HAIRREF_SHADER_DIR to the build's shaders folder)"));
-    const SpirvModule m = loadSpirv(path, true);
+    SpirvModule m = loadSpirv(path, true);
     shaderHashes[entry] = sha256Hex(m.words.data(), m.words.size() * 4);
-    return std::make_unique<ComputeRunner>(device, m, entry);
+    return m;
   }
-  void timed(const std::string& pass, ComputeRunner& r, uint32_t gx, uint32_t gy = 1, uint32_t gz = 1) {
+  std::unique_ptr<ShaderRunner> load(const std::string& dir, const std::string& entry, const std::string& bug) {
+    return std::make_unique<ShaderRunner>(device, module(dir, entry, bug), entry);
+  }
+  void timed(const std::string& pass, ShaderRunner& r, uint32_t gx, uint32_t gy = 1, uint32_t gz = 1) {
     const double wall = r.dispatch(gx, gy, gz);
     const double gpu = r.lastGpuSeconds();
     seconds[pass] += gpu >= 0 ? gpu : wall;
@@ -81,7 +88,7 @@ struct VulkanSdk11 {
 
   sdk11::SimulateDiagnostics updateParticlesSimulate(const sdk11::CbPerFrame& cb, const sdk11::CbOnceOnly& once,
                                                      sdk11::SimulateBuffers& b, const sdk11::VelocityTexture3D* wind) {
-    ComputeRunner& r = *simulate;
+    ShaderRunner& r = *simulate;
     for (uint32_t g = 0; g < b.strandCount(); ++g) {
       const int32_t start = g > 0 ? b.g_SimulationStrandOffsets[g - 1] : 0;
       if (b.g_SimulationStrandOffsets[g] - start > sdk11::kBlockSize)
@@ -121,7 +128,7 @@ struct VulkanSdk11 {
   void tessellate(const sdk11::TessellationInput& in, const sdk11::SimulateBuffers& b, sdk11::TessellatedBuffers* out) {
     const uint32_t n = in.vertexCount();
     if (!tessellationBound) {
-      for (ComputeRunner* r : {position.get(), frames.get(), lengths.get()}) {
+      for (ShaderRunner* r : {position.get(), frames.get(), lengths.get()}) {
         r->setBuffer("g_TessellatedMasterStrandVBInitial", in.g_TessellatedMasterStrandVBInitial.data(), bytes(in.g_TessellatedMasterStrandVBInitial));
         r->setUniformMembers("Tessellation", {bytesOf(&n)});
       }
@@ -158,7 +165,7 @@ struct VulkanSdk11 {
     if (p.filterFractionBits) throw Error("the Vulkan fluid filters with exact weights; sim.sdk11 filter bits are not supported there");
     const float invRho = 1.0f / p.rho;
     const Vec4f center(a.center, 0.0f), color(a.color, 0.0f);
-    auto constants = [&](ComputeRunner& r, int direction) {
+    auto constants = [&](ShaderRunner& r, int direction) {
       r.setUniformMembers("Fluid", {bytesOf(&a.gridToWorld), bytesOf(a.implicits->CollisionSphereInverseTransformations.data(), sdk11::kMaxImplicits),
                                     bytesOf(a.implicits->CollisionCylinderInverseTransformations.data(), sdk11::kMaxImplicits),
                                     bytesOf(&a.implicits->g_NumSphereImplicits), bytesOf(&a.implicits->g_NumCylinderImplicits), bytesOf(&n),
@@ -215,10 +222,10 @@ struct VulkanSdk11 {
     float collision;
     uint32_t column, pad0 = 0, pad1 = 0;
   };
-  static void setIfUsed(ComputeRunner& r, const std::string& name, const void* data, size_t n) {
+  static void setIfUsed(ShaderRunner& r, const std::string& name, const void* data, size_t n) {
     if (r.has(name)) r.setBuffer(name, data, n);
   }
-  void interpolationConstants(ComputeRunner& r, const sdk11::InterpolateConstants& k, const sdk11::StrandVariables& sv,
+  void interpolationConstants(ShaderRunner& r, const sdk11::InterpolateConstants& k, const sdk11::StrandVariables& sv,
                               const Image8* map) {
     const int curly = k.doCurlyHair ? 1 : 0, lengthMax = int(sv.lengthMax);
     const int w = map ? map->width : 1, h = map ? map->height : 1;
@@ -248,7 +255,7 @@ struct VulkanSdk11 {
       return t;
     };
     const std::vector<Vec4f> clump = texels(clumpMap), bary = texels(baryMap);
-    for (ComputeRunner* r : {collide.get(), single.get(), multi.get()}) {
+    for (ShaderRunner* r : {collide.get(), single.get(), multi.get()}) {
       setIfUsed(*r, "g_StrandCircularCoordinates", sv.g_StrandCircularCoordinates.data(), bytes(sv.g_StrandCircularCoordinates));
       setIfUsed(*r, "g_StrandCoordinates", sv.g_StrandCoordinates.data(), bytes(sv.g_StrandCoordinates));
       setIfUsed(*r, "g_strandDeviations", sv.g_strandDeviations.data(), bytes(sv.g_strandDeviations));
@@ -264,7 +271,7 @@ struct VulkanSdk11 {
     single->setBuffer("densityThicknessMap", clump.data(), bytes(clump));
     multi->setBuffer("densityThicknessMap", bary.data(), bytes(bary));
   }
-  void bindTessellated(ComputeRunner& r, const sdk11::TessellatedBuffers& t) {
+  void bindTessellated(ShaderRunner& r, const sdk11::TessellatedBuffers& t) {
     setIfUsed(r, "g_TessellatedMasterStrand", t.g_TessellatedMasterStrand.data(), bytes(t.g_TessellatedMasterStrand));
     setIfUsed(r, "g_TessellatedTangents", t.g_TessellatedTangents.data(), bytes(t.g_TessellatedTangents));
     setIfUsed(r, "g_tessellatedCoordinateFrames", t.g_tessellatedCoordinateFrames.data(), bytes(t.g_tessellatedCoordinateFrames));
@@ -299,7 +306,7 @@ struct VulkanSdk11 {
     sdk11::CollisionsTexture ct;
     ct.wisps = int(in.g_indices.size());
     ct.texels.assign(size_t(ct.wisps) * sdk11::kMaxInterpolatedPerWisp, 1000.0f);
-    ComputeRunner& r = *collide;
+    ShaderRunner& r = *collide;
     interpolationConstants(r, k, sv, nullptr);
     bindTessellated(r, t);
     r.setBuffer("Texture_Voxelized_Obstacles", obstacles.texels.data(), bytes(obstacles.texels));
@@ -320,7 +327,7 @@ struct VulkanSdk11 {
     interpolationBound = true;
     const std::vector<sdk11::StrandDraw> strands = sdk11::layoutInterpolatedHair(k, tin, sv, in, out);
     std::vector<Vec4f> pw, ia, tg;
-    auto pass = [&](ComputeRunner& r, bool isMulti, const Image8* map, const char* name) {
+    auto pass = [&](ShaderRunner& r, bool isMulti, const Image8* map, const char* name) {
       uint32_t base = 0;
       const std::vector<GpuDraw> draws = drawTable(strands, *out, isMulti, isMulti ? &collisions : nullptr, &base);
       if (draws.empty()) return;
@@ -352,6 +359,45 @@ struct VulkanSdk11 {
     pass(*single, false, clumpMap, "InterpolateDSSingleStrand");
   }
 
+  std::vector<float> shadowMapPass(const sdk11::Sdk11ShadowPass& p) {
+    if (!shadow || shadowSize != p.size) {
+      shadow = std::make_unique<ShaderRunner>(device, shadowVS, "InterpolateGSDepthVS", shadowPS, "RenderDepthPSSmall", p.size, p.size);
+      shadowSize = p.size;
+    }
+    const sdk11::InterpolatedHair& h = *p.hair;
+    std::vector<Vec4f> pw(h.vertices.size()), id(h.vertices.size());
+    for (size_t i = 0; i < h.vertices.size(); ++i) {
+      pw[i] = Vec4f(h.vertices[i].Position, h.vertices[i].width);
+      float bits;
+      std::memcpy(&bits, &h.vertices[i].ID, sizeof bits);
+      id[i] = Vec4f(bits, 0, 0, 0);
+    }
+    std::vector<Vec4f> face;
+    if (p.face)
+      for (const auto& tri : p.face->triangles)
+        for (uint32_t k : tri) face.push_back(Vec4f(p.face->positions[k], 1.0f));
+    const uint32_t faceVertices = uint32_t(face.size());
+    if (face.empty()) face.push_back(Vec4f(0, 0, 0, 0));  // a buffer must have something
+    const uint32_t segments = uint32_t(p.segments->size());
+    std::vector<uint32_t> seg = *p.segments;
+    if (seg.empty()) seg.push_back(0);
+    ShaderRunner& r = *shadow;
+    const Vec4f center(p.light.lightCenter, 0.0f);
+    r.setUniformMembers("ShadowPass", {bytesOf(&p.hairToLightWorld), bytesOf(&p.totalTransform), bytesOf(&p.light.mLightViewProj),
+                                       bytesOf(&p.light.mLightView), bytesOf(&center), bytesOf(&segments)});
+    r.setBuffer("g_Segments", seg.data(), bytes(seg));
+    r.setBuffer("g_InterpolatedPositionAndWidth", pw.data(), bytes(pw));
+    r.setBuffer("g_InterpolatedIdAlphaTex", id.data(), bytes(id));
+    r.setBuffer("g_StrandSizes", p.vars->g_StrandSizes.data(), bytes(p.vars->g_StrandSizes));
+    r.setBuffer("g_FacePositions", face.data(), bytes(face));
+    const double wall = r.draw(6 * segments + faceVertices, FLT_MAX);
+    seconds["InterpolateGSDepthVS+RenderDepthPSSmall"] += r.lastGpuSeconds() >= 0 ? r.lastGpuSeconds() : wall;
+    std::vector<float> map(size_t(p.size) * size_t(p.size));
+    r.readTarget(map.data());
+    return map;
+  }
+  int shadowSize = 0;
+
   sdk11::ObstacleTexture voxelizeObstacles(const sdk11::CbOnceOnly& cb, const std::vector<sdk11::Implicit>& implicits,
                                            const sdk11::Float4x4& gridToWorld, float densityThreshold) {
     // The tags as bit masks, by kind in file order (the CPU pass's sphere/cylinder/noMove flags).
@@ -366,7 +412,7 @@ struct VulkanSdk11 {
     sdk11::ObstacleTexture o;
     const int n = sdk11::ObstacleTexture::kSize;
     o.texels.assign(size_t(n) * n * n, 0.0f);
-    ComputeRunner& r = *voxels;
+    ShaderRunner& r = *voxels;
     r.setBuffer("Texture_Voxelized_Obstacles", o.texels.data(), bytes(o.texels));
     r.setUniformMembers("Obstacles", {bytesOf(&gridToWorld), bytesOf(cb.CollisionSphereInverseTransformations.data(), sdk11::kMaxImplicits),
                                       bytesOf(cb.CollisionCylinderInverseTransformations.data(), sdk11::kMaxImplicits),
@@ -399,7 +445,7 @@ std::vector<std::vector<uint8_t>> onceOnlyMembers(const sdk11::CbOnceOnly& c) {
           bytesOf(c.CollisionCylinderInverseTransformations.data(), k), bytesOf(c.SphereNoMoveImplicitInverseTransform.data(), k)};
 }
 
-void bindSimulateStatics(ComputeRunner& r, const sdk11::SimulateBuffers& b) {
+void bindSimulateStatics(ShaderRunner& r, const sdk11::SimulateBuffers& b) {
   r.setTexelBuffer("g_SimulationStrandOffsets", b.g_SimulationStrandOffsets.data(), bytes(b.g_SimulationStrandOffsets), 0);
   r.setTexelBuffer("particleDistanceConstraintLengths", b.particleDistanceConstraintLengths.data(), bytes(b.particleDistanceConstraintLengths), 1);
   r.setTexelBuffer("g_stiffness", b.g_stiffness.data(), bytes(b.g_stiffness), 1);
@@ -444,6 +490,8 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
   v->collide = v->load(dir, "InterpolateDSMultiStrandCollisionsWithGS", variant("InterpolateDSMultiStrandCollisionsWithGS"));
   v->single = v->load(dir, "InterpolateDSSingleStrand", variant("InterpolateDSSingleStrand"));
   v->multi = v->load(dir, "InterpolateDSMultiStrand", variant("InterpolateDSMultiStrand"));
+  v->shadowVS = v->module(dir, "InterpolateGSDepthVS", variant("InterpolateGSDepthVS"));
+  v->shadowPS = v->module(dir, "RenderDepthPSSmall", "");
 
   auto b = std::make_shared<Sdk11Backend>();
   b->name = "vulkan";
@@ -454,7 +502,7 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
   for (const char* pass : {"UpdateParticlesSimulate", "TessellateGSBSplineSB", "TessellateVSBSplineSBCFs", "TessellateVSBSplineLengths",
                            "voxelizeObstacles", "fluidVoxelizeObstacles", "fluidAdvectVelocity", "fluidGaussianImpulse",
                            "fluidDivergence", "fluidJacobiSweep", "fluidProject", "InterpolateDSMultiStrandCollisionsWithGS",
-                           "InterpolateDSMultiStrand", "InterpolateDSSingleStrand"})
+                           "InterpolateDSMultiStrand", "InterpolateDSSingleStrand", "InterpolateGSDepthVS", "RenderDepthPSSmall"})
     b->passes[pass] = "vulkan";
   b->updateParticlesSimulate = [v](const sdk11::CbPerFrame& cb, const sdk11::CbOnceOnly& once, sdk11::SimulateBuffers& buf,
                                    const sdk11::VelocityTexture3D* wind) { return v->updateParticlesSimulate(cb, once, buf, wind); };
@@ -473,6 +521,7 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
                                   const Image8* clump, const Image8* bary, sdk11::InterpolatedHair* out) {
     v->renderInterpolatedHair(k, tin, t, sv, in, c, clump, bary, out);
   };
+  b->shadowMapPass = [v](const sdk11::Sdk11ShadowPass& p) { return v->shadowMapPass(p); };
   b->deviceSeconds = [v] { return v->seconds; };
   return b;
 }

@@ -42,6 +42,6 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& scene, const V
 // and the static texel buffers.
 std::vector<std::vector<uint8_t>> perFrameMembers(const sdk11::CbPerFrame& c);
 std::vector<std::vector<uint8_t>> onceOnlyMembers(const sdk11::CbOnceOnly& c);
-void bindSimulateStatics(ComputeRunner& run, const sdk11::SimulateBuffers& b);
+void bindSimulateStatics(ShaderRunner& run, const sdk11::SimulateBuffers& b);
 
 }  // namespace hairref::gpu

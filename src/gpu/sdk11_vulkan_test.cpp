@@ -115,7 +115,9 @@ TEST(VulkanBackend, SimulationTwinWithAngularForcesStaysClose) {
 }
 
 TEST(VulkanBackend, RunPassesTheOracleWithDefaultTolerances) {
-  const Scene sc = proceduralSdk11(6);  // past the four frames without integration
+  Scene sc = proceduralSdk11(6);  // past the four frames without integration
+  sc.sdk11Render.shadows = true;  // the shadow map's depth pass on the graphics pipeline
+  sc.sdk11Render.shadowMapSize = 256;
   std::string why;
   auto backend = backendOrSkip(sc, "", &why);
   if (!backend) GTEST_SKIP() << why;
@@ -156,6 +158,11 @@ TEST(VulkanBackend, EveryInjectedShaderBugFailsNamingItsBuffer) {
   std::string why;
   if (!backendOrSkip(sc, "", &why)) GTEST_SKIP() << why;
   const std::string cpu = runTo(sc, "bug_cpu", nullptr);
+  Scene shadowed = sc;  // the shadow pass's bug needs the shadow map
+  shadowed.frames = 2;
+  shadowed.sdk11Render.shadows = true;
+  shadowed.sdk11Render.shadowMapSize = 256;
+  const std::string cpuShadowed = runTo(shadowed, "bug_cpu_shadowed", nullptr);
   {  // the reference has something inside the voxelized obstacles, so NO_SHRINK can show
     const Buffer v = readNpy(cpu + "/frame_0000/Texture_Voxelized_Obstacles.npy");
     size_t filled = 0;
@@ -165,13 +172,15 @@ TEST(VulkanBackend, EveryInjectedShaderBugFailsNamingItsBuffer) {
   const auto tol = defaultTolerances();
   for (const gpu::ShaderBug& bug : gpu::shaderBugs()) {
     ASSERT_TRUE(fs::exists(cat(HAIRREF_SHADER_DIR, "/", bug.entry, ".", bug.name, ".spv"))) << bug.name << ": CMakeLists.txt builds it";
-    Scene run = sc;
+    const bool shadowPass = bug.entry == "InterpolateGSDepthVS";
+    Scene run = shadowPass ? shadowed : sc;
     run.frames = bug.entry.rfind("fluid", 0) == 0 ? 4 : 2;
     const std::string gpu = runTo(run, "bug_" + bug.name, backendOrSkip(run, bug.name, &why));
+    const std::string& ref = shadowPass ? cpuShadowed : cpu;
     std::string first;  // in the first frame that fails
     for (uint32_t f = 0; f < run.frames && first.empty(); ++f) {
       const std::string frame = cat("frame_000", f);
-      const RunDiff d = diffPaths(cpu + "/" + frame, gpu + "/" + frame, tol);
+      const RunDiff d = diffPaths(ref + "/" + frame, gpu + "/" + frame, tol);
       if (d.verdict == Verdict::kFail) first = d.firstDivergent;
     }
     EXPECT_EQ(first, bug.firstDivergent) << bug.name << " (" << bug.what << ")";

@@ -261,7 +261,7 @@ std::shared_ptr<Device> Device::open(const std::string& selector) {
 Device::~Device() = default;
 const DeviceInfo& Device::info() const { return impl_->info; }
 
-struct ComputeRunner::Impl {
+struct ShaderRunner::Impl {
   std::shared_ptr<Device> owner;
   Device::Impl* dev = nullptr;
   VkDevice device = VK_NULL_HANDLE;
@@ -274,6 +274,17 @@ struct ComputeRunner::Impl {
   VkSampler sampler = VK_NULL_HANDLE;
   VkQueryPool queries = VK_NULL_HANDLE;
   double lastGpuSeconds = -1;
+  // Graphics mode: the second module, the target and its read-back buffer.
+  VkShaderModule pixelShader = VK_NULL_HANDLE;
+  VkRenderPass renderPass = VK_NULL_HANDLE;
+  VkFramebuffer framebuffer = VK_NULL_HANDLE;
+  VkImage color = VK_NULL_HANDLE, depth = VK_NULL_HANDLE;
+  VkImageView colorView = VK_NULL_HANDLE, depthView = VK_NULL_HANDLE;
+  VkDeviceMemory colorMemory = VK_NULL_HANDLE, depthMemory = VK_NULL_HANDLE;
+  int width = 0, height = 0;
+  struct Bound;
+  std::unique_ptr<Bound> readback;
+  void createLayout(VkShaderStageFlags stages);
   std::vector<ShaderResource> resources;
   struct Bound {
     VkBuffer buffer = VK_NULL_HANDLE;
@@ -299,6 +310,19 @@ struct ComputeRunner::Impl {
       if (b.image) vkDestroyImage(device, b.image, nullptr);
       if (b.imageMemory) vkFreeMemory(device, b.imageMemory, nullptr);
     }
+    if (readback) {
+      vkDestroyBuffer(device, readback->buffer, nullptr);
+      vkFreeMemory(device, readback->memory, nullptr);
+    }
+    if (framebuffer) vkDestroyFramebuffer(device, framebuffer, nullptr);
+    for (VkImageView v : {colorView, depthView})
+      if (v) vkDestroyImageView(device, v, nullptr);
+    for (VkImage i : {color, depth})
+      if (i) vkDestroyImage(device, i, nullptr);
+    for (VkDeviceMemory m : {colorMemory, depthMemory})
+      if (m) vkFreeMemory(device, m, nullptr);
+    if (renderPass) vkDestroyRenderPass(device, renderPass, nullptr);
+    if (pixelShader) vkDestroyShaderModule(device, pixelShader, nullptr);
     if (queries) vkDestroyQueryPool(device, queries, nullptr);
     if (sampler) vkDestroySampler(device, sampler, nullptr);
     if (pool) vkDestroyDescriptorPool(device, pool, nullptr);
@@ -386,28 +410,31 @@ struct ComputeRunner::Impl {
   }
 };
 
-ComputeRunner::ComputeRunner(const SpirvModule& module, const std::string& entry)
-    : ComputeRunner(Device::open(), module, entry) {}
+ShaderRunner::ShaderRunner(const SpirvModule& module, const std::string& entry)
+    : ShaderRunner(Device::open(), module, entry) {}
 
-ComputeRunner::ComputeRunner(std::shared_ptr<Device> device, const SpirvModule& module, const std::string& entry)
-    : impl_(std::make_unique<Impl>()) {
-  Impl& I = *impl_;
-  I.owner = std::move(device);
-  I.dev = I.owner->impl_.get();
-  I.device = I.dev->device;
-  I.resources = module.resources;
+namespace {
+VkShaderModule shaderModule(VkDevice device, const SpirvModule& m) {
   VkShaderModuleCreateInfo smi{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
-  smi.codeSize = module.words.size() * 4;
-  smi.pCode = module.words.data();
-  check(vkCreateShaderModule(I.device, &smi, nullptr, &I.shader), "vkCreateShaderModule");
+  smi.codeSize = m.words.size() * 4;
+  smi.pCode = m.words.data();
+  VkShaderModule s = VK_NULL_HANDLE;
+  check(vkCreateShaderModule(device, &smi, nullptr, &s), "vkCreateShaderModule");
+  return s;
+}
+}  // namespace
+
+// The descriptor set of the resources (set 0), its layout and pool, the timestamp queries
+// and the sampler, shared by both modes.
+void ShaderRunner::Impl::createLayout(VkShaderStageFlags stages) {
   std::vector<VkDescriptorSetLayoutBinding> bindings;
   std::map<VkDescriptorType, uint32_t> counts;
-  for (auto& r : I.resources) {
+  for (auto& r : resources) {
     if (r.set != 0) throw Error(cat("Vulkan runner: resource '", r.name, "' is in descriptor set ", r.set, "; only set 0 is supported"));
     VkDescriptorSetLayoutBinding b{};
     b.binding = r.binding;
     b.descriptorCount = 1;
-    b.stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
+    b.stageFlags = stages;
     switch (r.kind) {
       case ResourceKind::kStorageBuffer: b.descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER; break;
       case ResourceKind::kUniformBuffer: b.descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER; break;
@@ -421,11 +448,52 @@ ComputeRunner::ComputeRunner(std::shared_ptr<Device> device, const SpirvModule& 
   VkDescriptorSetLayoutCreateInfo lci{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   lci.bindingCount = uint32_t(bindings.size());
   lci.pBindings = bindings.data();
-  check(vkCreateDescriptorSetLayout(I.device, &lci, nullptr, &I.setLayout), "vkCreateDescriptorSetLayout");
+  check(vkCreateDescriptorSetLayout(device, &lci, nullptr, &setLayout), "vkCreateDescriptorSetLayout");
   VkPipelineLayoutCreateInfo pli{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
   pli.setLayoutCount = 1;
-  pli.pSetLayouts = &I.setLayout;
-  check(vkCreatePipelineLayout(I.device, &pli, nullptr, &I.pipelineLayout), "vkCreatePipelineLayout");
+  pli.pSetLayouts = &setLayout;
+  check(vkCreatePipelineLayout(device, &pli, nullptr, &pipelineLayout), "vkCreatePipelineLayout");
+  std::vector<VkDescriptorPoolSize> sizes;
+  for (auto& [t, c] : counts) sizes.push_back({t, c});
+  VkDescriptorPoolCreateInfo dpi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  dpi.maxSets = 1;
+  dpi.poolSizeCount = uint32_t(sizes.size());
+  dpi.pPoolSizes = sizes.data();
+  check(vkCreateDescriptorPool(device, &dpi, nullptr, &pool), "vkCreateDescriptorPool");
+  VkDescriptorSetAllocateInfo dsa{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+  dsa.descriptorPool = pool;
+  dsa.descriptorSetCount = 1;
+  dsa.pSetLayouts = &setLayout;
+  check(vkAllocateDescriptorSets(device, &dsa, &set), "vkAllocateDescriptorSets");
+  if (dev->timestampPeriod > 0) {
+    VkQueryPoolCreateInfo qpi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+    qpi.queryType = VK_QUERY_TYPE_TIMESTAMP;
+    qpi.queryCount = 2;
+    check(vkCreateQueryPool(device, &qpi, nullptr, &queries), "vkCreateQueryPool");
+  }
+  VkSamplerCreateInfo sci{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
+  sci.magFilter = sci.minFilter = VK_FILTER_LINEAR;
+  sci.mipmapMode = VK_SAMPLER_MIPMAP_MODE_NEAREST;
+  sci.addressModeU = sci.addressModeV = sci.addressModeW = VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE;
+  sci.maxLod = 0.0f;
+  check(vkCreateSampler(device, &sci, nullptr, &sampler), "vkCreateSampler");
+  for (auto& r : resources)
+    if (r.kind == ResourceKind::kSampler) {
+      VkDescriptorImageInfo ii{sampler, VK_NULL_HANDLE, VK_IMAGE_LAYOUT_UNDEFINED};
+      writeDescriptor(r.binding, VK_DESCRIPTOR_TYPE_SAMPLER, nullptr, &ii, nullptr);
+      bound[r.name];
+    }
+}
+
+ShaderRunner::ShaderRunner(std::shared_ptr<Device> device, const SpirvModule& module, const std::string& entry)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& I = *impl_;
+  I.owner = std::move(device);
+  I.dev = I.owner->impl_.get();
+  I.device = I.dev->device;
+  I.resources = module.resources;
+  I.shader = shaderModule(I.device, module);
+  I.createLayout(VK_SHADER_STAGE_COMPUTE_BIT);
   VkComputePipelineCreateInfo cpi{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
   cpi.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
   cpi.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
@@ -433,51 +501,197 @@ ComputeRunner::ComputeRunner(std::shared_ptr<Device> device, const SpirvModule& 
   cpi.stage.pName = entry.c_str();
   cpi.layout = I.pipelineLayout;
   check(vkCreateComputePipelines(I.device, VK_NULL_HANDLE, 1, &cpi, nullptr, &I.pipeline), "vkCreateComputePipelines");
-  std::vector<VkDescriptorPoolSize> sizes;
-  for (auto& [t, c] : counts) sizes.push_back({t, c});
-  VkDescriptorPoolCreateInfo dpi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-  dpi.maxSets = 1;
-  dpi.poolSizeCount = uint32_t(sizes.size());
-  dpi.pPoolSizes = sizes.data();
-  check(vkCreateDescriptorPool(I.device, &dpi, nullptr, &I.pool), "vkCreateDescriptorPool");
-  VkDescriptorSetAllocateInfo dsa{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
-  dsa.descriptorPool = I.pool;
-  dsa.descriptorSetCount = 1;
-  dsa.pSetLayouts = &I.setLayout;
-  check(vkAllocateDescriptorSets(I.device, &dsa, &I.set), "vkAllocateDescriptorSets");
-  if (I.dev->timestampPeriod > 0) {
-    VkQueryPoolCreateInfo qpi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
-    qpi.queryType = VK_QUERY_TYPE_TIMESTAMP;
-    qpi.queryCount = 2;
-    check(vkCreateQueryPool(I.device, &qpi, nullptr, &I.queries), "vkCreateQueryPool");
-  }
-  VkSamplerCreateInfo sci{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
-  sci.magFilter = sci.minFilter = VK_FILTER_LINEAR;
-  sci.mipmapMode = VK_SAMPLER_MIPMAP_MODE_NEAREST;
-  sci.addressModeU = sci.addressModeV = sci.addressModeW = VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE;
-  sci.maxLod = 0.0f;
-  check(vkCreateSampler(I.device, &sci, nullptr, &I.sampler), "vkCreateSampler");
-  for (auto& r : I.resources)
-    if (r.kind == ResourceKind::kSampler) {
-      VkDescriptorImageInfo ii{I.sampler, VK_NULL_HANDLE, VK_IMAGE_LAYOUT_UNDEFINED};
-      I.writeDescriptor(r.binding, VK_DESCRIPTOR_TYPE_SAMPLER, nullptr, &ii, nullptr);
-      I.bound[r.name];
-    }
 }
 
-ComputeRunner::~ComputeRunner() = default;
+ShaderRunner::ShaderRunner(std::shared_ptr<Device> device, const SpirvModule& vs, const std::string& vsEntry, const SpirvModule& ps,
+                           const std::string& psEntry, int width, int height)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& I = *impl_;
+  I.owner = std::move(device);
+  I.dev = I.owner->impl_.get();
+  I.device = I.dev->device;
+  if (!ps.resources.empty()) throw Error(cat("Vulkan runner: pixel shader ", psEntry, " has resources; only the vertex shader's are bound"));
+  I.resources = vs.resources;
+  I.width = width;
+  I.height = height;
+  I.shader = shaderModule(I.device, vs);
+  I.pixelShader = shaderModule(I.device, ps);
+  I.createLayout(VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT);
+  // The target: R32F colour (read back after the pass) and D32 depth.
+  auto image = [&](VkFormat f, VkImageUsageFlags usage, VkImageAspectFlags aspect, VkImage* img, VkDeviceMemory* mem, VkImageView* view) {
+    VkImageCreateInfo ii{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
+    ii.imageType = VK_IMAGE_TYPE_2D;
+    ii.format = f;
+    ii.extent = {uint32_t(width), uint32_t(height), 1};
+    ii.mipLevels = ii.arrayLayers = 1;
+    ii.samples = VK_SAMPLE_COUNT_1_BIT;
+    ii.tiling = VK_IMAGE_TILING_OPTIMAL;
+    ii.usage = usage;
+    check(vkCreateImage(I.device, &ii, nullptr, img), "vkCreateImage (target)");
+    VkMemoryRequirements req;
+    vkGetImageMemoryRequirements(I.device, *img, &req);
+    VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+    ai.allocationSize = req.size;
+    ai.memoryTypeIndex = I.memoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+    check(vkAllocateMemory(I.device, &ai, nullptr, mem), "vkAllocateMemory (target)");
+    check(vkBindImageMemory(I.device, *img, *mem, 0), "vkBindImageMemory");
+    VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
+    vi.image = *img;
+    vi.viewType = VK_IMAGE_VIEW_TYPE_2D;
+    vi.format = f;
+    vi.subresourceRange = {aspect, 0, 1, 0, 1};
+    check(vkCreateImageView(I.device, &vi, nullptr, view), "vkCreateImageView (target)");
+  };
+  image(VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, VK_IMAGE_ASPECT_COLOR_BIT, &I.color,
+        &I.colorMemory, &I.colorView);
+  image(VK_FORMAT_D32_SFLOAT, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, VK_IMAGE_ASPECT_DEPTH_BIT, &I.depth, &I.depthMemory, &I.depthView);
+  VkAttachmentDescription at[2]{};
+  at[0].format = VK_FORMAT_R32_SFLOAT;
+  at[0].samples = VK_SAMPLE_COUNT_1_BIT;
+  at[0].loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+  at[0].storeOp = VK_ATTACHMENT_STORE_OP_STORE;
+  at[0].stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+  at[0].stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+  at[0].initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  at[0].finalLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+  at[1] = at[0];
+  at[1].format = VK_FORMAT_D32_SFLOAT;
+  at[1].storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+  at[1].finalLayout = VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
+  VkAttachmentReference colorRef{0, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL}, depthRef{1, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
+  VkSubpassDescription sp{};
+  sp.pipelineBindPoint = VK_PIPELINE_BIND_POINT_GRAPHICS;
+  sp.colorAttachmentCount = 1;
+  sp.pColorAttachments = &colorRef;
+  sp.pDepthStencilAttachment = &depthRef;
+  VkRenderPassCreateInfo rpi{VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO};
+  rpi.attachmentCount = 2;
+  rpi.pAttachments = at;
+  rpi.subpassCount = 1;
+  rpi.pSubpasses = &sp;
+  check(vkCreateRenderPass(I.device, &rpi, nullptr, &I.renderPass), "vkCreateRenderPass");
+  VkImageView views[2] = {I.colorView, I.depthView};
+  VkFramebufferCreateInfo fbi{VK_STRUCTURE_TYPE_FRAMEBUFFER_CREATE_INFO};
+  fbi.renderPass = I.renderPass;
+  fbi.attachmentCount = 2;
+  fbi.pAttachments = views;
+  fbi.width = uint32_t(width);
+  fbi.height = uint32_t(height);
+  fbi.layers = 1;
+  check(vkCreateFramebuffer(I.device, &fbi, nullptr, &I.framebuffer), "vkCreateFramebuffer");
+  VkPipelineShaderStageCreateInfo stages[2]{};
+  stages[0].sType = stages[1].sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
+  stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
+  stages[0].module = I.shader;
+  stages[0].pName = vsEntry.c_str();
+  stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT;
+  stages[1].module = I.pixelShader;
+  stages[1].pName = psEntry.c_str();
+  VkPipelineVertexInputStateCreateInfo vin{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
+  VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
+  ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
+  // D3D's viewport: clip y up maps to the top row (a negative height, Vulkan 1.1).
+  VkViewport viewport{0.0f, float(height), float(width), -float(height), 0.0f, 1.0f};
+  VkRect2D scissor{{0, 0}, {uint32_t(width), uint32_t(height)}};
+  VkPipelineViewportStateCreateInfo vp{VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO};
+  vp.viewportCount = vp.scissorCount = 1;
+  vp.pViewports = &viewport;
+  vp.pScissors = &scissor;
+  VkPipelineRasterizationStateCreateInfo rs{VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO};
+  rs.polygonMode = VK_POLYGON_MODE_FILL;
+  rs.cullMode = VK_CULL_MODE_NONE;
+  rs.lineWidth = 1.0f;
+  VkPipelineMultisampleStateCreateInfo ms{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
+  ms.rasterizationSamples = VK_SAMPLE_COUNT_1_BIT;
+  VkPipelineDepthStencilStateCreateInfo ds{VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO};
+  ds.depthTestEnable = ds.depthWriteEnable = VK_TRUE;
+  ds.depthCompareOp = VK_COMPARE_OP_LESS;
+  VkPipelineColorBlendAttachmentState cba{};
+  cba.colorWriteMask = VK_COLOR_COMPONENT_R_BIT;
+  VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
+  cb.attachmentCount = 1;
+  cb.pAttachments = &cba;
+  VkGraphicsPipelineCreateInfo gpi{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
+  gpi.stageCount = 2;
+  gpi.pStages = stages;
+  gpi.pVertexInputState = &vin;
+  gpi.pInputAssemblyState = &ia;
+  gpi.pViewportState = &vp;
+  gpi.pRasterizationState = &rs;
+  gpi.pMultisampleState = &ms;
+  gpi.pDepthStencilState = &ds;
+  gpi.pColorBlendState = &cb;
+  gpi.layout = I.pipelineLayout;
+  gpi.renderPass = I.renderPass;
+  check(vkCreateGraphicsPipelines(I.device, VK_NULL_HANDLE, 1, &gpi, nullptr, &I.pipeline), "vkCreateGraphicsPipelines");
+  I.readback = std::make_unique<Impl::Bound>();
+  I.makeBuffer(*I.readback, size_t(width) * size_t(height) * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+}
 
-std::string ComputeRunner::deviceName() const { return impl_->dev->info.name; }
+double ShaderRunner::draw(uint32_t vertexCount, float clearValue) {
+  Impl& I = *impl_;
+  if (!I.renderPass) throw Error("Vulkan runner: draw on a compute runner");
+  for (auto& r : I.resources)
+    if (!I.bound.count(r.name)) throw Error(cat("Vulkan runner: resource '", r.name, "' has no data; set it before drawing"));
+  VkCommandBuffer cb = I.begin();
+  if (I.queries) vkCmdResetQueryPool(cb, I.queries, 0, 2);
+  VkClearValue clear[2];
+  clear[0].color.float32[0] = clearValue;
+  clear[1].depthStencil = {1.0f, 0};
+  VkRenderPassBeginInfo rbi{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
+  rbi.renderPass = I.renderPass;
+  rbi.framebuffer = I.framebuffer;
+  rbi.renderArea = {{0, 0}, {uint32_t(I.width), uint32_t(I.height)}};
+  rbi.clearValueCount = 2;
+  rbi.pClearValues = clear;
+  if (I.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, I.queries, 0);
+  vkCmdBeginRenderPass(cb, &rbi, VK_SUBPASS_CONTENTS_INLINE);
+  vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_GRAPHICS, I.pipeline);
+  vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_GRAPHICS, I.pipelineLayout, 0, 1, &I.set, 0, nullptr);
+  if (vertexCount) vkCmdDraw(cb, vertexCount, 1, 0, 0);
+  vkCmdEndRenderPass(cb);
+  if (I.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT, I.queries, 1);
+  VkBufferImageCopy copy{};
+  copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+  copy.imageExtent = {uint32_t(I.width), uint32_t(I.height), 1};
+  vkCmdCopyImageToBuffer(cb, I.color, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, I.readback->buffer, 1, &copy);
+  VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  mb.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+  mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+  vkCmdPipelineBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
+  const double wall = I.submit(cb);
+  I.lastGpuSeconds = -1;
+  if (I.queries) {
+    uint64_t ticks[2];
+    if (vkGetQueryPoolResults(I.device, I.queries, 0, 2, sizeof ticks, ticks, sizeof(uint64_t),
+                              VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT) == VK_SUCCESS)
+      I.lastGpuSeconds = double(ticks[1] - ticks[0]) * double(I.dev->timestampPeriod) * 1e-9;
+  }
+  return wall;
+}
 
-bool ComputeRunner::has(const std::string& name) const {
+void ShaderRunner::readTarget(float* out) const {
+  const Impl& I = *impl_;
+  if (!I.readback) throw Error("Vulkan runner: readTarget on a compute runner");
+  void* p = nullptr;
+  check(vkMapMemory(I.device, I.readback->memory, 0, I.readback->bytes, 0, &p), "vkMapMemory");
+  std::memcpy(out, p, I.readback->bytes);
+  vkUnmapMemory(I.device, I.readback->memory);
+}
+
+ShaderRunner::~ShaderRunner() = default;
+
+std::string ShaderRunner::deviceName() const { return impl_->dev->info.name; }
+
+bool ShaderRunner::has(const std::string& name) const {
   for (auto& r : impl_->resources)
     if (r.name == name) return true;
   return false;
 }
 
-double ComputeRunner::lastGpuSeconds() const { return impl_->lastGpuSeconds; }
+double ShaderRunner::lastGpuSeconds() const { return impl_->lastGpuSeconds; }
 
-void ComputeRunner::setBuffer(const std::string& name, const void* data, size_t bytes) {
+void ShaderRunner::setBuffer(const std::string& name, const void* data, size_t bytes) {
   Impl& I = *impl_;
   const ShaderResource& r = I.find(name);
   if (r.kind != ResourceKind::kStorageBuffer && r.kind != ResourceKind::kUniformBuffer)
@@ -490,7 +704,7 @@ void ComputeRunner::setBuffer(const std::string& name, const void* data, size_t 
   I.writeDescriptor(r.binding, storage ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER : VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, &bi, nullptr, nullptr);
 }
 
-void ComputeRunner::setUniformMembers(const std::string& name, const std::vector<std::vector<uint8_t>>& members) {
+void ShaderRunner::setUniformMembers(const std::string& name, const std::vector<std::vector<uint8_t>>& members) {
   const ShaderResource& r = impl_->find(name);
   if (members.size() != r.memberOffsets.size())
     throw Error(cat("Vulkan runner: cbuffer '", name, "' has ", r.memberOffsets.size(), " members, ", members.size(), " given"));
@@ -501,7 +715,7 @@ void ComputeRunner::setUniformMembers(const std::string& name, const std::vector
   setBuffer(name, bytes.data(), bytes.size());
 }
 
-void ComputeRunner::setTexelBuffer(const std::string& name, const void* data, size_t bytes, int texelFloats) {
+void ShaderRunner::setTexelBuffer(const std::string& name, const void* data, size_t bytes, int texelFloats) {
   Impl& I = *impl_;
   const ShaderResource& r = I.find(name);
   if (r.kind != ResourceKind::kUniformTexelBuffer) throw Error(cat("Vulkan runner: '", name, "' is not a texel buffer"));
@@ -523,7 +737,7 @@ void ComputeRunner::setTexelBuffer(const std::string& name, const void* data, si
   }
 }
 
-void ComputeRunner::setImage3D(const std::string& name, int w, int h, int d, const float* rgba) {
+void ShaderRunner::setImage3D(const std::string& name, int w, int h, int d, const float* rgba) {
   Impl& I = *impl_;
   const ShaderResource& r = I.find(name);
   if (r.kind != ResourceKind::kSampledImage3D) throw Error(cat("Vulkan runner: '", name, "' is not a 3D texture"));
@@ -591,7 +805,7 @@ void ComputeRunner::setImage3D(const std::string& name, int w, int h, int d, con
   I.submit(cb);
 }
 
-void ComputeRunner::read(const std::string& name, void* data, size_t bytes) const {
+void ShaderRunner::read(const std::string& name, void* data, size_t bytes) const {
   const Impl& I = *impl_;
   auto it = I.bound.find(name);
   if (it == I.bound.end() || !it->second.buffer) throw Error(cat("Vulkan runner: '", name, "' was never set"));
@@ -602,7 +816,7 @@ void ComputeRunner::read(const std::string& name, void* data, size_t bytes) cons
   vkUnmapMemory(I.device, it->second.memory);
 }
 
-double ComputeRunner::dispatch(uint32_t gx, uint32_t gy, uint32_t gz) {
+double ShaderRunner::dispatch(uint32_t gx, uint32_t gy, uint32_t gz) {
   Impl& I = *impl_;
   for (auto& r : I.resources)
     if (!I.bound.count(r.name)) throw Error(cat("Vulkan runner: resource '", r.name, "' has no data; set it before dispatching"));

@@ -58,17 +58,25 @@ class Device {
  private:
   Device() = default;
   std::unique_ptr<Impl> impl_;
-  friend class ComputeRunner;
+  friend class ShaderRunner;
 };
 
-class ComputeRunner {
+// Runs one compute shader, or one vertex + pixel shader pair into an R32F target with a
+// depth buffer (the shadow map's passes), binding host buffers to its resources by name.
+class ShaderRunner {
  public:
-  // On the first device, or on a shared one.
-  explicit ComputeRunner(const SpirvModule& module, const std::string& entry);
-  ComputeRunner(std::shared_ptr<Device> device, const SpirvModule& module, const std::string& entry);
-  ~ComputeRunner();
-  ComputeRunner(const ComputeRunner&) = delete;
-  ComputeRunner& operator=(const ComputeRunner&) = delete;
+  // A compute shader, on the first device or on a shared one.
+  explicit ShaderRunner(const SpirvModule& module, const std::string& entry);
+  ShaderRunner(std::shared_ptr<Device> device, const SpirvModule& module, const std::string& entry);
+  // A vertex and pixel shader drawing triangle lists (vertices pulled from buffers by
+  // SV_VertexID, no vertex input) into width x height: R32_SFLOAT colour, D32 depth with
+  // LESS, one sample, D3D's viewport (y down; a negative-height Vulkan viewport), no
+  // culling. The pixel shader may have no resources of its own.
+  ShaderRunner(std::shared_ptr<Device> device, const SpirvModule& vs, const std::string& vsEntry, const SpirvModule& ps,
+               const std::string& psEntry, int width, int height);
+  ~ShaderRunner();
+  ShaderRunner(const ShaderRunner&) = delete;
+  ShaderRunner& operator=(const ShaderRunner&) = delete;
 
   std::string deviceName() const;
   bool has(const std::string& resource) const;
@@ -81,7 +89,11 @@ class ComputeRunner {
   void read(const std::string& name, void* data, size_t bytes) const;
   // Dispatch and wait; returns the seconds between submit and fence.
   double dispatch(uint32_t groupsX, uint32_t groupsY = 1, uint32_t groupsZ = 1);
-  // The last dispatch's time on the device (timestamp queries around it), or -1 when the
+  // Graphics: clear (colour clearValue, depth 1), draw vertexCount vertices, wait; then
+  // readTarget copies the colour (width x height floats, row 0 the top).
+  double draw(uint32_t vertexCount, float clearValue);
+  void readTarget(float* out) const;
+  // The last dispatch's (or draw's) time on the device (timestamp queries around it), or -1 when the
   // queue has no timestamps.
   double lastGpuSeconds() const;
 

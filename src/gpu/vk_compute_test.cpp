@@ -21,13 +21,13 @@ using namespace hairref::sdk11;
 namespace {
 // A runner for one compiled twin, or null when this machine has no Vulkan device (the test
 // command sets HAIRREF_REQUIRE_VULKAN, and then a missing device is a failure).
-std::unique_ptr<gpu::ComputeRunner> runnerFor(const std::string& entry, std::string* skip, bool arithmetic = true) {
+std::unique_ptr<gpu::ShaderRunner> runnerFor(const std::string& entry, std::string* skip, bool arithmetic = true) {
   gpu::SpirvModule mod = gpu::loadSpirv(std::string(HAIRREF_SHADER_DIR) + "/" + entry + ".spv", true);
   if (arithmetic) {
     EXPECT_GT(mod.noContractionAdded, 0u);
   }
   try {
-    return std::make_unique<gpu::ComputeRunner>(mod, entry);
+    return std::make_unique<gpu::ShaderRunner>(mod, entry);
   } catch (const Error& e) {
     if (std::getenv("HAIRREF_REQUIRE_VULKAN")) ADD_FAILURE() << "no Vulkan device: " << e.what();
     *skip = e.what();
@@ -103,7 +103,7 @@ TEST(VulkanRunner, TessellationTwinsMatchTheCpuPassesBitForBit) {
   tessellateVSBSplineLengths(in, &cpu);
   const uint32_t n = in.vertexCount();
   const uint32_t groups = (n + 63) / 64;
-  for (gpu::ComputeRunner* r : {pos.get(), frames.get(), lengths.get()}) {
+  for (gpu::ShaderRunner* r : {pos.get(), frames.get(), lengths.get()}) {
     r->setBuffer("g_TessellatedMasterStrandVBInitial", in.g_TessellatedMasterStrandVBInitial.data(), n * sizeof(HairAdjacencyVertex));
     r->setUniformMembers("Tessellation", {bytesOf(&n, 4)});
   }

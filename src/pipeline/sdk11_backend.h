@@ -11,6 +11,7 @@
 
 #include "geom/sdk11_interpolate.h"
 #include "geom/sdk11_tessellate.h"
+#include "render/sdk11_render.h"
 #include "sim/sdk11_host.h"
 
 namespace hairref {
@@ -39,6 +40,8 @@ struct Sdk11Backend {
                      const sdk11::StrandVariables&, const sdk11::InterpolationInput&, const sdk11::CollisionsTexture&,
                      const Image8* clumpMap, const Image8* baryMap, sdk11::InterpolatedHair*)>
       renderInterpolatedHair;
+  // The shadow map's depth pass (InterpolateGSDepthVS + RenderDepthPSSmall).
+  std::function<std::vector<float>(const sdk11::Sdk11ShadowPass&)> shadowMapPass;
   // Device time per pass, summed since the start (seconds; empty without timestamps).
   std::function<std::map<std::string, double>()> deviceSeconds;
 };

@@ -215,10 +215,9 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
   const Float4x4 hairToLightWorld = p.fixShadowMirror ? Float4x4::identity() : sc.hairToWorld;
 
   // InterpolateGS: four corners per segment facing `eye`; the corners pass through `toClip`.
-  struct Segment { uint32_t v0; };
-  std::vector<Segment> segments;
+  std::vector<uint32_t> segments;  // each segment's first vertex
   for (uint32_t s = 0; s < hair.strandCount(); ++s)
-    for (uint32_t i = hair.offsets[s]; i + 1 < hair.offsets[s + 1]; ++i) segments.push_back({i});
+    for (uint32_t i = hair.offsets[s]; i + 1 < hair.offsets[s + 1]; ++i) segments.push_back(i);
   auto ribbonCorners = [&](uint32_t i, const Vec3f& eye, std::array<Vec3f, 4>* c) {
     const InterpolatedVertex &a = hair.vertices[i], &b = hair.vertices[i + 1];
     const float width = sv.g_StrandSizes[size_t(a.ID) & 1023] * 0.95f;  // g_widthMulGS
@@ -234,7 +233,18 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
   RenderTarget shadowRt(S, S, 1, false, true);
   shadowRt.clear({0, 0, 0, 0}, FLT_MAX, 1.0f);
   fr.hairShadow.assign(hair.vertices.size(), 0.0f);
-  if (p.shadows) {
+  if (p.shadows && sc.shadowMapPass) {
+    Sdk11ShadowPass pass;
+    pass.hair = &hair;
+    pass.vars = &sv;
+    pass.segments = &segments;
+    pass.face = sc.face && p.face ? sc.face : nullptr;
+    pass.hairToLightWorld = hairToLightWorld;
+    pass.totalTransform = sc.totalTransform;
+    pass.light = light;
+    pass.size = S;
+    shadowRt.value = sc.shadowMapPass(pass);
+  } else if (p.shadows) {
     DrawState st;
     st.attributes = 1;
     const PixelShader depthPS = [](const PixelInput& in) { return Vec4f(in.attr[0], 0, 0, 0); };  // RenderDepthPSSmall
@@ -243,7 +253,7 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
       std::vector<RasterVertex> v(n * 6);
       parallelFor(n, [&](size_t k) {
         std::array<Vec3f, 4> c;
-        ribbonCorners(segments[first + k].v0, light.lightCenter, &c);
+        ribbonCorners(segments[first + k], light.lightCenter, &c);
         for (int q = 0; q < 6; ++q) {
           const Vec3f pos = mulPoint(c[size_t(kStrip[size_t(q)])], hairToLightWorld);
           RasterVertex& r = v[6 * k + size_t(q)];
@@ -267,6 +277,8 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
         }
       drawTriangles(shadowRt, st, v, depthPS);
     }
+  }
+  if (p.shadows) {
     // ShadowPCF per hair vertex (SHADOWS_VS).
     parallelFor(hair.vertices.size(), [&](size_t i) {
       const Vec3f pos = mulPoint(hair.vertices[i].Position, hairToLightWorld);
@@ -379,7 +391,7 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
       const size_t n = std::min(segments.size() - first, kTrianglesPerDraw / 2);
       std::vector<RasterVertex> v(n * 6);
       parallelFor(n, [&](size_t k) {
-        const uint32_t i = segments[first + k].v0;
+        const uint32_t i = segments[first + k];
         std::array<Vec3f, 4> c;
         ribbonCorners(i, eyeHair, &c);
         const InterpolatedVertex &a = hair.vertices[i], &b = hair.vertices[i + 1];
@@ -394,7 +406,7 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
         }
       }, 1024);
       const DrawStats d = drawTriangles(rt, st, v, [&](const PixelInput& in) {
-        const InterpolatedVertex& a = hair.vertices[segments[first + in.primitive / 2].v0];
+        const InterpolatedVertex& a = hair.vertices[segments[first + in.primitive / 2]];
         return renderPS(shade, sc.textures, sv, Vec3f(in.attr[0], in.attr[1], in.attr[2]), in.attr[4], in.attr[5],
                         {in.ddx[4], in.ddx[5], in.ddy[4], in.ddy[5]}, in.attr[3], a.scalpTexcoords, a.ID, V, lightDirHair);
       });

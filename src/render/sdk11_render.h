@@ -19,6 +19,7 @@
 // Arithmetic: float32, HLSL left to right; pow(x, y) = exp2(y log2(x)) as HLSL defines
 // it; normalize as core/sdk11_math.h. Determinism: bitwise (the rasterizer's bands).
 #include <array>
+#include <functional>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -62,6 +63,8 @@ struct Sdk11Textures {
   const Image8* specularNoise = nullptr;            // specNoise.dds (level 0)
 };
 
+struct Sdk11ShadowPass;
+
 struct Sdk11Scene {
   const InterpolatedHair* hair = nullptr;
   const StrandVariables* vars = nullptr;
@@ -73,6 +76,10 @@ struct Sdk11Scene {
   float maxHairLength = 0;                // g_maxHairLength
   float scalpMaxRadius = 0;               // g_scalpMaxRadius: the head implicit's largest scale
   Sdk11Textures textures;
+  // The shadow map's depth pass (hair strips facing the light, then the face) on a backend
+  // (gpu/sdk11_vulkan.h draws it on Vulkan's graphics pipeline); null: the rasterizer here.
+  // Returns the R32F map, size^2, row 0 the top.
+  std::function<std::vector<float>(const Sdk11ShadowPass&)> shadowMapPass;
 };
 
 // HairShadows::UpdateMatrices: the light's view, its ortho box around g_Center +- e.
@@ -82,6 +89,17 @@ struct LightMatrices {
   Vec3f lightCenter;        // GetLightCenterWorld()
 };
 LightMatrices updateLightMatrices(const Vec3f& lightEye, const Vec3f& bbCenter, float extent);
+
+// What the shadow map's depth pass draws.
+struct Sdk11ShadowPass {
+  const InterpolatedHair* hair = nullptr;
+  const StrandVariables* vars = nullptr;
+  const std::vector<uint32_t>* segments = nullptr;  // each segment's first vertex, in draw order
+  const TriMesh* face = nullptr;                    // null: no face
+  Float4x4 hairToLightWorld, totalTransform;
+  LightMatrices light;
+  int size = 0;
+};
 
 // D3DXMatrixLookAtLH, PerspectiveFovLH, OrthoLH (float).
 Float4x4 lookAtLH(const Vec3f& eye, const Vec3f& at, const Vec3f& up);
