@@ -34,7 +34,11 @@ struct VulkanBench {
     sim->setDispatch(backend->updateParticlesSimulate);
     for (int f = 0; f < 6; ++f) sim->frame(increment(f));
     tessIn = sdk11::createTessellationInput(la.hair);
+    geom = std::make_unique<Sdk11Geometry>(la.hair, *la.sdk11Maps, false);
+    geom->backend = backend.get();
+    geom->frame(*sim, Vec3d(sc.sdk11Render.eye));
   }
+  std::unique_ptr<Sdk11Geometry> geom;
   sdk11::Float4x4 increment(uint64_t f) const {
     const auto& inc = la.animation->increments;
     return sdk11::fromRowMajor(inc[size_t(f) % inc.size()]);
@@ -96,6 +100,30 @@ void BM_VulkanTessellation(benchmark::State& st) {
   st.SetLabel(b->backend->manifest.at("device"));
 }
 BENCHMARK(BM_VulkanTessellation)->UseManualTime()->Unit(benchmark::kMicrosecond);
+
+// The collision pass and the two interpolation domain shaders (about 18,600 strands, 900,000
+// vertices), on the tessellation of the sixth frame.
+void BM_VulkanInterpolation(benchmark::State& st) {
+  VulkanBench* b = bench(st, false);
+  if (!b) return;
+  auto total = [&] {
+    return b->seconds("InterpolateDSMultiStrandCollisionsWithGS") + b->seconds("InterpolateDSMultiStrand") +
+           b->seconds("InterpolateDSSingleStrand");
+  };
+  Sdk11Geometry& g = *b->geom;
+  const LoadedAssets::Sdk11Maps& m = *b->la.sdk11Maps;
+  for (auto _ : st) {
+    const double before = total();
+    g.collisions = b->backend->renderCollisions(g.constants, g.tessInput, g.tess, b->sim->strandVariables(), g.interpInput, g.obstacles,
+                                                &m.thicknessClump, &m.thicknessBarycentric);
+    b->backend->renderInterpolatedHair(g.constants, g.tessInput, g.tess, b->sim->strandVariables(), g.interpInput, g.collisions,
+                                       &m.thicknessClump, &m.thicknessBarycentric, &g.hair);
+    st.SetIterationTime(total() - before);
+  }
+  st.counters["vertices"] = double(g.hair.vertices.size());
+  st.SetLabel(b->backend->manifest.at("device"));
+}
+BENCHMARK(BM_VulkanInterpolation)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 void BM_VulkanVoxelizeObstacles(benchmark::State& st) {
   VulkanBench* b = bench(st, false);

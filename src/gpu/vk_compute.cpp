@@ -285,6 +285,18 @@ struct ShaderRunner::Impl {
   struct Bound;
   std::unique_ptr<Bound> readback;
   void createLayout(VkShaderStageFlags stages);
+  // Submits, waits, reads the two timestamps into lastGpuSeconds; returns the wall seconds.
+  double submitTimed(VkCommandBuffer cb) {
+    const double wall = submit(cb);
+    lastGpuSeconds = -1;
+    if (queries) {
+      uint64_t ticks[2];
+      if (vkGetQueryPoolResults(device, queries, 0, 2, sizeof ticks, ticks, sizeof(uint64_t),
+                                VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT) == VK_SUCCESS)
+        lastGpuSeconds = double(ticks[1] - ticks[0]) * double(dev->timestampPeriod) * 1e-9;
+    }
+    return wall;
+  }
   std::vector<ShaderResource> resources;
   struct Bound {
     VkBuffer buffer = VK_NULL_HANDLE;
@@ -659,15 +671,7 @@ double ShaderRunner::draw(uint32_t vertexCount, float clearValue) {
   mb.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
   vkCmdPipelineBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
-  const double wall = I.submit(cb);
-  I.lastGpuSeconds = -1;
-  if (I.queries) {
-    uint64_t ticks[2];
-    if (vkGetQueryPoolResults(I.device, I.queries, 0, 2, sizeof ticks, ticks, sizeof(uint64_t),
-                              VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT) == VK_SUCCESS)
-      I.lastGpuSeconds = double(ticks[1] - ticks[0]) * double(I.dev->timestampPeriod) * 1e-9;
-  }
-  return wall;
+  return I.submitTimed(cb);
 }
 
 void ShaderRunner::readTarget(float* out) const {
@@ -833,15 +837,7 @@ double ShaderRunner::dispatch(uint32_t gx, uint32_t gy, uint32_t gz) {
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
   vkCmdPipelineBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
-  const double wall = I.submit(cb);
-  I.lastGpuSeconds = -1;
-  if (I.queries) {
-    uint64_t ticks[2];
-    if (vkGetQueryPoolResults(I.device, I.queries, 0, 2, sizeof ticks, ticks, sizeof(uint64_t),
-                              VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT) == VK_SUCCESS)
-      I.lastGpuSeconds = double(ticks[1] - ticks[0]) * double(I.dev->timestampPeriod) * 1e-9;
-  }
-  return wall;
+  return I.submitTimed(cb);
 }
 
 }  // namespace hairref::gpu
