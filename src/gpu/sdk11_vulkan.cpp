@@ -60,6 +60,7 @@ struct VulkanSdk11 {
   std::unique_ptr<ShaderRunner> fluidVoxels, advect, impulse, divergence, jacobi, project;  // the wind's passes
   std::unique_ptr<ShaderRunner> collide, single, multi;  // the interpolation's
   std::unique_ptr<ShaderRunner> shadow;                   // the shadow map's depth pass (graphics)
+  std::unique_ptr<ShaderRunner> pcf;                      // ShadowPCF per hair vertex
   SpirvModule shadowVS, shadowPS;
   bool interpolationBound = false;
   std::map<std::string, std::string> shaderHashes;
@@ -359,7 +360,7 @@ struct VulkanSdk11 {
     pass(*single, false, clumpMap, "InterpolateDSSingleStrand");
   }
 
-  std::vector<float> shadowMapPass(const sdk11::Sdk11ShadowPass& p) {
+  void shadowMapPass(const sdk11::Sdk11ShadowPass& p, std::vector<float>* map, std::vector<float>* vertexShadow) {
     if (!shadow || shadowSize != p.size) {
       shadow = std::make_unique<ShaderRunner>(device, shadowVS, "InterpolateGSDepthVS", shadowPS, "RenderDepthPSSmall", p.size, p.size);
       shadowSize = p.size;
@@ -392,9 +393,20 @@ struct VulkanSdk11 {
     r.setBuffer("g_FacePositions", face.data(), bytes(face));
     const double wall = r.draw(6 * segments + faceVertices, FLT_MAX);
     seconds["InterpolateGSDepthVS+RenderDepthPSSmall"] += r.lastGpuSeconds() >= 0 ? r.lastGpuSeconds() : wall;
-    std::vector<float> map(size_t(p.size) * size_t(p.size));
-    r.readTarget(map.data());
-    return map;
+    map->assign(size_t(p.size) * size_t(p.size), 0.0f);
+    r.readTarget(map->data());
+    // ShadowPCF per vertex.
+    const int size = p.size;
+    const uint32_t n = uint32_t(pw.size());
+    vertexShadow->assign(n, 0.0f);
+    if (n == 0) return;
+    pcf->setUniformMembers("ShadowPCFConstants", {bytesOf(&p.hairToLightWorld), bytesOf(&p.light.mLightViewProjClip2Tex),
+                                                  bytesOf(&p.light.mLightView), bytesOf(&size), bytesOf(&n)});
+    pcf->setBuffer("g_InterpolatedPositionAndWidth", pw.data(), bytes(pw));
+    pcf->setBuffer("g_ShadowMap", map->data(), bytes(*map));
+    pcf->setBuffer("g_HairVertexShadow", vertexShadow->data(), bytes(*vertexShadow));
+    timed("ShadowPCF", *pcf, (n + 63) / 64);
+    pcf->read("g_HairVertexShadow", vertexShadow->data(), bytes(*vertexShadow));
   }
   int shadowSize = 0;
 
@@ -492,6 +504,7 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
   v->multi = v->load(dir, "InterpolateDSMultiStrand", variant("InterpolateDSMultiStrand"));
   v->shadowVS = v->module(dir, "InterpolateGSDepthVS", variant("InterpolateGSDepthVS"));
   v->shadowPS = v->module(dir, "RenderDepthPSSmall", "");
+  v->pcf = v->load(dir, "ShadowPCF", variant("ShadowPCF"));
 
   auto b = std::make_shared<Sdk11Backend>();
   b->name = "vulkan";
@@ -502,7 +515,7 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
   for (const char* pass : {"UpdateParticlesSimulate", "TessellateGSBSplineSB", "TessellateVSBSplineSBCFs", "TessellateVSBSplineLengths",
                            "voxelizeObstacles", "fluidVoxelizeObstacles", "fluidAdvectVelocity", "fluidGaussianImpulse",
                            "fluidDivergence", "fluidJacobiSweep", "fluidProject", "InterpolateDSMultiStrandCollisionsWithGS",
-                           "InterpolateDSMultiStrand", "InterpolateDSSingleStrand", "InterpolateGSDepthVS", "RenderDepthPSSmall"})
+                           "InterpolateDSMultiStrand", "InterpolateDSSingleStrand", "InterpolateGSDepthVS", "RenderDepthPSSmall", "ShadowPCF"})
     b->passes[pass] = "vulkan";
   b->updateParticlesSimulate = [v](const sdk11::CbPerFrame& cb, const sdk11::CbOnceOnly& once, sdk11::SimulateBuffers& buf,
                                    const sdk11::VelocityTexture3D* wind) { return v->updateParticlesSimulate(cb, once, buf, wind); };
@@ -521,7 +534,9 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
                                   const Image8* clump, const Image8* bary, sdk11::InterpolatedHair* out) {
     v->renderInterpolatedHair(k, tin, t, sv, in, c, clump, bary, out);
   };
-  b->shadowMapPass = [v](const sdk11::Sdk11ShadowPass& p) { return v->shadowMapPass(p); };
+  b->shadowMapPass = [v](const sdk11::Sdk11ShadowPass& p, std::vector<float>* map, std::vector<float>* vertexShadow) {
+    v->shadowMapPass(p, map, vertexShadow);
+  };
   b->deviceSeconds = [v] { return v->seconds; };
   return b;
 }

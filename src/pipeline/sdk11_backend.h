@@ -40,8 +40,8 @@ struct Sdk11Backend {
                      const sdk11::StrandVariables&, const sdk11::InterpolationInput&, const sdk11::CollisionsTexture&,
                      const Image8* clumpMap, const Image8* baryMap, sdk11::InterpolatedHair*)>
       renderInterpolatedHair;
-  // The shadow map's depth pass (InterpolateGSDepthVS + RenderDepthPSSmall).
-  std::function<std::vector<float>(const sdk11::Sdk11ShadowPass&)> shadowMapPass;
+  // The shadow map's depth pass (InterpolateGSDepthVS + RenderDepthPSSmall), then ShadowPCF per vertex.
+  std::function<void(const sdk11::Sdk11ShadowPass&, std::vector<float>* map, std::vector<float>* vertexShadow)> shadowMapPass;
   // Device time per pass, summed since the start (seconds; empty without timestamps).
   std::function<std::map<std::string, double>()> deviceSeconds;
 };

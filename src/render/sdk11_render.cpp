@@ -243,7 +243,7 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
     pass.totalTransform = sc.totalTransform;
     pass.light = light;
     pass.size = S;
-    shadowRt.value = sc.shadowMapPass(pass);
+    sc.shadowMapPass(pass, &shadowRt.value, &fr.hairShadow);
   } else if (p.shadows) {
     DrawState st;
     st.attributes = 1;
@@ -277,8 +277,6 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
         }
       drawTriangles(shadowRt, st, v, depthPS);
     }
-  }
-  if (p.shadows) {
     // ShadowPCF per hair vertex (SHADOWS_VS).
     parallelFor(hair.vertices.size(), [&](size_t i) {
       const Vec3f pos = mulPoint(hair.vertices[i].Position, hairToLightWorld);

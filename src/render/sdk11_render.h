@@ -76,10 +76,11 @@ struct Sdk11Scene {
   float maxHairLength = 0;                // g_maxHairLength
   float scalpMaxRadius = 0;               // g_scalpMaxRadius: the head implicit's largest scale
   Sdk11Textures textures;
-  // The shadow map's depth pass (hair strips facing the light, then the face) on a backend
-  // (gpu/sdk11_vulkan.h draws it on Vulkan's graphics pipeline); null: the rasterizer here.
-  // Returns the R32F map, size^2, row 0 the top.
-  std::function<std::vector<float>(const Sdk11ShadowPass&)> shadowMapPass;
+  // The shadow map's depth pass (hair strips facing the light, then the face) and ShadowPCF
+  // per hair vertex on a backend (gpu/sdk11_vulkan.h: Vulkan's graphics pipeline, then a
+  // compute pass); null: here. Fills the R32F map (size^2, row 0 the top) and one shadow
+  // per interpolated vertex.
+  std::function<void(const Sdk11ShadowPass&, std::vector<float>* map, std::vector<float>* vertexShadow)> shadowMapPass;
 };
 
 // HairShadows::UpdateMatrices: the light's view, its ortho box around g_Center +- e.
