@@ -62,11 +62,14 @@ struct VulkanSdk11 {
   std::unique_ptr<ShaderRunner> shadow;                   // the shadow map's depth pass (graphics)
   std::unique_ptr<ShaderRunner> pcf;                      // ShadowPCF per hair vertex
   SpirvModule shadowVS, shadowPS;
-  bool interpolationBound = false;
+
   std::map<std::string, std::string> shaderHashes;
   std::map<std::string, double> seconds;
-  bool simulateBound = false, tessellationBound = false, haveWindImage = false;
-  uint32_t tessellatedVertices = 0;
+  // The inputs the static buffers were last bound from (rebound when another comes).
+  const void* simulateInputs = nullptr;
+  const void* tessellationInputs = nullptr;
+  const void* interpolationInputs = nullptr;
+  bool haveWindImage = false;
 
   SpirvModule module(const std::string& dir, const std::string& entry, const std::string& bug) {
     const std::string file = bug.empty() ? entry + ".spv" : entry + "." + bug + ".spv";
@@ -96,8 +99,8 @@ struct VulkanSdk11 {
         throw Error(cat("UpdateParticlesSimulate (Vulkan): strand ", g, " has ", b.g_SimulationStrandOffsets[g] - start,
                         " vertices; a thread group holds at most ", sdk11::kBlockSize, " (BLOCK_SIZE)"));
     }
-    if (!simulateBound) bindSimulateStatics(r, b);
-    simulateBound = true;
+    if (simulateInputs != &b) bindSimulateStatics(r, b);
+    simulateInputs = &b;
     r.setBuffer("particlePositions", b.particlePositions.data(), bytes(b.particlePositions));
     r.setBuffer("previousParticlePositions", b.previousParticlePositions.data(), bytes(b.previousParticlePositions));
     r.setBuffer("g_coordinateFrames", b.g_coordinateFrames.data(), bytes(b.g_coordinateFrames));
@@ -106,11 +109,15 @@ struct VulkanSdk11 {
     r.setUniformMembers("cbPerFrame", perFrameMembers(cb));
     r.setUniformMembers("cbOnceOnly", onceOnlyMembers(once));
     if (cb.g_bApplyHorizontalForce && wind) {
-      r.setImage3D("g_FluidVelocityTexture", wind->width, wind->height, wind->depth, &wind->texels[0].x);
+      if (wind->width != wind->height || wind->width != wind->depth) throw Error("UpdateParticlesSimulate (Vulkan): the wind grid must be a cube");
+      r.setBuffer("g_FluidVelocityTexture", wind->texels.data(), bytes(wind->texels));
+      r.setUniformMembers("cbWind", {bytesOf(&wind->width)});
       haveWindImage = false;
-    } else if (!haveWindImage) {
-      const std::vector<float> none(4 * 8, 0.0f);
-      r.setImage3D("g_FluidVelocityTexture", 2, 2, 2, none.data());
+    } else if (!haveWindImage) {  // the shader does not read it: g_bApplyHorizontalForce is 0
+      const Vec4f none(0, 0, 0, 0);
+      const int one = 1;
+      r.setBuffer("g_FluidVelocityTexture", &none, sizeof none);
+      r.setUniformMembers("cbWind", {bytesOf(&one)});
       haveWindImage = true;
     }
     timed("UpdateParticlesSimulate", r, b.strandCount());
@@ -128,14 +135,13 @@ struct VulkanSdk11 {
 
   void tessellate(const sdk11::TessellationInput& in, const sdk11::SimulateBuffers& b, sdk11::TessellatedBuffers* out) {
     const uint32_t n = in.vertexCount();
-    if (!tessellationBound) {
+    if (tessellationInputs != &in) {
       for (ShaderRunner* r : {position.get(), frames.get(), lengths.get()}) {
         r->setBuffer("g_TessellatedMasterStrandVBInitial", in.g_TessellatedMasterStrandVBInitial.data(), bytes(in.g_TessellatedMasterStrandVBInitial));
         r->setUniformMembers("Tessellation", {bytesOf(&n)});
       }
       lengths->setBuffer("g_LengthsToRoots", in.g_LengthsToRoots.data(), bytes(in.g_LengthsToRoots));
-      tessellatedVertices = n;
-      tessellationBound = true;
+      tessellationInputs = &in;
     }
     out->g_TessellatedMasterStrand.resize(n);
     out->g_TessellatedTangents.resize(n);
@@ -163,7 +169,6 @@ struct VulkanSdk11 {
     sdk11::Fluid::Textures t = f.textures();
     const sdk11::FluidParams& p = f.params();
     const int n = p.size, halfFloat = p.halfFloatStorage ? 1 : 0;
-    if (p.filterFractionBits) throw Error("the Vulkan fluid filters with exact weights; sim.sdk11 filter bits are not supported there");
     const float invRho = 1.0f / p.rho;
     const Vec4f center(a.center, 0.0f), color(a.color, 0.0f);
     auto constants = [&](ShaderRunner& r, int direction) {
@@ -298,8 +303,8 @@ struct VulkanSdk11 {
                                             const sdk11::TessellatedBuffers& t, const sdk11::StrandVariables& sv,
                                             const sdk11::InterpolationInput& in, const sdk11::ObstacleTexture& obstacles,
                                             const Image8* clumpMap, const Image8* baryMap) {
-    if (!interpolationBound) bindInterpolationStatics(tin, sv, in, clumpMap, baryMap);
-    interpolationBound = true;
+    if (interpolationInputs != &in) bindInterpolationStatics(tin, sv, in, clumpMap, baryMap);
+    interpolationInputs = &in;
     sdk11::InterpolatedHair layout;
     const std::vector<sdk11::StrandDraw> strands = sdk11::layoutInterpolatedHair(k, tin, sv, in, &layout);
     uint32_t base = 0;
@@ -324,8 +329,8 @@ struct VulkanSdk11 {
                               const sdk11::StrandVariables& sv, const sdk11::InterpolationInput& in,
                               const sdk11::CollisionsTexture& collisions, const Image8* clumpMap, const Image8* baryMap,
                               sdk11::InterpolatedHair* out) {
-    if (!interpolationBound) bindInterpolationStatics(tin, sv, in, clumpMap, baryMap);
-    interpolationBound = true;
+    if (interpolationInputs != &in) bindInterpolationStatics(tin, sv, in, clumpMap, baryMap);
+    interpolationInputs = &in;
     const std::vector<sdk11::StrandDraw> strands = sdk11::layoutInterpolatedHair(k, tin, sv, in, out);
     std::vector<Vec4f> pw, ia, tg;
     auto pass = [&](ShaderRunner& r, bool isMulti, const Image8* map, const char* name) {
@@ -366,7 +371,7 @@ struct VulkanSdk11 {
       shadowSize = p.size;
     }
     const sdk11::InterpolatedHair& h = *p.hair;
-    std::vector<Vec4f> pw(h.vertices.size()), id(h.vertices.size());
+    std::vector<Vec4f> pw(std::max<size_t>(h.vertices.size(), 1)), id(pw.size());  // a buffer needs an element
     for (size_t i = 0; i < h.vertices.size(); ++i) {
       pw[i] = Vec4f(h.vertices[i].Position, h.vertices[i].width);
       float bits;
@@ -397,7 +402,7 @@ struct VulkanSdk11 {
     r.readTarget(map->data());
     // ShadowPCF per vertex.
     const int size = p.size;
-    const uint32_t n = uint32_t(pw.size());
+    const uint32_t n = uint32_t(h.vertices.size());
     vertexShadow->assign(n, 0.0f);
     if (n == 0) return;
     pcf->setUniformMembers("ShadowPCFConstants", {bytesOf(&p.hairToLightWorld), bytesOf(&p.light.mLightViewProjClip2Tex),

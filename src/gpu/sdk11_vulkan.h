@@ -9,7 +9,9 @@
 // GPU passes: the wind's six (fluidVoxelizeObstacles, fluidAdvectVelocity,
 // fluidGaussianImpulse, fluidDivergence, fluidJacobiSweep, fluidProject);
 // UpdateParticlesSimulate; TessellateGSBSplineSB, TessellateVSBSplineSBCFs,
-// TessellateVSBSplineLengths; voxelizeObstacles. docs/gpu.md has the table.
+// TessellateVSBSplineLengths; voxelizeObstacles; InterpolateDSMultiStrandCollisionsWithGS,
+// InterpolateDSMultiStrand, InterpolateDSSingleStrand; the shadow map (InterpolateGSDepthVS
+// + RenderDepthPSSmall, graphics) and ShadowPCF. docs/gpu.md has the table.
 #include <memory>
 #include <string>
 #include <vector>

@@ -5,6 +5,7 @@
 // $HAIRREF_VULKAN_DEVICE (lavapipe, nvidia, an index; default the first).
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 

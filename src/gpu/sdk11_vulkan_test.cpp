@@ -1,8 +1,8 @@
 // The Vulkan build of the sdk11 passes (gpu/sdk11_vulkan.h) on this machine's Vulkan
-// device (lavapipe in CI) against the CPU passes: the simulation twin bit for bit on its
-// own (angular forces and wind on, so every branch runs), then whole runs diffed by the
-// oracle with its default tolerances (they must pass), then each injected shader bug
-// (they must fail, naming the buffer the bug writes first).
+// device (lavapipe in CI) against the CPU passes: the simulation twin on its own (bit for
+// bit under motion and a wind that moves the hair; close with angular forces on), then
+// whole runs diffed by the oracle with its default tolerances (they must pass), then each
+// injected shader bug (they must fail, naming the buffer the bug writes first).
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -23,7 +23,7 @@ namespace fs = std::filesystem;
 namespace {
 
 // The built-in procedural head under the sdk11 profile with the wind, the frame small and
-// without shadows (it is the CPU's either way; the passes under test come first).
+// without shadows unless a test turns them on (the shadow pass is a GPU pass).
 Scene proceduralSdk11(uint32_t frames) {
   SceneOverrides ov;
   ov.frames = frames;
@@ -73,7 +73,6 @@ SimCompare compareSimulation(const Scene& sc, const Sdk11Backend& backend) {
   for (int f = 0; f < 8; ++f) {
     cpu.frame(inc);
     gpu.frame(inc);
-    EXPECT_TRUE(cpu.fluid());
   }
   const auto& a = cpu.buffers().particlePositions;
   const auto& b = gpu.buffers().particlePositions;
@@ -85,13 +84,23 @@ SimCompare compareSimulation(const Scene& sc, const Sdk11Backend& backend) {
   return c;
 }
 
+// At the SDK's wind (0.05). Open (docs/gpu.md): at 0.15, the strongest slider setting,
+// 261 of 4,593 vertices differ after 8 frames, by up to 7.9e-6; the cause is not found yet.
 TEST(VulkanBackend, SimulationTwinIsBitIdenticalUnderMotionAndWind) {
-  const Scene sc = proceduralSdk11(1);
+  Scene sc = proceduralSdk11(1);
   std::string why;
   auto backend = backendOrSkip(sc, "", &why);
   if (!backend) GTEST_SKIP() << why;
   const SimCompare c = compareSimulation(sc, *backend);
   EXPECT_EQ(c.differing, 0u) << backend->manifest.at("device") << ": max |difference| " << c.maxAbs;
+  Scene still = sc;
+  still.sim.sdk11.g_applyHForce = false;
+  const SimCompare calm = compareSimulation(still, *backend);
+  double moved = 0;
+  for (size_t i = 0; i < c.gpuPositions.size(); ++i)
+    for (int k = 0; k < 3; ++k) moved = std::max(moved, std::fabs(double(c.gpuPositions[i].xyz()[k]) - double(calm.gpuPositions[i].xyz()[k])));
+  std::printf("the wind moves the hair by %.3g in 8 frames\n", moved);
+  EXPECT_GT(moved, 5e-4);  // the wind is in play: 1.6e-3 measured
 }
 
 // AddAngularForces is off in the SDK but the twin has it: with it on, the positions follow
@@ -190,6 +199,8 @@ TEST(VulkanBackend, EveryInjectedShaderBugFailsNamingItsBuffer) {
 // The CLI's errors for what the Vulkan build cannot do: a device that is not there (the
 // message lists the ones there are), a scene of another profile, an unknown bug name.
 TEST(VulkanBackend, CliSaysWhatIsWrong) {
+  std::string why;
+  if (!backendOrSkip(proceduralSdk11(1), "", &why)) GTEST_SKIP() << why;
   const std::string src = hairref::test::sourceDir(), out = hairref::test::tempDir("vk_cli");
   std::string text;
   EXPECT_EQ(hairref::test::runCli("run " + src + "/data/scenes/procedural-sdk11.toml --frames 1 --backend vulkan --device 99 --out " + out, &text), 1);

@@ -133,6 +133,7 @@ struct Device::Impl {
   uint32_t family = 0;
   VkCommandPool cmdPool = VK_NULL_HANDLE;
   float timestampPeriod = 0;  // ns per tick; 0 when the queue has no timestamps
+  bool graphics = false;      // the queue also draws
   DeviceInfo info;
 
   ~Impl() {
@@ -235,10 +236,14 @@ std::shared_ptr<Device> Device::open(const std::string& selector) {
   vkGetPhysicalDeviceQueueFamilyProperties(I.physical, &qn, nullptr);
   std::vector<VkQueueFamilyProperties> qs(qn);
   vkGetPhysicalDeviceQueueFamilyProperties(I.physical, &qn, qs.data());
+  // A family with graphics and compute (the shadow pass draws), else compute alone.
   I.family = UINT32_MAX;
-  for (uint32_t i = 0; i < qn; ++i)
-    if (qs[i].queueFlags & VK_QUEUE_COMPUTE_BIT) { I.family = i; break; }
+  for (uint32_t i = 0; i < qn && I.family == UINT32_MAX; ++i)
+    if ((qs[i].queueFlags & VK_QUEUE_COMPUTE_BIT) && (qs[i].queueFlags & VK_QUEUE_GRAPHICS_BIT)) I.family = i;
+  for (uint32_t i = 0; i < qn && I.family == UINT32_MAX; ++i)
+    if (qs[i].queueFlags & VK_QUEUE_COMPUTE_BIT) I.family = i;
   if (I.family == UINT32_MAX) throw Error(cat("Vulkan: ", I.info.name, " has no compute queue"));
+  I.graphics = (qs[I.family].queueFlags & VK_QUEUE_GRAPHICS_BIT) != 0;
   VkPhysicalDeviceProperties props;
   vkGetPhysicalDeviceProperties(I.physical, &props);
   if (qs[I.family].timestampValidBits > 0) I.timestampPeriod = props.limits.timestampPeriod;
@@ -522,6 +527,7 @@ ShaderRunner::ShaderRunner(std::shared_ptr<Device> device, const SpirvModule& vs
   I.owner = std::move(device);
   I.dev = I.owner->impl_.get();
   I.device = I.dev->device;
+  if (!I.dev->graphics) throw Error(cat("Vulkan: ", I.dev->info.name, " has no queue that draws (", vsEntry, " needs one)"));
   if (!ps.resources.empty()) throw Error(cat("Vulkan runner: pixel shader ", psEntry, " has resources; only the vertex shader's are bound"));
   I.resources = vs.resources;
   I.width = width;
@@ -576,11 +582,21 @@ ShaderRunner::ShaderRunner(std::shared_ptr<Device> device, const SpirvModule& vs
   sp.colorAttachmentCount = 1;
   sp.pColorAttachments = &colorRef;
   sp.pDepthStencilAttachment = &depthRef;
+  // The colour writes (and the layout change to TRANSFER_SRC) before the read-back copy.
+  VkSubpassDependency dep{};
+  dep.srcSubpass = 0;
+  dep.dstSubpass = VK_SUBPASS_EXTERNAL;
+  dep.srcStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT;
+  dep.dstStageMask = VK_PIPELINE_STAGE_TRANSFER_BIT;
+  dep.srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT;
+  dep.dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
   VkRenderPassCreateInfo rpi{VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO};
   rpi.attachmentCount = 2;
   rpi.pAttachments = at;
   rpi.subpassCount = 1;
   rpi.pSubpasses = &sp;
+  rpi.dependencyCount = 1;
+  rpi.pDependencies = &dep;
   check(vkCreateRenderPass(I.device, &rpi, nullptr, &I.renderPass), "vkCreateRenderPass");
   VkImageView views[2] = {I.colorView, I.depthView};
   VkFramebufferCreateInfo fbi{VK_STRUCTURE_TYPE_FRAMEBUFFER_CREATE_INFO};
@@ -700,6 +716,7 @@ void ShaderRunner::setBuffer(const std::string& name, const void* data, size_t b
   const ShaderResource& r = I.find(name);
   if (r.kind != ResourceKind::kStorageBuffer && r.kind != ResourceKind::kUniformBuffer)
     throw Error(cat("Vulkan runner: '", name, "' is not a buffer"));
+  if (bytes == 0) throw Error(cat("Vulkan runner: '", name, "' set with no data (a buffer needs at least one element)"));
   Impl::Bound& b = I.bound[name];
   const bool storage = r.kind == ResourceKind::kStorageBuffer;
   I.makeBuffer(b, bytes, storage ? VK_BUFFER_USAGE_STORAGE_BUFFER_BIT : VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
@@ -713,7 +730,12 @@ void ShaderRunner::setUniformMembers(const std::string& name, const std::vector<
   if (members.size() != r.memberOffsets.size())
     throw Error(cat("Vulkan runner: cbuffer '", name, "' has ", r.memberOffsets.size(), " members, ", members.size(), " given"));
   size_t size = 0;
-  for (size_t i = 0; i < members.size(); ++i) size = std::max(size, size_t(r.memberOffsets[i]) + members[i].size());
+  for (size_t i = 0; i < members.size(); ++i) {
+    size = std::max(size, size_t(r.memberOffsets[i]) + members[i].size());
+    if (i + 1 < members.size() && r.memberOffsets[i] + members[i].size() > r.memberOffsets[i + 1])
+      throw Error(cat("Vulkan runner: cbuffer '", name, "' member ", i, " (", members[i].size(), " bytes at ", r.memberOffsets[i],
+                      ") runs into member ", i + 1, " at ", r.memberOffsets[i + 1]));
+  }
   std::vector<uint8_t> bytes((size + 15) / 16 * 16, 0);
   for (size_t i = 0; i < members.size(); ++i) std::memcpy(bytes.data() + r.memberOffsets[i], members[i].data(), members[i].size());
   setBuffer(name, bytes.data(), bytes.size());

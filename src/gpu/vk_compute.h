@@ -1,8 +1,9 @@
 #pragma once
-// A small Vulkan compute runner for checking HLSL compute shaders (compiled to SPIR-V by
-// glslangValidator) against the CPU passes: it reflects the SPIR-V's resources by name
-// (OpName of each bound variable, or of its block type), binds host buffers to them,
-// dispatches, and reads storage buffers back. Resources supported: storage buffers
+// A small Vulkan runner for the HLSL twins of the CPU passes (compiled to SPIR-V by
+// glslangValidator): on one shared device it reflects a module's resources by name (OpName
+// of each bound variable, or of its block type), binds host buffers to them, dispatches a
+// compute shader or draws with a vertex + pixel shader pair into an R32F target (graphics
+// mode), times it with timestamp queries, and reads buffers and the target back. Resources supported: storage buffers
 // (RWStructuredBuffer), uniform buffers (cbuffer, filled member by member at the SPIR-V
 // offsets), uniform texel buffers (Buffer<T>), 3D sampled images (Texture3D, RGBA32F)
 // and samplers (linear, clamp).

@@ -59,10 +59,16 @@ Buffer<int> g_SimulationStrandOffsets : register(t0);
 Buffer<float> particleDistanceConstraintLengths : register(t1);
 Buffer<float> g_stiffness : register(t2);
 Buffer<float4> g_OriginalMasterStrand : register(t3);
-Texture3D<float4> g_FluidVelocityTexture : register(t4);
+StructuredBuffer<float4> g_FluidVelocityTexture : register(t4);  // the fluid's VELOCITY0, read texel by texel
 Buffer<float2> particleAngularLengthAndStiffness : register(t5);
 Buffer<float4> g_OriginalVectors : register(t6);  // xyz (float4 texels: RGB32 texel buffers are optional in Vulkan)
-SamplerState samLinearClamp : register(s0);
+cbuffer cbWind : register(b2)  // hairref's: the fluid grid's size (the SDK's texture knows its own)
+{
+    int g_FluidGridSize;
+}
+#define TRILINEAR_TEXTURE g_FluidVelocityTexture
+#define TRILINEAR_SIZE g_FluidGridSize
+#include "sdk11_trilinear.hlsli"
 
 groupshared float4 sharedPos[BLOCK_SIZE];
 groupshared float4 sharedForce[BLOCK_SIZE];
@@ -202,7 +208,7 @@ float4 addForcesAndIntegrate(float4 position, float4 oldPosition, float4 force, 
         posInGrid.y = posInGrid.y + 0.5;
         posInGrid.z = posInGrid.z + 0.5;
         float3 texcoords = float3(posInGrid.x, 1 - posInGrid.y, posInGrid.z);
-        float3 windForce = g_FluidVelocityTexture.SampleLevel(samLinearClamp, texcoords, 0).xyz;
+        float3 windForce = sampleLinearClamp(texcoords).xyz;  // SampleLevel(samLinearClamp, texcoords, 0), exact weights
         windForce = windForce * ((1 - stiffness) * 5 + 5);
         force.xyz = force.xyz + windForce;
     }
