@@ -93,12 +93,7 @@ struct VulkanSdk11 {
   sdk11::SimulateDiagnostics updateParticlesSimulate(const sdk11::CbPerFrame& cb, const sdk11::CbOnceOnly& once,
                                                      sdk11::SimulateBuffers& b, const sdk11::VelocityTexture3D* wind) {
     ShaderRunner& r = *simulate;
-    for (uint32_t g = 0; g < b.strandCount(); ++g) {
-      const int32_t start = g > 0 ? b.g_SimulationStrandOffsets[g - 1] : 0;
-      if (b.g_SimulationStrandOffsets[g] - start > sdk11::kBlockSize)
-        throw Error(cat("UpdateParticlesSimulate (Vulkan): strand ", g, " has ", b.g_SimulationStrandOffsets[g] - start,
-                        " vertices; a thread group holds at most ", sdk11::kBlockSize, " (BLOCK_SIZE)"));
-    }
+    sdk11::checkStrandsFitGroups(b, "UpdateParticlesSimulate (Vulkan)");
     if (simulateInputs != &b) bindSimulateStatics(r, b);
     simulateInputs = &b;
     r.setBuffer("particlePositions", b.particlePositions.data(), bytes(b.particlePositions));
@@ -517,11 +512,7 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
   b->manifest = {{"device", di.name}, {"driver", di.driver}, {"vulkan_api", di.api}, {"device_index", cat(di.index)},
                  {"vendor_id", cat("0x", std::hex, di.vendorId)}, {"shader_dir", dir}, {"injected_bug", bug ? bug->name : "none"}};
   for (auto& [entry, hash] : v->shaderHashes) b->manifest["spirv_sha256." + entry] = hash;
-  for (const char* pass : {"UpdateParticlesSimulate", "TessellateGSBSplineSB", "TessellateVSBSplineSBCFs", "TessellateVSBSplineLengths",
-                           "voxelizeObstacles", "fluidVoxelizeObstacles", "fluidAdvectVelocity", "fluidGaussianImpulse",
-                           "fluidDivergence", "fluidJacobiSweep", "fluidProject", "InterpolateDSMultiStrandCollisionsWithGS",
-                           "InterpolateDSMultiStrand", "InterpolateDSSingleStrand", "InterpolateGSDepthVS", "RenderDepthPSSmall", "ShadowPCF"})
-    b->passes[pass] = "vulkan";
+  for (auto& [entry, hash] : v->shaderHashes) b->passes[entry] = "vulkan";  // every module loaded is a pass it runs
   b->updateParticlesSimulate = [v](const sdk11::CbPerFrame& cb, const sdk11::CbOnceOnly& once, sdk11::SimulateBuffers& buf,
                                    const sdk11::VelocityTexture3D* wind) { return v->updateParticlesSimulate(cb, once, buf, wind); };
   b->fluidPasses = [v](const sdk11::Fluid::PassArgs& a, sdk11::Fluid& f) { v->fluidStep(a, f); };

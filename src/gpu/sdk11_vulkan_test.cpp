@@ -178,6 +178,15 @@ TEST(VulkanBackend, EveryInjectedShaderBugFailsNamingItsBuffer) {
     for (size_t i = 0; i < v.count; ++i) filled += v.as<float>()[i] > 0.0f;
     ASSERT_GT(filled, 100u);
   }
+  // Every bug module CMake builds is in the list (and the loop below checks the reverse).
+  for (const auto& f : fs::directory_iterator(HAIRREF_SHADER_DIR)) {
+    const std::string stem = f.path().stem().string();  // ENTRY.BUG for a bug module
+    const size_t dot = stem.find('.');
+    if (dot == std::string::npos) continue;
+    bool listed = false;
+    for (const gpu::ShaderBug& bug : gpu::shaderBugs()) listed |= bug.entry == stem.substr(0, dot) && bug.name == stem.substr(dot + 1);
+    EXPECT_TRUE(listed) << f.path() << " is built but not in gpu::shaderBugs()";
+  }
   const auto tol = defaultTolerances();
   for (const gpu::ShaderBug& bug : gpu::shaderBugs()) {
     ASSERT_TRUE(fs::exists(cat(HAIRREF_SHADER_DIR, "/", bug.entry, ".", bug.name, ".spv"))) << bug.name << ": CMakeLists.txt builds it";

@@ -21,11 +21,9 @@ using namespace hairref::sdk11;
 namespace {
 // A runner for one compiled twin, or null when this machine has no Vulkan device (the test
 // command sets HAIRREF_REQUIRE_VULKAN, and then a missing device is a failure).
-std::unique_ptr<gpu::ShaderRunner> runnerFor(const std::string& entry, std::string* skip, bool arithmetic = true) {
+std::unique_ptr<gpu::ShaderRunner> runnerFor(const std::string& entry, std::string* skip) {
   gpu::SpirvModule mod = gpu::loadSpirv(std::string(HAIRREF_SHADER_DIR) + "/" + entry + ".spv", true);
-  if (arithmetic) {
-    EXPECT_GT(mod.noContractionAdded, 0u);
-  }
+  EXPECT_GT(mod.noContractionAdded, 0u);
   try {
     return std::make_unique<gpu::ShaderRunner>(mod, entry);
   } catch (const Error& e) {
@@ -38,12 +36,12 @@ std::vector<uint8_t> bytesOf(const void* p, size_t n) { return std::vector<uint8
 }  // namespace
 
 // The driver's asin, sin, cos and exp against the C library's (rule N7) on [0, 1] (exp on
-// [-4, 0]), the ranges the frame rotation and the wind's impulse feed them: the Vulkan
-// build's frames and wind differ from the CPU's only through these (docs/gpu.md). Printed, and bounded from above so a
+// [-4, 0]), the ranges the frame rotation, the multi-strand blend and the wind's impulse
+// feed them: where the Vulkan build's frames, blend and wind part from the CPU's (docs/gpu.md). Printed, and bounded from above so a
 // driver far worse than measured fails.
 TEST(VulkanRunner, TranscendentalsAgainstTheCLibrary) {
   std::string skip;
-  auto run = runnerFor("transcendentals", &skip, false);
+  auto run = runnerFor("transcendentals", &skip);
   if (!run) GTEST_SKIP() << "no Vulkan device here: " << skip;
   const uint32_t n = 1 << 16;
   std::vector<Vec4f> v(n);

@@ -299,6 +299,15 @@ CoordinateFrame4 propagateCoordinateFrame(const CoordinateFrame4& cf, const Coor
   return output;
 }
 
+void checkStrandsFitGroups(const SimulateBuffers& b, const char* who) {
+  for (uint32_t g = 0; g < b.strandCount(); ++g) {
+    const int32_t start = g > 0 ? b.g_SimulationStrandOffsets[g - 1] : 0;
+    if (b.g_SimulationStrandOffsets[g] - start > kBlockSize)
+      throw Error(cat(who, ": strand ", g, " has ", b.g_SimulationStrandOffsets[g] - start, " vertices; a thread group holds at most ",
+                      kBlockSize, " (BLOCK_SIZE)"));
+  }
+}
+
 std::vector<std::pair<int, int>> springPairs(int n) {
   // half2 = floor((n-1)/2), half3 = floor((n-3)/2), each less 3 (never below 0).
   const int half2 = (n - 1) / 2, half3 = n >= 3 ? (n - 3) / 2 : -1;
@@ -318,12 +327,7 @@ std::vector<std::pair<int, int>> springPairs(int n) {
 SimulateDiagnostics updateParticlesSimulate(const CbPerFrame& cb, const CbOnceOnly& once, SimulateBuffers& b,
                                             const VelocityTexture3D* wind, const SimulateFixes& fix) {
   const uint32_t groups = b.strandCount();
-  for (uint32_t g = 0; g < groups; ++g) {
-    const int32_t start = g > 0 ? b.g_SimulationStrandOffsets[g - 1] : 0;
-    if (b.g_SimulationStrandOffsets[g] - start > kBlockSize)
-      throw Error(cat("UpdateParticlesSimulate: strand ", g, " has ", b.g_SimulationStrandOffsets[g] - start,
-                      " vertices; a thread group holds at most ", kBlockSize, " (BLOCK_SIZE)"));
-  }
+  checkStrandsFitGroups(b, "UpdateParticlesSimulate");
   std::vector<SimulateDiagnostics> perStrand(groups);
   const ImplicitCull cull = ImplicitCull::of(once);
   parallelFor(groups, [&](size_t g) {

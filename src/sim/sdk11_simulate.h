@@ -136,6 +136,9 @@ CoordinateFrame4 propagateCoordinateFrame(const CoordinateFrame4& cf, const Coor
 SimulateDiagnostics updateParticlesSimulate(const CbPerFrame& cb, const CbOnceOnly& once, SimulateBuffers& b,
                                             const VelocityTexture3D* wind, const SimulateFixes& fix = {});
 
+// Throws when a strand is longer than BLOCK_SIZE (`who` names the caller in the message).
+void checkStrandsFitGroups(const SimulateBuffers& b, const char* who);
+
 // The spring pairs (i, i + 2) one strand of n vertices gets, in the order the two batches
 // apply them (threads t < halfAng1 at id = 4 floor(t / 2) + t mod 2, then id + 2 for t < halfAng2).
 std::vector<std::pair<int, int>> springPairs(int n);

@@ -201,7 +201,7 @@ float4 addForcesAndIntegrate(float4 position, float4 oldPosition, float4 force, 
     float gravityStrength = (1 - stiffness) * kGravityPerSoftness + 0.07;
     gravityStrength = gravityStrength * g_gravityStrength;
 
-    if (g_bApplyHorizontalForce)
+    if (g_bApplyHorizontalForce)  // the CPU also checks the texture is there; the host binds one whenever the flag is set
     {
         float4 posInGrid = mulPoint4(outputPos.xyz, WorldToGrid);
         posInGrid.x = posInGrid.x + 0.5;
