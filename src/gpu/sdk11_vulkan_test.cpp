@@ -59,6 +59,14 @@ std::string runTo(const Scene& sc, const std::string& name, std::shared_ptr<Sdk1
 // 8 steps of a turning, moving head (the roots follow, the implicits move, the wind
 // blows) on the CPU and through the twin; returns the largest position difference and the
 // count of float4 that differ in some bit.
+// The largest coordinate difference between two position buffers.
+double maxDifference(const std::vector<Vec4f>& a, const std::vector<Vec4f>& b) {
+  double d = 0;
+  for (size_t i = 0; i < a.size(); ++i)
+    for (int k = 0; k < 3; ++k) d = std::max(d, std::fabs(double(a[i].xyz()[k]) - double(b[i].xyz()[k])));
+  return d;
+}
+
 struct SimCompare {
   double maxAbs = 0;
   uint64_t differing = 0;
@@ -76,10 +84,8 @@ SimCompare compareSimulation(const Scene& sc, const Sdk11Backend& backend) {
   }
   const auto& a = cpu.buffers().particlePositions;
   const auto& b = gpu.buffers().particlePositions;
-  for (size_t i = 0; i < a.size(); ++i) {
-    c.differing += std::memcmp(&a[i], &b[i], sizeof(Vec4f)) != 0;
-    for (int k = 0; k < 3; ++k) c.maxAbs = std::max(c.maxAbs, std::fabs(double(a[i].xyz()[k]) - double(b[i].xyz()[k])));
-  }
+  for (size_t i = 0; i < a.size(); ++i) c.differing += std::memcmp(&a[i], &b[i], sizeof(Vec4f)) != 0;
+  c.maxAbs = maxDifference(a, b);
   c.gpuPositions = b;
   return c;
 }
@@ -96,9 +102,7 @@ TEST(VulkanBackend, SimulationTwinIsBitIdenticalUnderMotionAndWind) {
   Scene still = sc;
   still.sim.sdk11.g_applyHForce = false;
   const SimCompare calm = compareSimulation(still, *backend);
-  double moved = 0;
-  for (size_t i = 0; i < c.gpuPositions.size(); ++i)
-    for (int k = 0; k < 3; ++k) moved = std::max(moved, std::fabs(double(c.gpuPositions[i].xyz()[k]) - double(calm.gpuPositions[i].xyz()[k])));
+  const double moved = maxDifference(c.gpuPositions, calm.gpuPositions);
   std::printf("the wind moves the hair by %.3g in 8 frames\n", moved);
   EXPECT_GT(moved, 5e-4);  // the wind is in play: 1.6e-3 measured
 }
@@ -115,9 +119,7 @@ TEST(VulkanBackend, SimulationTwinWithAngularForcesStaysClose) {
   const SimCompare off = compareSimulation(sc, *backend);
   sc.sim.sdk11.g_addAngularForces = true;
   const SimCompare on = compareSimulation(sc, *backend);
-  double moved = 0;
-  for (size_t i = 0; i < on.gpuPositions.size(); ++i)
-    for (int k = 0; k < 3; ++k) moved = std::max(moved, std::fabs(double(on.gpuPositions[i].xyz()[k]) - double(off.gpuPositions[i].xyz()[k])));
+  const double moved = maxDifference(on.gpuPositions, off.gpuPositions);
   std::printf("angular forces: CPU vs GPU max |difference| %.3g; the forces move the hair by %.3g\n", on.maxAbs, moved);
   EXPECT_LT(on.maxAbs, 1e-3);
   EXPECT_GT(moved, 100 * on.maxAbs);
