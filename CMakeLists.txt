@@ -86,12 +86,13 @@ if(Vulkan_FOUND AND Vulkan_glslangValidator_FOUND)
   add_executable(hairref_shader_check src/gpu/sdk11_shader_check.cpp)
   target_link_libraries(hairref_shader_check PRIVATE hairref_gpu CLI11::CLI11)
   # HLSL twins of the CPU passes, compiled to SPIR-V at build time.
-  # The stage from the name: ...VS a vertex shader, ...PS (or ...PSSmall) a pixel shader, else compute.
+  # The stage from the name: ...VS or VS... a vertex shader, ...PS, ...PSSmall, ...PSShadows
+  # or PS... a pixel shader, else compute.
   function(hairref_shader_stage entry out)
     set(stage comp)
-    if(entry MATCHES "VS$")
+    if(entry MATCHES "(^VS|VS$)")
       set(stage vert)
-    elseif(entry MATCHES "PS(Small)?$")
+    elseif(entry MATCHES "(^PS|PS(Small|Shadows)?$)")
       set(stage frag)
     endif()
     set(${out} ${stage} PARENT_SCOPE)
@@ -117,7 +118,8 @@ if(Vulkan_FOUND AND Vulkan_glslangValidator_FOUND)
     UpdateParticlesSimulate:TIME_STEP UpdateParticlesSimulate:REST_LENGTH TessellateGSBSplineSB:CATMULL_ROM
     TessellateVSBSplineSBCFs:NO_GRAM_SCHMIDT voxelizeObstacles:NO_SHRINK fluidJacobiSweep:JACOBI_NO_BOUNDARY
     fluidAdvectVelocity:ADVECT_FORWARD InterpolateDSSingleStrand:CLUMP_RADIUS_FLIP InterpolateDSMultiStrand:BARY_SWAP
-    InterpolateDSMultiStrandCollisionsWithGS:COLLISION_THRESHOLD InterpolateGSDepthVS:SHADOW_STRIP_WIDTH)
+    InterpolateDSMultiStrandCollisionsWithGS:COLLISION_THRESHOLD InterpolateGSDepthVS:SHADOW_STRIP_WIDTH
+    RenderPS:PRIMARY_SHIFT_SIGN)
   foreach(pair ${HAIRREF_SHADER_BUGS})
     string(REPLACE ":" ";" parts ${pair})
     list(GET parts 0 entry)

@@ -30,6 +30,7 @@ const std::vector<ShaderBug>& shaderBugs() {
       {"COLLISION_THRESHOLD", "InterpolateDSMultiStrandCollisionsWithGS", "a vertex collides at any density above 0",
        "g_CollisionsTexture"},
       {"SHADOW_STRIP_WIDTH", "InterpolateGSDepthVS", "the strips twice as wide in the shadow map", "g_ShadowMap"},
+      {"PRIMARY_SHIFT_SIGN", "RenderPS", "the primary highlight's tangent jitter shifts the other way", "image"},
   };
   return bugs;
 }
@@ -53,6 +54,31 @@ std::string shaderFolder(const std::string& given) {
   return HAIRREF_SHADER_DIR;
 }
 
+using int4 = std::array<int, 4>;
+
+// A copy with one element more when empty (a Vulkan buffer needs at least one).
+template <class T>
+std::vector<T> atLeastOne(const std::vector<T>& v) {
+  return v.empty() ? std::vector<T>(1, T{}) : v;
+}
+
+// The interpolated hair in the DS's output layout (sdk11_interpolate.h): (P, width),
+// (asfloat(ID), 1, tex, scalp u), (T, scalp v); one element at least.
+void hairBuffers(const sdk11::InterpolatedHair& h, std::vector<Vec4f>* pw, std::vector<Vec4f>* idAlphaTex, std::vector<Vec4f>* tangent) {
+  const size_t n = std::max<size_t>(h.vertices.size(), 1);
+  pw->assign(n, Vec4f(0, 0, 0, 0));
+  idAlphaTex->assign(n, Vec4f(0, 0, 0, 0));
+  tangent->assign(n, Vec4f(0, 0, 0, 0));
+  for (size_t i = 0; i < h.vertices.size(); ++i) {
+    const sdk11::InterpolatedVertex& v = h.vertices[i];
+    float bits;
+    std::memcpy(&bits, &v.ID, sizeof bits);
+    (*pw)[i] = Vec4f(v.Position, v.width);
+    (*idAlphaTex)[i] = Vec4f(bits, 1.0f, v.tex, v.scalpTexcoords.x);
+    (*tangent)[i] = Vec4f(v.Tangent, v.scalpTexcoords.y);
+  }
+}
+
 // The passes of one run on one device, with the device time each has taken.
 struct VulkanSdk11 {
   std::shared_ptr<Device> device;
@@ -62,6 +88,13 @@ struct VulkanSdk11 {
   std::unique_ptr<ShaderRunner> shadow;                   // the shadow map's depth pass (graphics)
   std::unique_ptr<ShaderRunner> pcf;                      // ShadowPCF per hair vertex
   SpirvModule shadowVS, shadowPS;
+  // The main pass: its five pipelines' modules and the runner (remade when the target changes).
+  SpirvModule meshVS, meshPS, meshPSShadows, planeVS, planePS, hairVS, hairPS;
+  std::unique_ptr<ShaderRunner> frame;
+  int frameSize[3] = {0, 0, 0};
+  const void* frameTextures = nullptr;  // the textures and meshes the static buffers were bound from
+  const void* frameMeshes[2] = {nullptr, nullptr};
+  bool meshesBound = false;
 
   std::map<std::string, std::string> shaderHashes;
   std::map<std::string, double> seconds;
@@ -362,17 +395,13 @@ struct VulkanSdk11 {
 
   void shadowMapPass(const sdk11::Sdk11ShadowPass& p, std::vector<float>* map, std::vector<float>* vertexShadow) {
     if (!shadow || shadowSize != p.size) {
-      shadow = std::make_unique<ShaderRunner>(device, shadowVS, "InterpolateGSDepthVS", shadowPS, "RenderDepthPSSmall", p.size, p.size);
+      DrawPipeline depth{&shadowVS, "InterpolateGSDepthVS", &shadowPS, "RenderDepthPSSmall"};
+      shadow = std::make_unique<ShaderRunner>(device, std::vector<DrawPipeline>{depth}, TargetDesc{p.size, p.size, 1, {TargetFormat::kR32F}});
       shadowSize = p.size;
     }
     const sdk11::InterpolatedHair& h = *p.hair;
-    std::vector<Vec4f> pw(std::max<size_t>(h.vertices.size(), 1)), id(pw.size());  // a buffer needs an element
-    for (size_t i = 0; i < h.vertices.size(); ++i) {
-      pw[i] = Vec4f(h.vertices[i].Position, h.vertices[i].width);
-      float bits;
-      std::memcpy(&bits, &h.vertices[i].ID, sizeof bits);
-      id[i] = Vec4f(bits, 0, 0, 0);
-    }
+    std::vector<Vec4f> pw, id, tangent;
+    hairBuffers(h, &pw, &id, &tangent);
     std::vector<Vec4f> face;
     if (p.face)
       for (const auto& tri : p.face->triangles)
@@ -380,8 +409,7 @@ struct VulkanSdk11 {
     const uint32_t faceVertices = uint32_t(face.size());
     if (face.empty()) face.push_back(Vec4f(0, 0, 0, 0));  // a buffer must have something
     const uint32_t segments = uint32_t(p.segments->size());
-    std::vector<uint32_t> seg = *p.segments;
-    if (seg.empty()) seg.push_back(0);
+    const std::vector<uint32_t> seg = atLeastOne(*p.segments);
     ShaderRunner& r = *shadow;
     const Vec4f center(p.light.lightCenter, 0.0f);
     r.setUniformMembers("ShadowPass", {bytesOf(&p.hairToLightWorld), bytesOf(&p.totalTransform), bytesOf(&p.light.mLightViewProj),
@@ -391,10 +419,10 @@ struct VulkanSdk11 {
     r.setBuffer("g_InterpolatedIdAlphaTex", id.data(), bytes(id));
     r.setBuffer("g_StrandSizes", p.vars->g_StrandSizes.data(), bytes(p.vars->g_StrandSizes));
     r.setBuffer("g_FacePositions", face.data(), bytes(face));
-    const double wall = r.draw(6 * segments + faceVertices, FLT_MAX);
+    const double wall = r.draw({{0, 0, 6 * segments + faceVertices}}, {{FLT_MAX, 0, 0, 0}});
     seconds["InterpolateGSDepthVS+RenderDepthPSSmall"] += r.lastGpuSeconds() >= 0 ? r.lastGpuSeconds() : wall;
     map->assign(size_t(p.size) * size_t(p.size), 0.0f);
-    r.readTarget(map->data());
+    r.readTarget(0, map->data());
     // ShadowPCF per vertex.
     const int size = p.size;
     const uint32_t n = uint32_t(h.vertices.size());
@@ -409,6 +437,121 @@ struct VulkanSdk11 {
     pcf->read("g_HairVertexShadow", vertexShadow->data(), bytes(*vertexShadow));
   }
   int shadowSize = 0;
+
+  // The main pass (render/sdk11_render.cpp's, in its order): the face and scalp into depth,
+  // the floor, the face and the scalp at depth Equal, the hair strips; 8x MSAA, resolved.
+  void mainPass(const sdk11::Sdk11MainPass& m, std::vector<std::array<uint8_t, 4>>* pixels, std::vector<float>* coverage) {
+    const sdk11::Sdk11RenderParams& p = *m.params;
+    if (!frame || frameSize[0] != p.width || frameSize[1] != p.height || frameSize[2] != p.samples) {
+      const std::vector<DrawPipeline> pipes = {
+          {&meshVS, "MeshVS", &meshPS, "MeshPS", false, true, false},                  // 0 RenderMeshDepthPass
+          {&planeVS, "VSDrawPlane", &planePS, "PSDrawPlane", false, true, true},       // 1 the floor
+          {&meshVS, "MeshVS", &meshPSShadows, "MeshPSShadows", true, false, true},     // 2 the face, Equal
+          {&meshVS, "MeshVS", &meshPS, "MeshPS", true, false, true},                   // 3 the scalp, Equal
+          {&hairVS, "InterpolateGSVS", &hairPS, "RenderPS", false, true, true}};       // 4 the hair
+      frame = std::make_unique<ShaderRunner>(device, pipes, TargetDesc{p.width, p.height, p.samples, {TargetFormat::kRGBA8, TargetFormat::kR32F}});
+      frameSize[0] = p.width;
+      frameSize[1] = p.height;
+      frameSize[2] = p.samples;
+      frameTextures = nullptr;
+      meshesBound = false;
+    }
+    ShaderRunner& r = *frame;
+    int4 levelCounts{0, 0, 0, 0};
+    if (frameTextures != m.textures) bindFrameTextures(r, *m.textures);
+    frameTextures = m.textures;
+    if (m.textures->hairSpecMaps)
+      for (int k = 0; k < 4; ++k) levelCounts[size_t(k)] = int((*m.textures->hairSpecMaps)[size_t(k)].size());
+    // The meshes, face then scalp, three vertices per triangle (object space: bound once).
+    const uint32_t faceVertices = m.face ? uint32_t(3 * m.face->triangles.size()) : 0;
+    const uint32_t scalpVertices = m.scalp ? uint32_t(3 * m.scalp->triangles.size()) : 0;
+    if (frameMeshes[0] != m.face || frameMeshes[1] != m.scalp || !meshesBound) {
+      std::vector<Vec4f> pos, nrm;
+      for (const TriMesh* mesh : {m.face, m.scalp}) {
+        if (!mesh) continue;
+        for (const auto& tri : mesh->triangles)
+          for (uint32_t idx : tri) {
+            const Vec3f n = mesh->normals.empty() ? Vec3f(0, 0, 1) : sdk11::normalize3(mesh->normals[idx]);
+            const Vec2f uv = mesh->uvs.empty() ? Vec2f{0, 0} : mesh->uvs[idx];
+            pos.push_back(Vec4f(mesh->positions[idx], uv.x));
+            nrm.push_back(Vec4f(n, uv.y));
+          }
+      }
+      pos = atLeastOne(pos);
+      nrm = atLeastOne(nrm);
+      r.setBuffer("g_MeshPositions", pos.data(), bytes(pos));
+      r.setBuffer("g_MeshNormals", nrm.data(), bytes(nrm));
+      frameMeshes[0] = m.face;
+      frameMeshes[1] = m.scalp;
+      meshesBound = true;
+    }
+    std::vector<Vec4f> plane;
+    for (const Vec3f& c : m.floorVertices) plane.push_back(Vec4f(c, 1.0f));
+    r.setBuffer("g_PlaneCorners", plane.data(), bytes(plane));
+    // The hair.
+    std::vector<Vec4f> pw, id, tangent;
+    hairBuffers(*m.hair, &pw, &id, &tangent);
+    const std::vector<uint32_t> seg = atLeastOne(*m.segments);
+    r.setBuffer("g_Segments", seg.data(), bytes(seg));
+    r.setBuffer("g_InterpolatedPositionAndWidth", pw.data(), bytes(pw));
+    r.setBuffer("g_InterpolatedIdAlphaTex", id.data(), bytes(id));
+    r.setBuffer("g_InterpolatedTangent", tangent.data(), bytes(tangent));
+    r.setBuffer("g_StrandSizes", m.vars->g_StrandSizes.data(), bytes(m.vars->g_StrandSizes));
+    r.setBuffer("g_TangentJitter", m.vars->g_TangentJitter.data(), bytes(m.vars->g_TangentJitter));
+    const std::vector<float> shadow = atLeastOne(*m.hairShadow);
+    r.setBuffer("g_HairVertexShadow", shadow.data(), bytes(shadow));
+    r.setBuffer("g_ShadowMap", m.shadowMap->data(), bytes(*m.shadowMap));
+    const sdk11::HairShadingParameters& sh = *m.shading;
+    const Vec4f eye(m.eyeHair, 0), view(m.viewVector, 0), lightHair(m.lightDirHair, 0), lightDir(m.light.vLightDir, 0),
+        lightPos(m.lightPos, 0), spec(sh.specColor[0], sh.specColor[1], sh.specColor[2], sh.specColor[3]),
+        ks(sh.ksP, sh.ksS, sh.kd, sh.ka), powers(sh.specPowerPrimary, sh.specPowerSecondary, sh.ksP_sparkles, sh.specPowerPrimarySparkles);
+    const int shadows = p.shadows ? 1 : 0, mapSize = p.shadowMapSize;
+    const uint32_t segments = uint32_t(m.segments->size());
+    r.setUniformMembers("FramePass", {bytesOf(&m.viewProj), bytesOf(&m.faceViewProj), bytesOf(&m.totalTransform), bytesOf(&m.light.mLightView),
+                                      bytesOf(&m.light.mLightViewProjClip2Tex), bytesOf(&eye), bytesOf(&view), bytesOf(&lightHair),
+                                      bytesOf(&lightDir), bytesOf(&lightPos), bytesOf(&spec), bytesOf(&ks), bytesOf(&powers),
+                                      bytesOf(&levelCounts), bytesOf(&shadows), bytesOf(&mapSize), bytesOf(&segments)});
+    const double wall = r.draw({{0, 0, faceVertices + scalpVertices},
+                                {1, 0, m.floor ? 6u : 0u},
+                                {2, 0, faceVertices},
+                                {3, faceVertices, scalpVertices},
+                                {4, 0, 6 * segments}},
+                               {{0.3176f, 0.3176f, 0.3176f, 0.0f}, {0, 0, 0, 0}});
+    seconds["MainPass"] += r.lastGpuSeconds() >= 0 ? r.lastGpuSeconds() : wall;
+    const size_t n = size_t(p.width) * size_t(p.height);
+    pixels->resize(n);
+    coverage->resize(n);
+    r.readTarget(0, pixels->data());
+    r.readTarget(1, coverage->data());
+  }
+
+  // The textures RenderPS and MeshPS read, as float4 texels (byte / 255, one channel read
+  // as grey with alpha 1: sampleLinearWrap's rule) with a table of (offset, width, height).
+  static void bindFrameTextures(ShaderRunner& r, const sdk11::Sdk11Textures& t) {
+    std::vector<Vec4f> texels;
+    std::vector<int4> table(2 + 16 * 4, int4{0, 0, 0, 0});
+    auto add = [&](size_t entry, const Image8* img) {
+      if (!img || img->width == 0) return;
+      table[entry] = {int(texels.size()), img->width, img->height, 0};
+      const int C = img->channels;
+      for (size_t k = 0; k < size_t(img->width) * size_t(img->height); ++k) {
+        const uint8_t* b = &img->texels[k * size_t(C)];
+        const float v = float(b[0]) / 255.0f;
+        texels.push_back(C < 4 ? Vec4f(v, v, v, 1.0f) : Vec4f(v, float(b[1]) / 255.0f, float(b[2]) / 255.0f, float(b[3]) / 255.0f));
+      }
+    };
+    add(0, t.hairTexture);
+    add(1, t.specularNoise);
+    if (t.hairSpecMaps)
+      for (size_t m = 0; m < 4; ++m) {
+        const auto& levels = (*t.hairSpecMaps)[m];
+        if (levels.size() > 16) throw Error(cat("RenderPS (Vulkan): HairSpecMap0", m + 1, " has ", levels.size(), " levels; 16 at most"));
+        for (size_t l = 0; l < levels.size(); ++l) add(2 + 16 * m + l, &levels[l]);
+      }
+    texels = atLeastOne(texels);
+    r.setBuffer("g_Texels", texels.data(), bytes(texels));
+    r.setBuffer("g_TextureLevels", table.data(), bytes(table));
+  }
 
   sdk11::ObstacleTexture voxelizeObstacles(const sdk11::CbOnceOnly& cb, const std::vector<sdk11::Implicit>& implicits,
                                            const sdk11::Float4x4& gridToWorld, float densityThreshold) {
@@ -505,6 +648,13 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
   v->shadowVS = v->module(dir, "InterpolateGSDepthVS", variant("InterpolateGSDepthVS"));
   v->shadowPS = v->module(dir, "RenderDepthPSSmall", "");
   v->pcf = v->load(dir, "ShadowPCF", variant("ShadowPCF"));
+  v->meshVS = v->module(dir, "MeshVS", "");
+  v->meshPS = v->module(dir, "MeshPS", "");
+  v->meshPSShadows = v->module(dir, "MeshPSShadows", "");
+  v->planeVS = v->module(dir, "VSDrawPlane", "");
+  v->planePS = v->module(dir, "PSDrawPlane", "");
+  v->hairVS = v->module(dir, "InterpolateGSVS", "");
+  v->hairPS = v->module(dir, "RenderPS", variant("RenderPS"));
 
   auto b = std::make_shared<Sdk11Backend>();
   b->name = "vulkan";
@@ -533,6 +683,18 @@ std::shared_ptr<Sdk11Backend> makeVulkanSdk11Backend(const Scene& sc, const Vulk
   b->shadowMapPass = [v](const sdk11::Sdk11ShadowPass& p, std::vector<float>* map, std::vector<float>* vertexShadow) {
     v->shadowMapPass(p, map, vertexShadow);
   };
+  // The main pass needs the scene's MSAA sample count on the device (lavapipe has 1 and 4).
+  const int samples = sc.sdk11Render.samples;
+  if (di.sampleCounts & uint32_t(samples)) {
+    b->manifest["main_pass"] = cat("vulkan, ", samples, "x MSAA");
+    b->mainPass = [v](const sdk11::Sdk11MainPass& m, std::vector<std::array<uint8_t, 4>>* pixels, std::vector<float>* coverage) {
+      v->mainPass(m, pixels, coverage);
+    };
+  } else {
+    for (const char* entry : {"MeshVS", "MeshPS", "MeshPSShadows", "VSDrawPlane", "PSDrawPlane", "InterpolateGSVS", "RenderPS"})
+      b->passes[entry] = "cpu";
+    b->manifest["main_pass"] = cat("cpu: ", di.name, " cannot draw with ", samples, " samples (render.samples = 4 runs it on the device)");
+  }
   b->deviceSeconds = [v] { return v->seconds; };
   return b;
 }

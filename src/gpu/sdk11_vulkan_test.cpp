@@ -23,7 +23,8 @@ namespace fs = std::filesystem;
 namespace {
 
 // The built-in procedural head under the sdk11 profile with the wind, the frame small and
-// without shadows unless a test turns them on (the shadow pass is a GPU pass).
+// without shadows unless a test turns them on (the shadow pass is a GPU pass), at 4x MSAA
+// so that lavapipe (1 or 4 samples) draws the main pass too.
 Scene proceduralSdk11(uint32_t frames) {
   SceneOverrides ov;
   ov.frames = frames;
@@ -31,6 +32,7 @@ Scene proceduralSdk11(uint32_t frames) {
   sc.sdk11Render.width = 64;
   sc.sdk11Render.height = 48;
   sc.sdk11Render.shadows = false;
+  sc.sdk11Render.samples = 4;
   return sc;
 }
 
@@ -144,7 +146,7 @@ TEST(VulkanBackend, RunPassesTheOracleWithDefaultTolerances) {
       sawPositions |= b.name == "particlePositions";
       sawVoxels |= b.name == "Texture_Voxelized_Obstacles";
       static const std::set<std::string> exact = {"RENDER_TARGET_OBSTACLES", "particlePositions", "g_TessellatedMasterStrand",
-                                                  "Texture_Voxelized_Obstacles"};
+                                                  "Texture_Voxelized_Obstacles", "coverage"};
       if (exact.count(b.name)) {
         for (const FieldDiff& fd : b.fields) EXPECT_EQ(fd.maxUlp, 0) << b.name << " " << frame << ": bit for bit on lavapipe (measured)";
       }
@@ -160,6 +162,28 @@ TEST(VulkanBackend, RunPassesTheOracleWithDefaultTolerances) {
   const std::string m = hairref::test::readFile(gpu + "/frame_0000/manifest.json");
   EXPECT_NE(m.find("\"UpdateParticlesSimulate\": \"vulkan\""), std::string::npos);
   EXPECT_NE(m.find("spirv_sha256.UpdateParticlesSimulate"), std::string::npos);
+  EXPECT_NE(m.find("\"main_pass\": \"vulkan, 4x MSAA\""), std::string::npos) << "the main pass ran on the device";
+  EXPECT_NE(m.find("\"RenderPS\": \"vulkan\""), std::string::npos);
+}
+
+// A device without the scene's MSAA sample count (lavapipe has no 8x) leaves the main pass
+// on the CPU and says so; the graphics runner refuses the count outright.
+TEST(VulkanBackend, MainPassStaysOnTheCpuWithoutTheSampleCount) {
+  Scene sc = proceduralSdk11(1);
+  sc.sdk11Render.samples = 8;
+  std::string why;
+  auto backend = backendOrSkip(sc, "", &why);
+  if (!backend) GTEST_SKIP() << why;
+  auto device = gpu::Device::open("");
+  const bool has8 = (device->info().sampleCounts & 8u) != 0;
+  EXPECT_EQ(bool(backend->mainPass), has8);
+  EXPECT_EQ(backend->passes.at("RenderPS"), has8 ? "vulkan" : "cpu");
+  if (!has8) {
+    EXPECT_NE(backend->manifest.at("main_pass").find("cannot draw with 8 samples"), std::string::npos) << backend->manifest.at("main_pass");
+    const gpu::SpirvModule vs = gpu::loadSpirv(cat(HAIRREF_SHADER_DIR, "/MeshVS.spv"), true);
+    const gpu::SpirvModule ps = gpu::loadSpirv(cat(HAIRREF_SHADER_DIR, "/MeshPS.spv"), true);
+    EXPECT_THROW(gpu::ShaderRunner(device, {{&vs, "MeshVS", &ps, "MeshPS"}}, gpu::TargetDesc{4, 4, 8, {gpu::TargetFormat::kRGBA8}}), Error);
+  }
 }
 
 TEST(VulkanBackend, EveryInjectedShaderBugFailsNamingItsBuffer) {

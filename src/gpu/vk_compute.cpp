@@ -155,6 +155,7 @@ DeviceInfo describe(VkPhysicalDevice d, int index) {
   i.name = p.deviceName;
   i.vendorId = p.vendorID;
   i.deviceId = p.deviceID;
+  i.sampleCounts = p.limits.framebufferColorSampleCounts & p.limits.framebufferDepthSampleCounts;
   i.api = cat(VK_API_VERSION_MAJOR(p.apiVersion), ".", VK_API_VERSION_MINOR(p.apiVersion), ".", VK_API_VERSION_PATCH(p.apiVersion));
   i.driver = cat("driver version 0x", std::hex, p.driverVersion);
   if (p.apiVersion >= VK_API_VERSION_1_2) {
@@ -279,16 +280,24 @@ struct ShaderRunner::Impl {
   VkSampler sampler = VK_NULL_HANDLE;
   VkQueryPool queries = VK_NULL_HANDLE;
   double lastGpuSeconds = -1;
-  // Graphics mode: the second module, the target and its read-back buffer.
-  VkShaderModule pixelShader = VK_NULL_HANDLE;
+  // Graphics mode: the pipelines' modules, the render pass, its images (colours, depth,
+  // then the resolves when multisampled) and one read-back buffer per colour.
+  struct Image {
+    VkImage image = VK_NULL_HANDLE;
+    VkDeviceMemory memory = VK_NULL_HANDLE;
+    VkImageView view = VK_NULL_HANDLE;
+  };
+  std::vector<VkShaderModule> modules;
+  std::vector<VkPipeline> drawPipelines;
   VkRenderPass renderPass = VK_NULL_HANDLE;
   VkFramebuffer framebuffer = VK_NULL_HANDLE;
-  VkImage color = VK_NULL_HANDLE, depth = VK_NULL_HANDLE;
-  VkImageView colorView = VK_NULL_HANDLE, depthView = VK_NULL_HANDLE;
-  VkDeviceMemory colorMemory = VK_NULL_HANDLE, depthMemory = VK_NULL_HANDLE;
-  int width = 0, height = 0;
+  std::vector<Image> images;
+  std::vector<TargetFormat> colorFormats;
+  int width = 0, height = 0, samples = 1;
   struct Bound;
-  std::unique_ptr<Bound> readback;
+  std::vector<std::unique_ptr<Bound>> readbacks;
+  // The image colour attachment k is read back from.
+  VkImage readable(size_t k) const { return images[samples > 1 ? colorFormats.size() + 1 + k : k].image; }
   void createLayout(VkShaderStageFlags stages);
   // Submits, waits, reads the two timestamps into lastGpuSeconds; returns the wall seconds.
   double submitTimed(VkCommandBuffer cb) {
@@ -327,19 +336,19 @@ struct ShaderRunner::Impl {
       if (b.image) vkDestroyImage(device, b.image, nullptr);
       if (b.imageMemory) vkFreeMemory(device, b.imageMemory, nullptr);
     }
-    if (readback) {
-      vkDestroyBuffer(device, readback->buffer, nullptr);
-      vkFreeMemory(device, readback->memory, nullptr);
+    for (auto& r : readbacks) {
+      vkDestroyBuffer(device, r->buffer, nullptr);
+      vkFreeMemory(device, r->memory, nullptr);
     }
     if (framebuffer) vkDestroyFramebuffer(device, framebuffer, nullptr);
-    for (VkImageView v : {colorView, depthView})
-      if (v) vkDestroyImageView(device, v, nullptr);
-    for (VkImage i : {color, depth})
-      if (i) vkDestroyImage(device, i, nullptr);
-    for (VkDeviceMemory m : {colorMemory, depthMemory})
-      if (m) vkFreeMemory(device, m, nullptr);
+    for (Image& i : images) {
+      if (i.view) vkDestroyImageView(device, i.view, nullptr);
+      if (i.image) vkDestroyImage(device, i.image, nullptr);
+      if (i.memory) vkFreeMemory(device, i.memory, nullptr);
+    }
     if (renderPass) vkDestroyRenderPass(device, renderPass, nullptr);
-    if (pixelShader) vkDestroyShaderModule(device, pixelShader, nullptr);
+    for (VkPipeline p : drawPipelines) vkDestroyPipeline(device, p, nullptr);
+    for (VkShaderModule m : modules) vkDestroyShaderModule(device, m, nullptr);
     if (queries) vkDestroyQueryPool(device, queries, nullptr);
     if (sampler) vkDestroySampler(device, sampler, nullptr);
     if (pool) vkDestroyDescriptorPool(device, pool, nullptr);
@@ -520,69 +529,111 @@ ShaderRunner::ShaderRunner(std::shared_ptr<Device> device, const SpirvModule& mo
   check(vkCreateComputePipelines(I.device, VK_NULL_HANDLE, 1, &cpi, nullptr, &I.pipeline), "vkCreateComputePipelines");
 }
 
-ShaderRunner::ShaderRunner(std::shared_ptr<Device> device, const SpirvModule& vs, const std::string& vsEntry, const SpirvModule& ps,
-                           const std::string& psEntry, int width, int height)
+ShaderRunner::ShaderRunner(std::shared_ptr<Device> device, const std::vector<DrawPipeline>& pipelines, const TargetDesc& target)
     : impl_(std::make_unique<Impl>()) {
   Impl& I = *impl_;
   I.owner = std::move(device);
   I.dev = I.owner->impl_.get();
   I.device = I.dev->device;
-  if (!I.dev->graphics) throw Error(cat("Vulkan: ", I.dev->info.name, " has no queue that draws (", vsEntry, " needs one)"));
-  if (!ps.resources.empty()) throw Error(cat("Vulkan runner: pixel shader ", psEntry, " has resources; only the vertex shader's are bound"));
-  I.resources = vs.resources;
-  I.width = width;
-  I.height = height;
-  I.shader = shaderModule(I.device, vs);
-  I.pixelShader = shaderModule(I.device, ps);
+  if (pipelines.empty()) throw Error("Vulkan runner: a graphics runner needs a pipeline");
+  if (target.colors.empty()) throw Error("Vulkan runner: a render target needs a colour attachment");
+  if (!I.dev->graphics)
+    throw Error(cat("Vulkan: ", I.dev->info.name, " has no queue that draws (", pipelines[0].vsEntry, " needs one)"));
+  const int S = target.samples;
+  if (S != 1 && S != 2 && S != 4 && S != 8 && S != 16) throw Error(cat("Vulkan runner: ", S, " samples (1, 2, 4, 8 or 16)"));
+  if (!(I.dev->info.sampleCounts & uint32_t(S))) throw Error(cat("Vulkan: ", I.dev->info.name, " cannot draw with ", S, " samples"));
+  // The resources of every module, one binding per name.
+  for (const DrawPipeline& p : pipelines)
+    for (const SpirvModule* m : {p.vs, p.ps})
+      for (const ShaderResource& r : m->resources) {
+        bool known = false;
+        for (const ShaderResource& k : I.resources) {
+          if (k.name == r.name && (k.binding != r.binding || k.kind != r.kind))
+            throw Error(cat("Vulkan runner: '", r.name, "' has binding ", k.binding, " in one module and ", r.binding, " in another"));
+          if (k.name != r.name && k.binding == r.binding)
+            throw Error(cat("Vulkan runner: '", r.name, "' and '", k.name, "' share binding ", r.binding, " (give them distinct registers)"));
+          known = known || k.name == r.name;
+        }
+        if (!known) I.resources.push_back(r);
+      }
+  I.width = target.width;
+  I.height = target.height;
+  I.samples = S;
+  I.colorFormats = target.colors;
   I.createLayout(VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT);
-  // The target: R32F colour (read back after the pass) and D32 depth.
-  auto image = [&](VkFormat f, VkImageUsageFlags usage, VkImageAspectFlags aspect, VkImage* img, VkDeviceMemory* mem, VkImageView* view) {
+  const VkSampleCountFlagBits samples = VkSampleCountFlagBits(S);
+  auto format = [](TargetFormat f) { return f == TargetFormat::kR32F ? VK_FORMAT_R32_SFLOAT : VK_FORMAT_R8G8B8A8_UNORM; };
+  auto image = [&](VkFormat f, VkSampleCountFlagBits n, VkImageUsageFlags usage, VkImageAspectFlags aspect) {
+    Impl::Image im;
     VkImageCreateInfo ii{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
     ii.imageType = VK_IMAGE_TYPE_2D;
     ii.format = f;
-    ii.extent = {uint32_t(width), uint32_t(height), 1};
+    ii.extent = {uint32_t(I.width), uint32_t(I.height), 1};
     ii.mipLevels = ii.arrayLayers = 1;
-    ii.samples = VK_SAMPLE_COUNT_1_BIT;
+    ii.samples = n;
     ii.tiling = VK_IMAGE_TILING_OPTIMAL;
     ii.usage = usage;
-    check(vkCreateImage(I.device, &ii, nullptr, img), "vkCreateImage (target)");
+    check(vkCreateImage(I.device, &ii, nullptr, &im.image), "vkCreateImage (target)");
+    I.images.push_back(im);  // destroyed with the runner from here on
+    Impl::Image& back = I.images.back();
     VkMemoryRequirements req;
-    vkGetImageMemoryRequirements(I.device, *img, &req);
+    vkGetImageMemoryRequirements(I.device, back.image, &req);
     VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
     ai.allocationSize = req.size;
     ai.memoryTypeIndex = I.memoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-    check(vkAllocateMemory(I.device, &ai, nullptr, mem), "vkAllocateMemory (target)");
-    check(vkBindImageMemory(I.device, *img, *mem, 0), "vkBindImageMemory");
+    check(vkAllocateMemory(I.device, &ai, nullptr, &back.memory), "vkAllocateMemory (target)");
+    check(vkBindImageMemory(I.device, back.image, back.memory, 0), "vkBindImageMemory");
     VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
-    vi.image = *img;
+    vi.image = back.image;
     vi.viewType = VK_IMAGE_VIEW_TYPE_2D;
     vi.format = f;
     vi.subresourceRange = {aspect, 0, 1, 0, 1};
-    check(vkCreateImageView(I.device, &vi, nullptr, view), "vkCreateImageView (target)");
+    check(vkCreateImageView(I.device, &vi, nullptr, &back.view), "vkCreateImageView (target)");
   };
-  image(VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, VK_IMAGE_ASPECT_COLOR_BIT, &I.color,
-        &I.colorMemory, &I.colorView);
-  image(VK_FORMAT_D32_SFLOAT, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, VK_IMAGE_ASPECT_DEPTH_BIT, &I.depth, &I.depthMemory, &I.depthView);
-  VkAttachmentDescription at[2]{};
-  at[0].format = VK_FORMAT_R32_SFLOAT;
-  at[0].samples = VK_SAMPLE_COUNT_1_BIT;
-  at[0].loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
-  at[0].storeOp = VK_ATTACHMENT_STORE_OP_STORE;
-  at[0].stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
-  at[0].stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
-  at[0].initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
-  at[0].finalLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
-  at[1] = at[0];
-  at[1].format = VK_FORMAT_D32_SFLOAT;
-  at[1].storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
-  at[1].finalLayout = VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
-  VkAttachmentReference colorRef{0, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL}, depthRef{1, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
+  const size_t C = target.colors.size();
+  const VkImageUsageFlags readUsage = VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  for (TargetFormat f : target.colors) image(format(f), samples, readUsage, VK_IMAGE_ASPECT_COLOR_BIT);
+  image(VK_FORMAT_D32_SFLOAT, samples, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, VK_IMAGE_ASPECT_DEPTH_BIT);
+  if (S > 1)
+    for (TargetFormat f : target.colors)
+      image(format(f), VK_SAMPLE_COUNT_1_BIT, readUsage | VK_IMAGE_USAGE_TRANSFER_DST_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+  // Attachments in the images' order; the read ones end in TRANSFER_SRC for the copy.
+  std::vector<VkAttachmentDescription> at;
+  std::vector<VkAttachmentReference> colorRefs, resolveRefs;
+  auto attachment = [&](VkFormat f, VkSampleCountFlagBits n, VkAttachmentLoadOp load, VkAttachmentStoreOp store, VkImageLayout final) {
+    VkAttachmentDescription d{};
+    d.format = f;
+    d.samples = n;
+    d.loadOp = load;
+    d.storeOp = store;
+    d.stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+    d.stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+    d.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+    d.finalLayout = final;
+    at.push_back(d);
+  };
+  for (size_t k = 0; k < C; ++k) {
+    // Stored even when resolved: lavapipe (Mesa 22.3) resolves from the stored samples.
+    attachment(format(target.colors[k]), samples, VK_ATTACHMENT_LOAD_OP_CLEAR, VK_ATTACHMENT_STORE_OP_STORE,
+               S > 1 ? VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL : VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
+    colorRefs.push_back({uint32_t(k), VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL});
+  }
+  attachment(VK_FORMAT_D32_SFLOAT, samples, VK_ATTACHMENT_LOAD_OP_CLEAR, VK_ATTACHMENT_STORE_OP_DONT_CARE,
+             VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL);
+  const VkAttachmentReference depthRef{uint32_t(C), VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
+  if (S > 1)
+    for (size_t k = 0; k < C; ++k) {
+      attachment(format(target.colors[k]), VK_SAMPLE_COUNT_1_BIT, VK_ATTACHMENT_LOAD_OP_DONT_CARE, VK_ATTACHMENT_STORE_OP_STORE,
+                 VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
+      resolveRefs.push_back({uint32_t(C + 1 + k), VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL});
+    }
   VkSubpassDescription sp{};
   sp.pipelineBindPoint = VK_PIPELINE_BIND_POINT_GRAPHICS;
-  sp.colorAttachmentCount = 1;
-  sp.pColorAttachments = &colorRef;
+  sp.colorAttachmentCount = uint32_t(C);
+  sp.pColorAttachments = colorRefs.data();
+  sp.pResolveAttachments = S > 1 ? resolveRefs.data() : nullptr;
   sp.pDepthStencilAttachment = &depthRef;
-  // The colour writes (and the layout change to TRANSFER_SRC) before the read-back copy.
+  // The colour writes and resolves (and the layout change to TRANSFER_SRC) before the read-back copy.
   VkSubpassDependency dep{};
   dep.srcSubpass = 0;
   dep.dstSubpass = VK_SUBPASS_EXTERNAL;
@@ -591,36 +642,30 @@ ShaderRunner::ShaderRunner(std::shared_ptr<Device> device, const SpirvModule& vs
   dep.srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT;
   dep.dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
   VkRenderPassCreateInfo rpi{VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO};
-  rpi.attachmentCount = 2;
-  rpi.pAttachments = at;
+  rpi.attachmentCount = uint32_t(at.size());
+  rpi.pAttachments = at.data();
   rpi.subpassCount = 1;
   rpi.pSubpasses = &sp;
   rpi.dependencyCount = 1;
   rpi.pDependencies = &dep;
   check(vkCreateRenderPass(I.device, &rpi, nullptr, &I.renderPass), "vkCreateRenderPass");
-  VkImageView views[2] = {I.colorView, I.depthView};
+  std::vector<VkImageView> views;
+  for (const Impl::Image& im : I.images) views.push_back(im.view);
   VkFramebufferCreateInfo fbi{VK_STRUCTURE_TYPE_FRAMEBUFFER_CREATE_INFO};
   fbi.renderPass = I.renderPass;
-  fbi.attachmentCount = 2;
-  fbi.pAttachments = views;
-  fbi.width = uint32_t(width);
-  fbi.height = uint32_t(height);
+  fbi.attachmentCount = uint32_t(views.size());
+  fbi.pAttachments = views.data();
+  fbi.width = uint32_t(I.width);
+  fbi.height = uint32_t(I.height);
   fbi.layers = 1;
   check(vkCreateFramebuffer(I.device, &fbi, nullptr, &I.framebuffer), "vkCreateFramebuffer");
-  VkPipelineShaderStageCreateInfo stages[2]{};
-  stages[0].sType = stages[1].sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
-  stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
-  stages[0].module = I.shader;
-  stages[0].pName = vsEntry.c_str();
-  stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT;
-  stages[1].module = I.pixelShader;
-  stages[1].pName = psEntry.c_str();
+  // The fixed state every pipeline shares.
   VkPipelineVertexInputStateCreateInfo vin{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
   VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
   ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
   // D3D's viewport: clip y up maps to the top row (a negative height, Vulkan 1.1).
-  VkViewport viewport{0.0f, float(height), float(width), -float(height), 0.0f, 1.0f};
-  VkRect2D scissor{{0, 0}, {uint32_t(width), uint32_t(height)}};
+  VkViewport viewport{0.0f, float(I.height), float(I.width), -float(I.height), 0.0f, 1.0f};
+  VkRect2D scissor{{0, 0}, {uint32_t(I.width), uint32_t(I.height)}};
   VkPipelineViewportStateCreateInfo vp{VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO};
   vp.viewportCount = vp.scissorCount = 1;
   vp.pViewports = &viewport;
@@ -630,59 +675,93 @@ ShaderRunner::ShaderRunner(std::shared_ptr<Device> device, const SpirvModule& vs
   rs.cullMode = VK_CULL_MODE_NONE;
   rs.lineWidth = 1.0f;
   VkPipelineMultisampleStateCreateInfo ms{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
-  ms.rasterizationSamples = VK_SAMPLE_COUNT_1_BIT;
-  VkPipelineDepthStencilStateCreateInfo ds{VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO};
-  ds.depthTestEnable = ds.depthWriteEnable = VK_TRUE;
-  ds.depthCompareOp = VK_COMPARE_OP_LESS;
-  VkPipelineColorBlendAttachmentState cba{};
-  cba.colorWriteMask = VK_COLOR_COMPONENT_R_BIT;
-  VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
-  cb.attachmentCount = 1;
-  cb.pAttachments = &cba;
-  VkGraphicsPipelineCreateInfo gpi{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
-  gpi.stageCount = 2;
-  gpi.pStages = stages;
-  gpi.pVertexInputState = &vin;
-  gpi.pInputAssemblyState = &ia;
-  gpi.pViewportState = &vp;
-  gpi.pRasterizationState = &rs;
-  gpi.pMultisampleState = &ms;
-  gpi.pDepthStencilState = &ds;
-  gpi.pColorBlendState = &cb;
-  gpi.layout = I.pipelineLayout;
-  gpi.renderPass = I.renderPass;
-  check(vkCreateGraphicsPipelines(I.device, VK_NULL_HANDLE, 1, &gpi, nullptr, &I.pipeline), "vkCreateGraphicsPipelines");
-  I.readback = std::make_unique<Impl::Bound>();
-  I.makeBuffer(*I.readback, size_t(width) * size_t(height) * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+  ms.rasterizationSamples = samples;  // shading once per pixel (no sample shading), as D3D11 without SV_SampleIndex
+  for (const DrawPipeline& p : pipelines) {
+    const VkShaderModule vsModule = shaderModule(I.device, *p.vs);
+    I.modules.push_back(vsModule);
+    const VkShaderModule psModule = shaderModule(I.device, *p.ps);
+    I.modules.push_back(psModule);
+    VkPipelineShaderStageCreateInfo stages[2]{};
+    stages[0].sType = stages[1].sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
+    stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
+    stages[0].module = vsModule;
+    stages[0].pName = p.vsEntry.c_str();
+    stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT;
+    stages[1].module = psModule;
+    stages[1].pName = p.psEntry.c_str();
+    VkPipelineDepthStencilStateCreateInfo ds{VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO};
+    ds.depthTestEnable = VK_TRUE;
+    ds.depthWriteEnable = p.depthWrite ? VK_TRUE : VK_FALSE;
+    ds.depthCompareOp = p.depthEqual ? VK_COMPARE_OP_EQUAL : VK_COMPARE_OP_LESS;
+    std::vector<VkPipelineColorBlendAttachmentState> cba(C);
+    for (size_t k = 0; k < C; ++k) {
+      const VkColorComponentFlags all = target.colors[k] == TargetFormat::kR32F
+                                            ? VK_COLOR_COMPONENT_R_BIT
+                                            : VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
+      cba[k].colorWriteMask = p.colorWrite ? all : 0;  // opaque writes, no blending
+    }
+    VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
+    cb.attachmentCount = uint32_t(C);
+    cb.pAttachments = cba.data();
+    VkGraphicsPipelineCreateInfo gpi{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
+    gpi.stageCount = 2;
+    gpi.pStages = stages;
+    gpi.pVertexInputState = &vin;
+    gpi.pInputAssemblyState = &ia;
+    gpi.pViewportState = &vp;
+    gpi.pRasterizationState = &rs;
+    gpi.pMultisampleState = &ms;
+    gpi.pDepthStencilState = &ds;
+    gpi.pColorBlendState = &cb;
+    gpi.layout = I.pipelineLayout;
+    gpi.renderPass = I.renderPass;
+    VkPipeline pipe = VK_NULL_HANDLE;
+    check(vkCreateGraphicsPipelines(I.device, VK_NULL_HANDLE, 1, &gpi, nullptr, &pipe), "vkCreateGraphicsPipelines");
+    I.drawPipelines.push_back(pipe);
+  }
+  for (size_t k = 0; k < C; ++k) {
+    I.readbacks.push_back(std::make_unique<Impl::Bound>());
+    I.makeBuffer(*I.readbacks.back(), size_t(I.width) * size_t(I.height) * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+  }
 }
 
-double ShaderRunner::draw(uint32_t vertexCount, float clearValue) {
+double ShaderRunner::draw(const std::vector<DrawCall>& draws, const std::vector<std::array<float, 4>>& clearColors) {
   Impl& I = *impl_;
   if (!I.renderPass) throw Error("Vulkan runner: draw on a compute runner");
+  if (clearColors.size() != I.colorFormats.size())
+    throw Error(cat("Vulkan runner: ", clearColors.size(), " clear colours for ", I.colorFormats.size(), " attachments"));
   for (auto& r : I.resources)
     if (!I.bound.count(r.name)) throw Error(cat("Vulkan runner: resource '", r.name, "' has no data; set it before drawing"));
+  for (const DrawCall& d : draws)
+    if (d.pipeline < 0 || size_t(d.pipeline) >= I.drawPipelines.size()) throw Error(cat("Vulkan runner: no pipeline ", d.pipeline));
   VkCommandBuffer cb = I.begin();
   if (I.queries) vkCmdResetQueryPool(cb, I.queries, 0, 2);
-  VkClearValue clear[2];
-  clear[0].color.float32[0] = clearValue;
-  clear[1].depthStencil = {1.0f, 0};
+  std::vector<VkClearValue> clear(I.images.size());
+  for (size_t k = 0; k < clearColors.size(); ++k)
+    for (int c = 0; c < 4; ++c) clear[k].color.float32[c] = clearColors[k][size_t(c)];
+  clear[clearColors.size()].depthStencil = {1.0f, 0};
   VkRenderPassBeginInfo rbi{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
   rbi.renderPass = I.renderPass;
   rbi.framebuffer = I.framebuffer;
   rbi.renderArea = {{0, 0}, {uint32_t(I.width), uint32_t(I.height)}};
-  rbi.clearValueCount = 2;
-  rbi.pClearValues = clear;
+  rbi.clearValueCount = uint32_t(clear.size());
+  rbi.pClearValues = clear.data();
   if (I.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, I.queries, 0);
   vkCmdBeginRenderPass(cb, &rbi, VK_SUBPASS_CONTENTS_INLINE);
-  vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_GRAPHICS, I.pipeline);
   vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_GRAPHICS, I.pipelineLayout, 0, 1, &I.set, 0, nullptr);
-  if (vertexCount) vkCmdDraw(cb, vertexCount, 1, 0, 0);
+  for (const DrawCall& d : draws) {
+    if (d.vertexCount == 0) continue;
+    vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_GRAPHICS, I.drawPipelines[size_t(d.pipeline)]);
+    vkCmdDraw(cb, d.vertexCount, 1, d.firstVertex, 0);
+  }
   vkCmdEndRenderPass(cb);
   if (I.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT, I.queries, 1);
-  VkBufferImageCopy copy{};
-  copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-  copy.imageExtent = {uint32_t(I.width), uint32_t(I.height), 1};
-  vkCmdCopyImageToBuffer(cb, I.color, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, I.readback->buffer, 1, &copy);
+  for (size_t k = 0; k < I.colorFormats.size(); ++k) {
+    VkBufferImageCopy copy{};
+    copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    copy.imageExtent = {uint32_t(I.width), uint32_t(I.height), 1};
+    vkCmdCopyImageToBuffer(cb, I.readable(k), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, I.readbacks[k]->buffer, 1, &copy);
+  }
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
@@ -690,13 +769,15 @@ double ShaderRunner::draw(uint32_t vertexCount, float clearValue) {
   return I.submitTimed(cb);
 }
 
-void ShaderRunner::readTarget(float* out) const {
+void ShaderRunner::readTarget(int index, void* out) const {
   const Impl& I = *impl_;
-  if (!I.readback) throw Error("Vulkan runner: readTarget on a compute runner");
+  if (I.readbacks.empty()) throw Error("Vulkan runner: readTarget on a compute runner");
+  if (index < 0 || size_t(index) >= I.readbacks.size()) throw Error(cat("Vulkan runner: no colour attachment ", index));
+  const Impl::Bound& b = *I.readbacks[size_t(index)];
   void* p = nullptr;
-  check(vkMapMemory(I.device, I.readback->memory, 0, I.readback->bytes, 0, &p), "vkMapMemory");
-  std::memcpy(out, p, I.readback->bytes);
-  vkUnmapMemory(I.device, I.readback->memory);
+  check(vkMapMemory(I.device, b.memory, 0, b.bytes, 0, &p), "vkMapMemory");
+  std::memcpy(out, p, b.bytes);
+  vkUnmapMemory(I.device, b.memory);
 }
 
 ShaderRunner::~ShaderRunner() = default;

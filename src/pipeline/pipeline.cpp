@@ -318,7 +318,10 @@ struct EngineT : Engine {
       scn.textures.hairTexture = maps.hairTexture ? &*maps.hairTexture : nullptr;
       scn.textures.specularNoise = maps.specularNoise ? &*maps.specularNoise : nullptr;
       scn.textures.hairSpecMaps = &maps.hairSpecMaps;
-      if (P.backend) scn.shadowMapPass = P.backend->shadowMapPass;
+      if (P.backend) {
+        scn.shadowMapPass = P.backend->shadowMapPass;
+        scn.mainPass = P.backend->mainPass;
+      }
       const sdk11::Sdk11Frame f = sdk11::renderSdk11Frame(sc.sdk11Render, scn);
       ImageF& im = out.image;
       im.width = f.width;

@@ -575,9 +575,14 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
         top.sub(table).failAt(nullptr, "", "the sdk11 profile renders with the SDK's camera, light, presets and shadows; "
                                            "remove this table (render.preset, render.shadows choose among the SDK's own)");
     Section s = top.sub("render");
-    for (const char* k : {"samples", "ssaa", "geometry", "draw_obstacles", "transparency", "hair_alpha", "peel_layers", "embree_isa"})
-      if (s.has(k)) s.failAt(s.node(k), k, "belongs to the generic renderer; the sdk11 frame is the SDK's (8x MSAA, opaque hair)");
+    for (const char* k : {"ssaa", "geometry", "draw_obstacles", "transparency", "hair_alpha", "peel_layers", "embree_isa"})
+      if (s.has(k)) s.failAt(s.node(k), k, "belongs to the generic renderer; the sdk11 frame is the SDK's (MSAA, opaque hair)");
     sdk11::Sdk11RenderParams& r = sc.sdk11Render;
+    // The SDK's 8x MSAA by default; 4 for a device without 8x (lavapipe draws 1 or 4 samples).
+    const int64_t samples = s.integer("samples", 8, 1, 16);
+    if (standardSamplePattern(int(samples)).empty())
+      s.failAt(s.node("samples"), "samples", cat(samples, " is not a D3D11 standard sample count (1, 2, 4, 8, 16)"));
+    r.samples = int(samples);
     r.width = int(s.integer("width", 1024, 1, 16384));
     r.height = int(s.integer("height", 768, 1, 16384));
     r.preset = int(s.integer("preset", 0, 0, 2));

@@ -42,6 +42,8 @@ struct Sdk11Backend {
       renderInterpolatedHair;
   // The shadow map's depth pass (InterpolateGSDepthVS + RenderDepthPSSmall), then ShadowPCF per vertex.
   std::function<void(const sdk11::Sdk11ShadowPass&, std::vector<float>* map, std::vector<float>* vertexShadow)> shadowMapPass;
+  // The main pass (depth pre-pass, floor, face, scalp, hair strips with RenderPS; MSAA, resolve).
+  std::function<void(const sdk11::Sdk11MainPass&, std::vector<std::array<uint8_t, 4>>*, std::vector<float>*)> mainPass;
   // Device time per pass, summed since the start (seconds; empty without timestamps).
   std::function<std::map<std::string, double>()> deviceSeconds;
 };

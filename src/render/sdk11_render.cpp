@@ -287,6 +287,37 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
   fr.shadowMap = shadowRt.value;
 
   // ---- the main pass
+  const float planeR = 30.0f, planeH = -10.0f;  // CreatePlane(30, -10)
+  const Vec3f q[4] = {{-planeR, planeH, planeR}, {planeR, planeH, planeR}, {planeR, planeH, -planeR}, {-planeR, planeH, -planeR}};
+  const std::array<Vec3f, 6> floorVertices = {q[0], q[1], q[2], q[0], q[2], q[3]};
+  const Vec3f lightPos = center - light.vLightDir;  // vLightPos
+  const Vec3f V = normalize3(eyeHair - Vec3f(1, 1, 1));  // RenderPS's constant view vector
+  const bool drawFace = sc.face && p.face, drawScalp = sc.scalp && p.face;
+  if (sc.mainPass) {
+    Sdk11MainPass mp;
+    mp.params = &p;
+    mp.shading = &shade;
+    mp.textures = &sc.textures;
+    mp.hair = &hair;
+    mp.vars = &sv;
+    mp.segments = &segments;
+    mp.hairShadow = &fr.hairShadow;
+    mp.shadowMap = &fr.shadowMap;
+    mp.face = drawFace ? sc.face : nullptr;
+    mp.scalp = drawScalp ? sc.scalp : nullptr;
+    mp.floor = p.floor;
+    mp.floorVertices = floorVertices;
+    mp.viewProj = viewProj;
+    mp.faceViewProj = faceViewProj;
+    mp.totalTransform = sc.totalTransform;
+    mp.light = light;
+    mp.eyeHair = eyeHair;
+    mp.viewVector = V;
+    mp.lightDirHair = lightDirHair;
+    mp.lightPos = lightPos;
+    sc.mainPass(mp, &fr.pixels, &fr.hairCoverage);
+    return fr;
+  }
   RenderTarget rt(p.width, p.height, p.samples, true, false);
   rt.clear({0.3176f, 0.3176f, 0.3176f, 0.0f}, 0, 1.0f);
   auto lit = [&](const Vec3f& w, int W) {
@@ -310,7 +341,6 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
       }
     return v;
   };
-  const bool drawFace = sc.face && p.face, drawScalp = sc.scalp && p.face;
   const std::vector<RasterVertex> faceVerts = drawFace ? meshVertices(*sc.face) : std::vector<RasterVertex>{};
   const std::vector<RasterVertex> scalpVerts = drawScalp ? meshVertices(*sc.scalp) : std::vector<RasterVertex>{};
   {
@@ -322,17 +352,14 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
     if (drawScalp) drawTriangles(rt, st, scalpVerts, none);
   }
   if (p.floor) {
-    // CreatePlane(30, -10); PSDrawPlane: white x (the per-vertex light vector, interpolated
-    // and renormalized, against the normal) x 16 x 16 PCF, alpha included.
-    const float r = 30.0f, h = -10.0f;
-    const Vec3f q[4] = {{-r, h, r}, {r, h, r}, {r, h, -r}, {-r, h, -r}};
-    const Vec3f lightPos = center - light.vLightDir;  // vLightPos
+    // PSDrawPlane: white x (the per-vertex light vector, interpolated and renormalized,
+    // against the normal) x 16 x 16 PCF, alpha included.
     std::vector<RasterVertex> v;
-    for (int idx : {0, 1, 2, 0, 2, 3}) {
+    for (const Vec3f& c : floorVertices) {
       RasterVertex rv;
-      rv.clip = mulPoint4(q[idx], viewProj);
-      const Vec3f toLight = normalize3(lightPos - q[idx]);
-      rv.attr = {q[idx].x, q[idx].y, q[idx].z, toLight.x, toLight.y, toLight.z, 0, 0};
+      rv.clip = mulPoint4(c, viewProj);
+      const Vec3f toLight = normalize3(lightPos - c);
+      rv.attr = {c.x, c.y, c.z, toLight.x, toLight.y, toLight.z, 0, 0};
       v.push_back(rv);
     }
     DrawState st;
@@ -380,8 +407,6 @@ Sdk11Frame renderSdk11Frame(const Sdk11RenderParams& p, const Sdk11Scene& sc) {
   }
   {
     // The hair: M strands, then S (hair.vertices is in that order), InterpolateGS + RenderPS.
-    const Vec3f P1(1, 1, 1);
-    const Vec3f V = normalize3(eyeHair - P1);  // RenderPS's constant view vector
     DrawState st;
     st.attributes = 6;
     st.tag = 2;

@@ -64,6 +64,7 @@ struct Sdk11Textures {
 };
 
 struct Sdk11ShadowPass;
+struct Sdk11MainPass;
 
 struct Sdk11Scene {
   const InterpolatedHair* hair = nullptr;
@@ -81,6 +82,10 @@ struct Sdk11Scene {
   // compute pass); null: here. Fills the R32F map (size^2, row 0 the top) and one shadow
   // per interpolated vertex.
   std::function<void(const Sdk11ShadowPass&, std::vector<float>* map, std::vector<float>* vertexShadow)> shadowMapPass;
+  // The main pass (depth pre-pass, floor, face, scalp, hair; MSAA, resolve) on a backend
+  // (gpu/sdk11_vulkan.h: Vulkan's graphics pipeline); null: here. Fills the resolved
+  // pixels (rows from the top) and the hair coverage per pixel.
+  std::function<void(const Sdk11MainPass&, std::vector<std::array<uint8_t, 4>>* pixels, std::vector<float>* hairCoverage)> mainPass;
 };
 
 // HairShadows::UpdateMatrices: the light's view, its ortho box around g_Center +- e.
@@ -100,6 +105,25 @@ struct Sdk11ShadowPass {
   Float4x4 hairToLightWorld, totalTransform;
   LightMatrices light;
   int size = 0;
+};
+
+// What the main pass draws, with the frame's constants as renderSdk11Frame derives them.
+struct Sdk11MainPass {
+  const Sdk11RenderParams* params = nullptr;
+  const HairShadingParameters* shading = nullptr;
+  const Sdk11Textures* textures = nullptr;
+  const InterpolatedHair* hair = nullptr;
+  const StrandVariables* vars = nullptr;
+  const std::vector<uint32_t>* segments = nullptr;  // each segment's first vertex, in draw order
+  const std::vector<float>* hairShadow = nullptr;   // ShadowPCF per vertex (zeros without shadows)
+  const std::vector<float>* shadowMap = nullptr;    // the light-view z map
+  const TriMesh* face = nullptr;                    // null: not drawn
+  const TriMesh* scalp = nullptr;
+  bool floor = false;
+  std::array<Vec3f, 6> floorVertices;               // the plane's two triangles
+  Float4x4 viewProj, faceViewProj, totalTransform;
+  LightMatrices light;
+  Vec3f eyeHair, viewVector, lightDirHair, lightPos;  // TransformedEyePosition, RenderPS's V and L, the floor's light point
 };
 
 // D3DXMatrixLookAtLH, PerspectiveFovLH, OrthoLH (float).
