@@ -9,8 +9,10 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "core/error.h"
 #include "gpu/sdk11_vulkan.h"
 #include "pipeline/sdk11_geometry.h"
+#include "render/sdk11_render.h"
 
 using namespace hairref;
 
@@ -47,6 +49,11 @@ struct VulkanBench {
   double seconds(const std::string& pass) const {
     auto s = backend->deviceSeconds();
     return s.count(pass) ? s[pass] : 0.0;
+  }
+  double allSeconds() const {
+    double t = 0;
+    for (const auto& [pass, sec] : backend->deviceSeconds()) t += sec;
+    return t;
   }
 };
 
@@ -137,5 +144,72 @@ void BM_VulkanVoxelizeObstacles(benchmark::State& st) {
   st.SetLabel(b->backend->manifest.at("device"));
 }
 BENCHMARK(BM_VulkanVoxelizeObstacles)->UseManualTime()->Unit(benchmark::kMicrosecond);
+
+// The seed's two frame settings (docs/gpu.md): 0 = 1920 x 1200 with 8x MSAA; 1 = 1280 x 1024
+// with 2x SSAA and 8x MSAA, drawn as its supersampled 2560 x 2048 target (the SSAA
+// down-sample, one filter pass, is not in it).
+sdk11::Sdk11RenderParams seedSetting(const Scene& sc, int64_t setting) {
+  sdk11::Sdk11RenderParams p = sc.sdk11Render;
+  p.width = setting == 0 ? 1920 : 2560;
+  p.height = setting == 0 ? 1200 : 2048;
+  p.samples = 8;
+  return p;
+}
+
+// A whole frame on the device at a seed setting (range(0)): the shadow map, ShadowPCF and
+// the main pass, and with range(1) = 1 (hair moving) also the simulation step, the
+// tessellation and the interpolation before it; with 0 (static) the hair of the sixth frame
+// is drawn again. The time is the device time of every pass in the frame; host_ms is the
+// whole call with the host's work and the read-backs of every buffer.
+void BM_VulkanFrame(benchmark::State& st) {
+  VulkanBench* b = bench(st, false);
+  if (!b) return;
+  if (!b->backend->mainPass) {
+    st.SkipWithError(b->backend->manifest.at("main_pass").c_str());
+    return;
+  }
+  const sdk11::Sdk11RenderParams p = seedSetting(b->sc, st.range(0));
+  const bool moving = st.range(1) != 0;
+  const TriMesh* face = b->la.hair.meshes.empty() ? nullptr : &b->la.hair.meshes[0];
+  uint64_t f = 6, triangles = 0;
+  double host = 0;
+  for (auto _ : st) {
+    const double before = b->allSeconds();
+    const auto t0 = std::chrono::steady_clock::now();
+    if (moving) {
+      b->sim->frame(b->increment(f++));
+      b->geom->frame(*b->sim, Vec3d(b->sc.sdk11Render.eye));
+    }
+    const sdk11::Sdk11Frame fr = sdk11::renderSdk11Frame(p, b->geom->frameScene(*b->sim, b->la.hair, face));
+    benchmark::DoNotOptimize(fr.pixels.data());
+    host += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    st.SetIterationTime(b->allSeconds() - before);
+    triangles = 2 * (b->geom->hair.vertices.size() - b->geom->hair.strandCount()) + (face ? face->triangles.size() : 0);
+  }
+  st.counters["host_ms"] = benchmark::Counter(1e3 * host / double(st.iterations()));
+  st.counters["hair_triangles"] = double(triangles);
+  st.SetLabel(cat(b->backend->manifest.at("device"), ", ", p.width, "x", p.height, " ", p.samples, "x MSAA, ", moving ? "moving" : "static"));
+}
+BENCHMARK(BM_VulkanFrame)->ArgsProduct({{0, 1}, {0, 1}})->UseManualTime()->Unit(benchmark::kMillisecond);
+
+// The main pass alone (depth pre-pass, floor, face, scalp, hair strips with RenderPS) at a
+// seed setting, on the sixth frame's hair.
+void BM_VulkanMainPass(benchmark::State& st) {
+  VulkanBench* b = bench(st, false);
+  if (!b) return;
+  if (!b->backend->mainPass) {
+    st.SkipWithError(b->backend->manifest.at("main_pass").c_str());
+    return;
+  }
+  const sdk11::Sdk11RenderParams p = seedSetting(b->sc, st.range(0));
+  const TriMesh* face = b->la.hair.meshes.empty() ? nullptr : &b->la.hair.meshes[0];
+  for (auto _ : st) {
+    const double before = b->seconds("MainPass");
+    benchmark::DoNotOptimize(sdk11::renderSdk11Frame(p, b->geom->frameScene(*b->sim, b->la.hair, face)).pixels.data());
+    st.SetIterationTime(b->seconds("MainPass") - before);
+  }
+  st.SetLabel(cat(b->backend->manifest.at("device"), ", ", p.width, "x", p.height, " ", p.samples, "x MSAA"));
+}
+BENCHMARK(BM_VulkanMainPass)->Arg(0)->Arg(1)->UseManualTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace

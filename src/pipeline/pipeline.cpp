@@ -304,24 +304,7 @@ struct EngineT : Engine {
       // ---- render.sdk11: the SDK's frame (render/sdk11_render.h)
       Stopwatch rw;
       const sdk11::Simulation& sdk = *sim.sdk11();
-      sdk11::Sdk11Scene scn;
-      scn.hair = &sdkGeom->hair;
-      scn.vars = &sdk.strandVariables();
-      scn.face = sdkFace.triangles.empty() ? nullptr : &sdkFace;
-      scn.scalp = P.sdk11Maps->scalp ? &*P.sdk11Maps->scalp : nullptr;
-      scn.lightBoxTransform = sdk.previousTotalTransform();
-      scn.totalTransform = sdk.totalTransform();
-      scn.hairToWorld = sdk11::initialTotalTransform(P.asset);
-      scn.maxHairLength = sdkGeom->tessInput.g_maxHairLength;
-      scn.scalpMaxRadius = sdk11::scalpMaxRadius(P.asset);
-      const LoadedAssets::Sdk11Maps& maps = *P.sdk11Maps;
-      scn.textures.hairTexture = maps.hairTexture ? &*maps.hairTexture : nullptr;
-      scn.textures.specularNoise = maps.specularNoise ? &*maps.specularNoise : nullptr;
-      scn.textures.hairSpecMaps = &maps.hairSpecMaps;
-      if (P.backend) {
-        scn.shadowMapPass = P.backend->shadowMapPass;
-        scn.mainPass = P.backend->mainPass;
-      }
+      const sdk11::Sdk11Scene scn = sdkGeom->frameScene(sdk, P.asset, sdkFace.triangles.empty() ? nullptr : &sdkFace);
       const sdk11::Sdk11Frame f = sdk11::renderSdk11Frame(sc.sdk11Render, scn);
       ImageF& im = out.image;
       im.width = f.width;

@@ -44,4 +44,25 @@ void Sdk11Geometry::frame(const sdk11::Simulation& sim, const Vec3d& eye) {
   else sdk11::renderInterpolatedHair(constants, tessInput, tess, sv, interpInput, collisions, clump, bary, &hair);
 }
 
+sdk11::Sdk11Scene Sdk11Geometry::frameScene(const sdk11::Simulation& sim, const HairAsset& asset, const TriMesh* face) const {
+  sdk11::Sdk11Scene scn;
+  scn.hair = &hair;
+  scn.vars = &sim.strandVariables();
+  scn.face = face;
+  scn.scalp = maps->scalp ? &*maps->scalp : nullptr;
+  scn.lightBoxTransform = sim.previousTotalTransform();
+  scn.totalTransform = sim.totalTransform();
+  scn.hairToWorld = sdk11::initialTotalTransform(asset);
+  scn.maxHairLength = tessInput.g_maxHairLength;
+  scn.scalpMaxRadius = sdk11::scalpMaxRadius(asset);
+  scn.textures.hairTexture = maps->hairTexture ? &*maps->hairTexture : nullptr;
+  scn.textures.specularNoise = maps->specularNoise ? &*maps->specularNoise : nullptr;
+  scn.textures.hairSpecMaps = &maps->hairSpecMaps;
+  if (backend) {
+    scn.shadowMapPass = backend->shadowMapPass;
+    scn.mainPass = backend->mainPass;
+  }
+  return scn;
+}
+
 }  // namespace hairref

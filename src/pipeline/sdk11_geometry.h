@@ -10,6 +10,7 @@
 #include "geom/sdk11_tessellate.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/sdk11_backend.h"
+#include "render/sdk11_render.h"
 #include "sim/sdk11_host.h"
 
 namespace hairref {
@@ -28,6 +29,10 @@ struct Sdk11Geometry {
   Sdk11Geometry(const HairAsset& asset, const LoadedAssets::Sdk11Maps& maps, bool curly);
   // eye: the camera (for the LOD factors, from |eye - g_Center|).
   void frame(const sdk11::Simulation& sim, const Vec3d& eye);
+  // What renderSdk11Frame draws from this frame: the hair, the simulation's transforms and
+  // strand variables, the asset's light-box sizes, the textures and meshes (face: null for
+  // none), with a backend's shadow and main passes when it has them.
+  sdk11::Sdk11Scene frameScene(const sdk11::Simulation& sim, const HairAsset& asset, const TriMesh* face) const;
 };
 
 }  // namespace hairref

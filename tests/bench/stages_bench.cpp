@@ -129,19 +129,7 @@ void BM_Sdk11Render(benchmark::State& st) {
     p.width = 512;
     p.height = 384;
   }
-  sdk11::Sdk11Scene scn;
-  scn.hair = &b->geom->hair;
-  scn.vars = &b->sim->strandVariables();
-  scn.face = b->face.triangles.empty() ? nullptr : &b->face;
-  scn.totalTransform = b->sim->totalTransform();
-  scn.lightBoxTransform = b->sim->previousTotalTransform();
-  scn.scalp = b->la.sdk11Maps->scalp ? &*b->la.sdk11Maps->scalp : nullptr;
-  scn.hairToWorld = sdk11::initialTotalTransform(b->la.hair);
-  scn.maxHairLength = b->geom->tessInput.g_maxHairLength;
-  scn.scalpMaxRadius = sdk11::scalpMaxRadius(b->la.hair);
-  scn.textures.hairTexture = &*b->la.sdk11Maps->hairTexture;
-  scn.textures.specularNoise = &*b->la.sdk11Maps->specularNoise;
-  scn.textures.hairSpecMaps = &b->la.sdk11Maps->hairSpecMaps;
+  const sdk11::Sdk11Scene scn = b->geom->frameScene(*b->sim, b->la.hair, b->face.triangles.empty() ? nullptr : &b->face);
   for (auto _ : st) benchmark::DoNotOptimize(sdk11::renderSdk11Frame(p, scn));
 }
 BENCHMARK(BM_Sdk11Render)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
