@@ -198,6 +198,14 @@ TEST(VulkanBackend, EveryInjectedShaderBugFailsNamingItsBuffer) {
   shadowed.sdk11Render.shadows = true;
   shadowed.sdk11Render.shadowMapSize = 256;
   const std::string cpuShadowed = runTo(shadowed, "bug_cpu_shadowed", nullptr);
+  // A shading bug needs pixels and light: at 64 x 48 the hair covers too few, and without
+  // shadows the highlights saturate alike (measured: PRIMARY_SHIFT_SIGN passes as a warning).
+  Scene large = sc;
+  large.frames = 2;
+  large.sdk11Render.width = 256;
+  large.sdk11Render.height = 192;
+  large.sdk11Render.shadows = true;
+  const std::string cpuLarge = runTo(large, "bug_cpu_large", nullptr);
   {  // the reference has something inside the voxelized obstacles, so NO_SHRINK can show
     const Buffer v = readNpy(cpu + "/frame_0000/Texture_Voxelized_Obstacles.npy");
     size_t filled = 0;
@@ -216,11 +224,11 @@ TEST(VulkanBackend, EveryInjectedShaderBugFailsNamingItsBuffer) {
   const auto tol = defaultTolerances();
   for (const gpu::ShaderBug& bug : gpu::shaderBugs()) {
     ASSERT_TRUE(fs::exists(cat(HAIRREF_SHADER_DIR, "/", bug.entry, ".", bug.name, ".spv"))) << bug.name << ": CMakeLists.txt builds it";
-    const bool shadowPass = bug.entry == "InterpolateGSDepthVS";
-    Scene run = shadowPass ? shadowed : sc;
+    const bool shadowPass = bug.entry == "InterpolateGSDepthVS", shading = bug.entry == "RenderPS";
+    Scene run = shadowPass ? shadowed : shading ? large : sc;
     run.frames = bug.entry.rfind("fluid", 0) == 0 ? 4 : 2;
     const std::string gpu = runTo(run, "bug_" + bug.name, backendOrSkip(run, bug.name, &why));
-    const std::string& ref = shadowPass ? cpuShadowed : cpu;
+    const std::string& ref = shadowPass ? cpuShadowed : shading ? cpuLarge : cpu;
     std::string first;  // in the first frame that fails
     for (uint32_t f = 0; f < run.frames && first.empty(); ++f) {
       const std::string frame = cat("frame_000", f);
