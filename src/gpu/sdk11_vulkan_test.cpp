@@ -15,6 +15,8 @@
 #include "io/npy.h"
 #include "oracle/diff.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/sdk11_geometry.h"
+#include "render/sdk11_render.h"
 #include "test_util.h"
 
 using namespace hairref;
@@ -255,4 +257,63 @@ TEST(VulkanBackend, CliSaysWhatIsWrong) {
   EXPECT_NE(text.find("unknown shader bug 'NOPE' (there are: ODD_BEFORE_EVEN"), std::string::npos) << text;
   EXPECT_EQ(hairref::test::runCli("run " + src + "/data/scenes/procedural-sdk11.toml --frames 1 --device lavapipe --out " + out, &text), 1);
   EXPECT_NE(text.find("need --backend vulkan"), std::string::npos) << text;
+}
+
+// The main pass alone: the same hair, shadow map and scene drawn by the CPU rasterizer and
+// by the graphics pipeline (the procedural head, and the SDK asset with its face, scalp
+// and textures where ../shared/data has it), 4x MSAA. Measured on lavapipe: coverage bit
+// for bit but for one pixel; bytes equal 98.3% (procedural) and 97.4% (SDK asset), one
+// step 1.5-1.7% (the resolve's and pow's rounding), 2 steps or more 0.006% and 1.16%, 8 or
+// more 0.002% and 0.15%: samples where crossing strips lie at nearly equal depth and the
+// two rasterizers' depth interpolation picks different strands (docs/gpu.md). The bounds
+// are about twice those (8 steps and more: 3x).
+TEST(VulkanBackend, MainPassTwinDrawsTheCpuFrame) {
+  std::vector<Scene> scenes = {proceduralSdk11(6)};
+  const std::string asset = hairref::test::sourceDir() + "/../shared/data/nvidia-longhair";
+  if (fs::exists(asset)) {
+    SceneOverrides ov;
+    ov.assetsDir = asset;
+    ov.frames = 6;
+    scenes.push_back(loadScene(hairref::test::sourceDir() + "/data/scenes/nvidia-longhair-sdk11.toml", ov));
+  }
+  for (Scene& sc : scenes) {
+    sc.sdk11Render.width = 256;
+    sc.sdk11Render.height = 192;
+    sc.sdk11Render.samples = 4;
+    sc.sdk11Render.shadows = true;
+    std::string why;
+    auto backend = backendOrSkip(sc, "", &why);
+    if (!backend) GTEST_SKIP() << why;
+    LoadedAssets la = loadSceneAssets(sc);
+    sdk11::Simulation sim(sc.sim.sdk11, la.hair, la.stiffnessMap ? &*la.stiffnessMap : nullptr);
+    for (uint32_t f = 0; f < sc.frames; ++f)
+      sim.frame(la.animation && !la.animation->increments.empty() ? sdk11::fromRowMajor(la.animation->increments[f]) : sdk11::Float4x4());
+    Sdk11Geometry geom(la.hair, *la.sdk11Maps, false);
+    geom.frame(sim, Vec3d(sc.sdk11Render.eye));
+    const TriMesh* face = la.hair.meshes.empty() ? nullptr : &la.hair.meshes[0];
+    sdk11::Sdk11Scene scn = geom.frameScene(sim, la.hair, face);
+    const sdk11::Sdk11Frame cpu = sdk11::renderSdk11Frame(sc.sdk11Render, scn);
+    scn.mainPass = backend->mainPass;
+    const sdk11::Sdk11Frame gpu = sdk11::renderSdk11Frame(sc.sdk11Render, scn);
+    ASSERT_EQ(cpu.pixels.size(), gpu.pixels.size());
+    size_t steps[4] = {0, 0, 0, 0}, coverage = 0, hairPixels = 0;  // byte differences 0, 1, 2..7, 8+
+    for (size_t i = 0; i < cpu.pixels.size(); ++i) {
+      coverage += cpu.hairCoverage[i] != gpu.hairCoverage[i];
+      hairPixels += cpu.hairCoverage[i] > 0;
+      for (int c = 0; c < 3; ++c) {
+        const int d = std::abs(int(cpu.pixels[i][size_t(c)]) - int(gpu.pixels[i][size_t(c)]));
+        ++steps[d == 0 ? 0 : d == 1 ? 1 : d < 8 ? 2 : 3];
+      }
+    }
+    const double n = 3.0 * double(cpu.pixels.size());
+    std::printf("%s main pass on %s: %zu hair pixels; bytes equal %.4f, one step %.4f, 2-7 %.5f, 8+ %.5f; coverage differs at %zu\n",
+                sc.name.c_str(), backend->manifest.at("device").c_str(), hairPixels, double(steps[0]) / n, double(steps[1]) / n,
+                double(steps[2]) / n, double(steps[3]) / n, coverage);
+    EXPECT_GT(hairPixels, 1000u) << "the hair is in the frame";
+    EXPECT_GT(double(steps[0]) / n, 0.97) << sc.name;
+    EXPECT_LT(double(steps[1]) / n, 0.035) << sc.name;
+    EXPECT_LT(double(steps[2] + steps[3]) / n, 0.025) << sc.name;
+    EXPECT_LT(double(steps[3]) / n, 0.005) << sc.name;
+    EXPECT_LE(double(coverage), 0.001 * double(cpu.pixels.size())) << sc.name;
+  }
 }
