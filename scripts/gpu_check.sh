@@ -7,8 +7,8 @@
 #
 # DEVICE: lavapipe, nvidia or an index (default: the first Vulkan device). ASSETS_DIR: the
 # nvidia-longhair folder (default ../shared/data/nvidia-longhair; without it the procedural
-# scene runs and the benchmarks skip). Writes OUT_DIR/summary.md, diff_frame_NNNN.txt and
-# bench.json. HAIRREF_BIN (default build/) holds hairref and hairref_bench; HAIRREF_EXEC,
+# scene runs and the benchmarks skip). Writes OUT_DIR/summary.md, diff_frame_NNNN.txt,
+# report.html (hairref diff's report of the two runs), junit.xml, summary.json and bench.json. HAIRREF_BIN (default build/) holds hairref and hairref_bench; HAIRREF_EXEC,
 # when set, is put before each program (scripts/gpu_bundle.sh's loader line).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -48,6 +48,10 @@ for ((f = 0; f < FRAMES; ++f)); do
   first=$(sed -n 's/^first divergent buffer (pipeline order): //p' "$OUT/diff_$fr.txt")
   echo "| $f | $verdict | ${first:--} | $(col particlePositions 5) | $(col g_coordinateFrames 3) | $(col g_InterpolatedPositionAndWidth 3) |" >> "$OUT/summary.md"
 done
+# The whole runs at once: where they part, and the reports (HTML, JUnit, summary JSON).
+"${EXEC[@]}" "$BIN/hairref" diff "$OUT/cpu" "$OUT/vulkan" --html "$OUT/report.html" --junit "$OUT/junit.xml" \
+  --summary "$OUT/summary.json" > "$OUT/diff_runs.txt" 2>&1 || true
+{ echo; sed -n '/^the runs part/p; /^verdict:/{p;q}' "$OUT/diff_runs.txt"; } >> "$OUT/summary.md"
 if [ -x "$BIN/hairref_bench" ]; then
   HAIRREF_VULKAN_DEVICE="$DEVICE" "${EXEC[@]}" "$BIN/hairref_bench" --benchmark_filter='Vulkan|Sdk11Frame' --benchmark_repetitions=5 \
     --benchmark_report_aggregates_only=true --benchmark_out="$OUT/bench.json" --benchmark_out_format=json > "$OUT/bench.txt" 2>&1 || true

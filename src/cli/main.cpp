@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <sstream>
 
@@ -11,6 +12,7 @@
 #include "pipeline/pipeline.h"
 #include "pipeline/render_study.h"
 #include "oracle/diff.h"
+#include "oracle/report.h"
 #include "study/converge.h"
 #include "io/npy.h"
 #ifdef HAIRREF_HAVE_VULKAN
@@ -19,6 +21,7 @@
 #include <fstream>
 
 using namespace hairref;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -175,13 +178,19 @@ int main(int argc, char** argv) {
   errs->add_option("--height", studyH, "Image height (default 300)")->check(CLI::Range(8, 16384));
   errs->add_option("--out", studyOut, "Folder for the table and the PNGs");
 
-  CLI::App* diff = app.add_subcommand("diff", "Diff a candidate (a GPU build's dump) against a reference: two frame folders\n"
+  CLI::App* diff = app.add_subcommand("diff", "Diff a candidate (a GPU build's dump) against a reference: two runs of many\n"
+                                               "frames (a table per frame and where the runs part), two frame folders\n"
                                                "(manifest.json + .npy, buffers paired by name) or two buffers (.npy, or a raw\n"
                                                "binary CAND with --layout). Exit 0 pass or warn, 1 fail, 2 unusable input.");
-  std::string dref, dcand, djson, dtol, dlayout;
-  diff->add_option("reference", dref, "Reference frame folder or .npy")->required();
-  diff->add_option("candidate", dcand, "Candidate frame folder, .npy, or raw binary (with --layout)")->required();
+  std::string dref, dcand, djson, dtol, dlayout, djunit, dsummary, dhtml, dusda;
+  diff->add_option("reference", dref, "Reference run folder (frame_NNNN inside, or in its one scene folder), frame folder or .npy")->required();
+  diff->add_option("candidate", dcand, "Candidate run folder, frame folder, .npy, or raw binary (with --layout)")->required();
   diff->add_option("--json", djson, "Also write the report as JSON to this file");
+  diff->add_option("--junit", djunit, "Write JUnit XML (a testsuite per frame, a testcase per buffer) for CI systems");
+  diff->add_option("--summary", dsummary, "Write a summary JSON (verdict, first failing frame and buffer, counts by verdict)");
+  diff->add_option("--html", dhtml, "Write a self-contained HTML report (tables, difference pictures, worst elements)");
+  diff->add_option("--usda", dusda, "Write the reference and candidate strands of a position buffer as .usda curves with\n"
+                                    "the error per vertex (primvars:error; red where beyond tolerance)");
   diff->add_option("--tolerances", dtol, "Tolerances JSON: {\"buffer\": {\"max_ulp\", \"abs_floor\", \"warn_ulp\", \"max_fail_fraction\", \"reason\"}}");
   std::string dpics;
   diff->add_option("--pictures", dpics, "Write difference pictures to this folder (image_diff.png, <buffer>_strands.png)");
@@ -225,13 +234,38 @@ int main(int argc, char** argv) {
           r.buffers.push_back({dcand, Verdict::kUnusable, e.what(), {}, tol.at("*")});
         }
         r.verdict = r.buffers.back().verdict;
-      } else {
-        r = diffPaths(dref, dcand, tol);
       }
-      std::printf("%s", diffTable(r).c_str());
-      if (!djson.empty()) std::ofstream(djson) << diffJson(r);
-      if (!dpics.empty() && dlayout.empty()) writeDiffPictures(dref, dcand, r, dpics, tol);
-      return r.verdict == Verdict::kFail ? 1 : r.verdict == Verdict::kUnusable ? 2 : 0;
+      // Two runs of many frames, or one pair of paths.
+      std::string refFrames = dref, candFrames = dcand;
+      const bool runs = dlayout.empty() && !fs::exists(fs::path(dref) / "manifest.json") && !runFrames(dref, &refFrames).empty() &&
+                        !runFrames(dcand, &candFrames).empty();
+      SequenceDiff seq;
+      if (runs) {
+        seq = diffRuns(dref, dcand, tol);
+      } else {
+        if (dlayout.empty()) r = diffPaths(dref, dcand, tol);
+        seq = singleDiff(r);
+        refFrames = dref;
+        candFrames = dcand;
+      }
+      // The frame shown in full: the first that fails, else the last.
+      const size_t shown = seq.firstFailingFrame >= 0 ? size_t(seq.firstFailingFrame) : seq.diffs.size() - 1;
+      const std::string refShown = runs ? (fs::path(refFrames) / seq.frames[shown]).string() : dref;
+      const std::string candShown = runs ? (fs::path(candFrames) / seq.frames[shown]).string() : dcand;
+      if (runs) std::printf("%s\n%s:\n", sequenceTable(seq).c_str(), seq.frames[shown].c_str());
+      std::printf("%s", diffTable(seq.diffs[shown]).c_str());
+      if (!djson.empty()) std::ofstream(djson) << (runs ? sequenceJson(seq) : diffJson(r));
+      if (!djunit.empty()) std::ofstream(djunit) << junitXml(seq);
+      if (!dsummary.empty()) std::ofstream(dsummary) << summaryJson(seq, dref, dcand);
+      if (!dhtml.empty()) std::ofstream(dhtml) << htmlReport(seq, refFrames, candFrames, tol);
+      if (!dpics.empty() && dlayout.empty()) writeDiffPictures(refShown, candShown, seq.diffs[shown], dpics, tol);
+      if (!dusda.empty()) {
+        if (!fs::is_directory(refShown)) throw Error("--usda needs frame or run folders (their manifests say which buffers are strands)");
+        const std::string b = writeStrandsUsda(refShown, candShown, seq.diffs[shown], tol, dusda);
+        std::printf("%s: %s of %s\n", dusda.c_str(), b.c_str(), refShown.c_str());
+      }
+      const Verdict v = seq.verdict;
+      return v == Verdict::kFail ? 1 : v == Verdict::kUnusable ? 2 : 0;
     }
     if (*errs) {
       RenderStudyOptions o;

@@ -130,7 +130,7 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
         if (std::isinf(a)) ++fd.infRef;
         if (std::isinf(b)) ++fd.infCand;
         double ulps, ad;
-        if (std::isnan(a) && std::isnan(b)) { ulps = 0; ad = 0; }
+        if (std::isnan(a) && std::isnan(b)) { ulps = 0; ad = 0; ++fd.nanBoth; }
         else if (!std::isfinite(a) || !std::isfinite(b)) { ulps = a == b ? 0 : std::numeric_limits<double>::infinity(); ad = ulps; }
         else { ad = std::abs(a - b); ulps = ulpDistance(float(a), float(b)); }
         const double rel = ad / std::max(std::abs(a), 1e-30);
@@ -351,10 +351,14 @@ RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::ma
       const Buffer* off = offsetBuffers.count(indexedBy[n]) ? &offsetBuffers[indexedBy[n]] : nullptr;
       one(n, p, cf[n], off);
     }
-    if (!ri.empty() && !ci.empty()) one("image", ri, ci, nullptr);
+    // The image planes: one the reference has and the candidate lacks is a failure.
+    auto missing = [&](const std::string& n) {
+      r.buffers.push_back({n, Verdict::kFail, "missing in the candidate (the reference has this image plane)", {}, toleranceFor(tol, n)});
+    };
+    if (!ri.empty()) ci.empty() ? missing("image") : one("image", ri, ci, nullptr);
     for (const char* extra : {"depth", "coverage", "shadow"}) {
       fs::path a = fs::path(ref) / (std::string(extra) + ".npy"), b = fs::path(cand) / (std::string(extra) + ".npy");
-      if (fs::exists(a) && fs::exists(b)) one(extra, a.string(), b.string(), nullptr);
+      if (fs::exists(a)) fs::exists(b) ? one(extra, a.string(), b.string(), nullptr) : missing(extra);
     }
   } else {
     auto isImage = [](const std::string& f) {
@@ -471,6 +475,7 @@ std::string diffTable(const RunDiff& d) {
                     f.maxAbs, f.maxRel, f.maxUlp, f.rms, (unsigned long long)f.overTolerance);
       os << line;
       if (f.nanCand || f.infCand) os << "    candidate has " << f.nanCand << " NaN and " << f.infCand << " Inf components\n";
+      if (f.nanBoth) os << "    " << f.nanBoth << " components are NaN in both (passed as equal)\n";
     }
     if (!b.message.empty()) os << "    " << b.message << "\n";
   }
@@ -491,7 +496,8 @@ std::string diffJson(const RunDiff& d) {
     for (auto& f : b.fields) {
       nlohmann::json jf{{"field", f.field}, {"components", f.components}, {"max_abs", f.maxAbs}, {"max_rel", f.maxRel},
                         {"max_ulp", std::isfinite(f.maxUlp) ? f.maxUlp : -1.0}, {"rms", f.rms}, {"ulp_histogram", f.ulpHistogram},
-                        {"over_tolerance", f.overTolerance}, {"nan_candidate", f.nanCand}, {"inf_candidate", f.infCand}};
+                        {"over_tolerance", f.overTolerance}, {"nan_candidate", f.nanCand}, {"nan_both", f.nanBoth},
+                        {"inf_candidate", f.infCand}};
       for (auto& w : f.worst)
         jf["worst"].push_back({{"element", w.element}, {"component", w.component}, {"strand", w.strand}, {"vertex", w.vertex},
                                {"reference", w.ref}, {"candidate", w.cand}, {"ulps", std::isfinite(w.ulps) ? w.ulps : -1.0}});

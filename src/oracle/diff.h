@@ -37,7 +37,7 @@ struct FieldDiff {
   double maxAbs = 0, maxRel = 0, maxUlp = 0, rms = 0;
   std::vector<uint64_t> ulpHistogram;  // buckets: 0, 1, 2-4, 5-16, 17-256, 257-4096, > 4096
   uint64_t overTolerance = 0, overWarn = 0;
-  uint64_t nanRef = 0, nanCand = 0, infRef = 0, infCand = 0;
+  uint64_t nanRef = 0, nanCand = 0, nanBoth = 0, infRef = 0, infCand = 0;  // NaN in both passes, and is reported
   std::vector<Worst> worst;  // largest ulp errors, worst first
 };
 
