@@ -8,7 +8,8 @@
 # DEVICE: lavapipe, nvidia or an index (default: the first Vulkan device). ASSETS_DIR: the
 # nvidia-longhair folder (default ../shared/data/nvidia-longhair; without it the procedural
 # scene runs and the benchmarks skip). Writes OUT_DIR/summary.md, diff_frame_NNNN.txt,
-# report.html (hairref diff's report of the two runs), junit.xml, summary.json and bench.json. HAIRREF_BIN (default build/) holds hairref and hairref_bench; HAIRREF_EXEC,
+# report.html (hairref diff's report of the two runs), junit.xml, summary.json and
+# bench.json. HAIRREF_BIN (default build/) holds hairref and hairref_bench; HAIRREF_EXEC,
 # when set, is put before each program (scripts/gpu_bundle.sh's loader line).
 set -euo pipefail
 cd "$(dirname "$0")/.."
