@@ -2,7 +2,9 @@
 // motion, timed on the device: each iteration's time is the device time between timestamp
 // queries around the dispatch (manual time), so the host's constants, the transfers and the
 // read-backs are not in it; the counter host_ms has the whole call. The device is
-// $HAIRREF_VULKAN_DEVICE (lavapipe, nvidia, an index; default the first).
+// $HAIRREF_VULKAN_DEVICE (lavapipe, nvidia, an index; default the first). Iteration counts
+// are fixed: the device time of a pass is small beside the host's work around it, so a
+// minimum device time would run the host for minutes.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -90,7 +92,7 @@ void BM_VulkanUpdateParticlesSimulate(benchmark::State& st) {
   st.counters["strands"] = double(b->sim->buffers().strandCount());
   st.SetLabel(b->backend->manifest.at("device"));
 }
-BENCHMARK(BM_VulkanUpdateParticlesSimulate)->Arg(0)->Arg(1)->UseManualTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_VulkanUpdateParticlesSimulate)->Arg(0)->Arg(1)->Iterations(200)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 // The three tessellation passes (TessellateGSBSplineSB, ...SBCFs, ...Lengths) together.
 void BM_VulkanTessellation(benchmark::State& st) {
@@ -107,7 +109,7 @@ void BM_VulkanTessellation(benchmark::State& st) {
   st.counters["vertices"] = double(b->tessIn.vertexCount());
   st.SetLabel(b->backend->manifest.at("device"));
 }
-BENCHMARK(BM_VulkanTessellation)->UseManualTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_VulkanTessellation)->Iterations(100)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 // The collision pass and the two interpolation domain shaders (about 18,600 strands, 900,000
 // vertices), on the tessellation of the sixth frame.
@@ -131,7 +133,7 @@ void BM_VulkanInterpolation(benchmark::State& st) {
   st.counters["vertices"] = double(g.hair.vertices.size());
   st.SetLabel(b->backend->manifest.at("device"));
 }
-BENCHMARK(BM_VulkanInterpolation)->UseManualTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_VulkanInterpolation)->Iterations(20)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 void BM_VulkanVoxelizeObstacles(benchmark::State& st) {
   VulkanBench* b = bench(st, false);
@@ -143,7 +145,7 @@ void BM_VulkanVoxelizeObstacles(benchmark::State& st) {
   }
   st.SetLabel(b->backend->manifest.at("device"));
 }
-BENCHMARK(BM_VulkanVoxelizeObstacles)->UseManualTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_VulkanVoxelizeObstacles)->Iterations(100)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 // The seed's two frame settings (docs/gpu.md): 0 = 1920 x 1200 with 8x MSAA; 1 = 1280 x 1024
 // with 2x SSAA and 8x MSAA, drawn as its supersampled 2560 x 2048 target (the SSAA
@@ -190,7 +192,7 @@ void BM_VulkanFrame(benchmark::State& st) {
   st.counters["hair_triangles"] = double(triangles);
   st.SetLabel(cat(b->backend->manifest.at("device"), ", ", p.width, "x", p.height, " ", p.samples, "x MSAA, ", moving ? "moving" : "static"));
 }
-BENCHMARK(BM_VulkanFrame)->ArgsProduct({{0, 1}, {0, 1}})->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_VulkanFrame)->ArgsProduct({{0, 1}, {0, 1}})->Iterations(10)->UseManualTime()->Unit(benchmark::kMillisecond);
 
 // The main pass alone (depth pre-pass, floor, face, scalp, hair strips with RenderPS) at a
 // seed setting, on the sixth frame's hair.
@@ -210,6 +212,6 @@ void BM_VulkanMainPass(benchmark::State& st) {
   }
   st.SetLabel(cat(b->backend->manifest.at("device"), ", ", p.width, "x", p.height, " ", p.samples, "x MSAA"));
 }
-BENCHMARK(BM_VulkanMainPass)->Arg(0)->Arg(1)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_VulkanMainPass)->Arg(0)->Arg(1)->Iterations(10)->UseManualTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
