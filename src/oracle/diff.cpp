@@ -439,7 +439,8 @@ void writeDiffPictures(const std::string& ref, const std::string& cand, const Ru
       for (uint32_t v = o[s]; v < o[s + 1] && v < a.count; ++v) {
         double worst = 0;
         for (int c = 0; c < comps; ++c) {
-          float x = a.as<float>()[size_t(v) * comps + c], y = b.as<float>()[size_t(v) * comps + c];
+          // component(): any format (R16 halves, padded strides), not only packed float32.
+          const float x = float(component(a, v, a.layout.fields[0], c)), y = float(component(b, v, b.layout.fields[0], c));
           worst = std::max(worst, std::abs(double(x) - y) <= t.absFloor ? 0.0 : ulpDistance(x, y));
         }
         float lum = float(std::min(1.0, std::log2(1.0 + worst) / 24.0));

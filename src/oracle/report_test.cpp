@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "io/image_io.h"
 #include "io/npy.h"
 #include "oracle/report.h"
 #include "test_util.h"
@@ -118,4 +119,39 @@ TEST(Report, AnImagePlaneTheCandidateLacksFailsAndNanInBothIsReported) {
   RunDiff r;
   r.buffers.push_back(b);
   EXPECT_NE(diffTable(r).find("1 components are NaN in both"), std::string::npos) << diffTable(r);
+}
+
+// Difference pictures read every format through the buffer's layout: an R16 strand buffer
+// with one vertex off is one red cell (4 x 4 pixels), not half floats read as float32.
+TEST(Report, StrandPictureOfAnR16BufferMarksTheOneVertexThatIsOff) {
+  const std::string dir = hairref::test::tempDir("report_r16");
+  for (int side = 0; side < 2; ++side) {
+    const std::string f = dir + (side ? "/cand" : "/ref");
+    fs::create_directories(f);
+    std::vector<uint16_t> h(12, 0x3C00);  // 1.0 in every vertex of 3 strands x 4
+    if (side) h[1 * 4 + 2] = 0x4000;      // strand 1, vertex 2: 2.0
+    writeNpy(f + "/widths.npy", makeRawBuffer("widths", "geom", Layout::single("w", Format::R16_FLOAT), h));
+    writeNpy(f + "/g_StrandOffsets.npy", makeUintBuffer("g_StrandOffsets", "geom", {0, 4, 8, 12}));
+    nlohmann::json m;
+    m["buffers"] = {{{"name", "g_StrandOffsets"}, {"file", "g_StrandOffsets.npy"}}, {{"name", "widths"}, {"file", "widths.npy"}, {"indexed_by", "g_StrandOffsets"}}};
+    hairref::test::writeFile(f + "/manifest.json", m.dump());
+  }
+  const auto tol = defaultTolerances();
+  const RunDiff d = diffPaths(dir + "/ref", dir + "/cand", tol);
+  ASSERT_EQ(d.verdict, Verdict::kFail) << diffTable(d);
+  writeDiffPictures(dir + "/ref", dir + "/cand", d, dir + "/pics", tol);
+  int w = 0, hgt = 0;
+  const std::vector<float> rgb = readPngLinear(dir + "/pics/widths_strands.png", &w, &hgt);
+  ASSERT_EQ(w, 16);
+  ASSERT_EQ(hgt, 12);
+  int red = 0, redAtCell = 0;
+  for (int y = 0; y < hgt; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float* p = &rgb[size_t(y * w + x) * 3];
+      const bool isRed = p[0] > 0.9f && p[1] < 0.1f;
+      red += isRed;
+      redAtCell += isRed && y / 4 == 1 && x / 4 == 2;
+    }
+  EXPECT_EQ(red, 16);
+  EXPECT_EQ(redAtCell, 16);
 }
