@@ -92,7 +92,7 @@ struct VulkanSdk11 {
   SpirvModule meshVS, meshPS, meshPSShadows, planeVS, planePS, hairVS, hairPS;
   std::unique_ptr<ShaderRunner> frame;
   int frameSize[3] = {0, 0, 0};
-  const void* frameTextures = nullptr;  // the textures and meshes the static buffers were bound from
+  std::array<const void*, 3> frameTextures{};  // the textures and meshes the static buffers were bound from
   const void* frameMeshes[2] = {nullptr, nullptr};
   bool meshesBound = false;
 
@@ -453,13 +453,14 @@ struct VulkanSdk11 {
       frameSize[0] = p.width;
       frameSize[1] = p.height;
       frameSize[2] = p.samples;
-      frameTextures = nullptr;
+      frameTextures = {};
       meshesBound = false;
     }
     ShaderRunner& r = *frame;
     int4 levelCounts{0, 0, 0, 0};
-    if (frameTextures != m.textures) bindFrameTextures(r, *m.textures);
-    frameTextures = m.textures;
+    const std::array<const void*, 3> textures = {m.textures->hairTexture, m.textures->specularNoise, m.textures->hairSpecMaps};
+    if (frameTextures != textures) bindFrameTextures(r, *m.textures);
+    frameTextures = textures;
     if (m.textures->hairSpecMaps)
       for (int k = 0; k < 4; ++k) levelCounts[size_t(k)] = int((*m.textures->hairSpecMaps)[size_t(k)].size());
     // The meshes, face then scalp, three vertices per triangle (object space: bound once).
@@ -506,11 +507,11 @@ struct VulkanSdk11 {
         lightPos(m.lightPos, 0), spec(sh.specColor[0], sh.specColor[1], sh.specColor[2], sh.specColor[3]),
         ks(sh.ksP, sh.ksS, sh.kd, sh.ka), powers(sh.specPowerPrimary, sh.specPowerSecondary, sh.ksP_sparkles, sh.specPowerPrimarySparkles);
     const int shadows = p.shadows ? 1 : 0, mapSize = p.shadowMapSize;
-    const uint32_t segments = uint32_t(m.segments->size());
+    const uint32_t segments = uint32_t(m.segments->size());  // six vertices each
     r.setUniformMembers("FramePass", {bytesOf(&m.viewProj), bytesOf(&m.faceViewProj), bytesOf(&m.totalTransform), bytesOf(&m.light.mLightView),
                                       bytesOf(&m.light.mLightViewProjClip2Tex), bytesOf(&eye), bytesOf(&view), bytesOf(&lightHair),
                                       bytesOf(&lightDir), bytesOf(&lightPos), bytesOf(&spec), bytesOf(&ks), bytesOf(&powers),
-                                      bytesOf(&levelCounts), bytesOf(&shadows), bytesOf(&mapSize), bytesOf(&segments)});
+                                      bytesOf(&levelCounts), bytesOf(&shadows), bytesOf(&mapSize)});
     const double wall = r.draw({{0, 0, faceVertices + scalpVertices},
                                 {1, 0, m.floor ? 6u : 0u},
                                 {2, 0, faceVertices},

@@ -23,7 +23,8 @@ void check(VkResult r, const char* what) {
 enum : uint32_t {
   kOpName = 5, kOpDecorate = 71, kOpMemberDecorate = 72, kOpTypeImage = 25, kOpTypeSampler = 26, kOpTypeStruct = 30,
   kOpTypePointer = 32, kOpVariable = 59,
-  kDecBlock = 2, kDecBufferBlock = 3, kDecBinding = 33, kDecSet = 34, kDecOffset = 35, kDecNoContraction = 42,
+  kDecBlock = 2, kDecBufferBlock = 3, kDecBuiltIn = 11, kDecInvariant = 18, kDecBinding = 33, kDecSet = 34, kDecOffset = 35,
+  kDecNoContraction = 42, kBuiltInPosition = 0,
   kStorageBuffer = 12,
 };
 bool isFloatArithmetic(uint32_t op) {
@@ -64,6 +65,7 @@ SpirvModule loadSpirv(const std::string& path, bool noContraction) {
   std::map<uint32_t, std::vector<uint32_t>> types;                // id -> instruction words
   std::vector<std::pair<uint32_t, uint32_t>> variables;           // (pointer type, id)
   std::vector<uint32_t> arithmetic;
+  std::vector<std::pair<uint32_t, uint32_t>> positionMembers;  // (struct, member) decorated BuiltIn Position
   size_t firstType = 0;
   for (size_t i = 5; i < w.size();) {
     const uint32_t n = w[i] >> 16, op = w[i] & 0xFFFF;
@@ -71,6 +73,8 @@ SpirvModule loadSpirv(const std::string& path, bool noContraction) {
     if (op == kOpName) names[w[i + 1]] = literalString(w, i + 2, i + n);
     if (op == kOpDecorate && n >= 3) decor[w[i + 1]][w[i + 2]] = n >= 4 ? w[i + 3] : 1;
     if (op == kOpMemberDecorate && n >= 5 && w[i + 3] == kDecOffset) memberOffset[w[i + 1]][w[i + 2]] = w[i + 4];
+    if (op == kOpMemberDecorate && n >= 5 && w[i + 3] == kDecBuiltIn && w[i + 4] == kBuiltInPosition)
+      positionMembers.push_back({w[i + 1], w[i + 2]});
     if ((op >= 19 && op <= 39) && firstType == 0) firstType = i;
     if (op == kOpTypeImage || op == kOpTypeSampler || op == kOpTypeStruct || op == kOpTypePointer)
       types[w[i + 1]] = std::vector<uint32_t>(w.begin() + long(i), w.begin() + long(i + n));
@@ -109,6 +113,23 @@ SpirvModule loadSpirv(const std::string& path, bool noContraction) {
       continue;
     }
     m.resources.push_back(r);
+  }
+  // The vertex position is Invariant: the pipelines that draw the same mesh (a depth
+  // pre-pass, then passes at depth Equal) compute the same bits for it (Vulkan guarantees
+  // that only for Invariant outputs; HLSL has no way to say it).
+  if (firstType > 0) {
+    std::vector<uint32_t> add;
+    for (auto& [id, d] : decor)
+      if (d.count(kDecBuiltIn) && d.at(kDecBuiltIn) == kBuiltInPosition && !d.count(kDecInvariant)) {
+        add.insert(add.end(), {(3u << 16) | kOpDecorate, id, kDecInvariant});
+        ++m.invariantAdded;
+      }
+    for (auto& [st, member] : positionMembers) {
+      add.insert(add.end(), {(4u << 16) | kOpMemberDecorate, st, member, kDecInvariant});
+      ++m.invariantAdded;
+    }
+    m.words.insert(m.words.begin() + long(firstType), add.begin(), add.end());
+    firstType += add.size();
   }
   if (noContraction && firstType > 0) {
     std::set<uint32_t> already;

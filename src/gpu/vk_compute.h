@@ -33,8 +33,11 @@ struct SpirvModule {
   std::vector<uint32_t> words;
   std::vector<ShaderResource> resources;
   uint32_t noContractionAdded = 0;
+  uint32_t invariantAdded = 0;  // vertex position outputs decorated Invariant
 };
-// Reads a .spv file, reflects its resources, and (optionally) adds NoContraction.
+// Reads a .spv file, reflects its resources, decorates a vertex shader's position Invariant
+// (pipelines drawing the same mesh at depth Equal need the same bits) and (optionally)
+// adds NoContraction.
 SpirvModule loadSpirv(const std::string& path, bool noContraction);
 
 struct DeviceInfo {

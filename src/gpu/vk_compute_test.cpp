@@ -1,7 +1,7 @@
-// The Vulkan runner on the CPU's Vulkan driver (lavapipe in CI): the GPU twins of two SDK
-// 11 simulation functions (shaders/sdk11_constraints.hlsl) agree bit for bit with the CPU
-// passes once every float operation is marked NoContraction, over random pairs, pins and
-// a rotated, scaled, moved sphere (so the order of mul's sum matters).
+// The Vulkan runner on the CPU's Vulkan driver (lavapipe in CI): the driver's
+// transcendentals against the C library's, the tessellation and obstacle-voxel twins bit
+// for bit with the CPU passes once every float operation is marked NoContraction, and the
+// loader's decorations.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -34,6 +34,17 @@ std::unique_ptr<gpu::ShaderRunner> runnerFor(const std::string& entry, std::stri
 }
 std::vector<uint8_t> bytesOf(const void* p, size_t n) { return std::vector<uint8_t>((const uint8_t*)p, (const uint8_t*)p + n); }
 }  // namespace
+
+// The loader marks a vertex shader's position Invariant (the main pass draws the face in a
+// depth pre-pass and again at depth Equal, through different pipelines) and leaves other
+// stages alone; the module's own decorations are kept.
+TEST(VulkanRunner, VertexPositionsAreMarkedInvariant) {
+  const std::string dir = HAIRREF_SHADER_DIR;
+  EXPECT_EQ(gpu::loadSpirv(dir + "/MeshVS.spv", true).invariantAdded, 1u);
+  EXPECT_EQ(gpu::loadSpirv(dir + "/InterpolateGSVS.spv", true).invariantAdded, 1u);
+  EXPECT_EQ(gpu::loadSpirv(dir + "/RenderPS.spv", true).invariantAdded, 0u);
+  EXPECT_EQ(gpu::loadSpirv(dir + "/UpdateParticlesSimulate.spv", true).invariantAdded, 0u);
+}
 
 // The driver's asin, sin, cos and exp against the C library's (rule N7) on [0, 1] (exp on
 // [-4, 0]), the ranges the frame rotation, the multi-strand blend and the wind's impulse

@@ -28,7 +28,6 @@ cbuffer FramePass : register(b0)
     int4 specLevelCounts;                        // levels of HairSpecMap01..04 (0: white)
     int shadows;                                 // g_renderShadows
     int shadowMapSize;
-    uint segmentCount;                           // hair segments (six vertices each)
 }
 
 StructuredBuffer<uint> g_Segments : register(t0);                        // each segment's first vertex, in draw order
