@@ -45,14 +45,6 @@ std::map<std::string, Buffer> frame(const Case& c) {
   return out;
 }
 
-// One-step tolerances (docs/oracle.md): after one step, rounding-level variants stay
-// within tens of ulps; warn to 256 ulps; any component beyond fails.
-std::map<std::string, Tolerance> oneStepTolerances() {
-  auto t = defaultTolerances();
-  t["*"] = {32, 1e-6, 256, 0.0, "one step from the same state: FMA, reassociation and an approximate rsqrt through 20 iterations move a value by at most ~30 ulps (measured); dt 0.1001 moves positions ~400"};
-  return t;
-}
-
 }  // namespace
 
 TEST(Discrimination, HarmlessChangesPassAndInjectedBugsFail) {
@@ -77,7 +69,7 @@ TEST(Discrimination, HarmlessChangesPassAndInjectedBugsFail) {
       {"secondary highlight shift with the wrong sign", true, {"shading.secondary_shift=0.3"}},
       {"shadow bias off by one texel", true, {"shadows.bias=0.0844"}},
   };
-  auto tol = oneStepTolerances();
+  auto tol = tolerancesForMode("one-step");
   int caught = 0, bugs = 0, falseAlarms = 0, harmless = 0;
   for (const Case& c : cases) {
     auto cand = frame(c);

@@ -182,10 +182,14 @@ int main(int argc, char** argv) {
                                                "frames (a table per frame and where the runs part), two frame folders\n"
                                                "(manifest.json + .npy, buffers paired by name) or two buffers (.npy, or a raw\n"
                                                "binary CAND with --layout). Exit 0 pass or warn, 1 fail, 2 unusable input.");
-  std::string dref, dcand, djson, dtol, dlayout, djunit, dsummary, dhtml, dusda;
+  std::string dref, dcand, djson, dtol, dlayout, djunit, dsummary, dhtml, dusda, dmode;
   diff->add_option("reference", dref, "Reference run folder (frame_NNNN inside, or in its one scene folder), frame folder or .npy")->required();
   diff->add_option("candidate", dcand, "Candidate run folder, frame folder, .npy, or raw binary (with --layout)")->required();
   diff->add_option("--json", djson, "Also write the report as JSON to this file");
+  diff->add_option("--mode", dmode, "Tolerance set: frame (default: both runs from the same start), sequence (two runs,\n"
+                                    "frame by frame; the default for run folders) or one-step (a candidate's step from\n"
+                                    "the reference's state: hairref run --seed-state CAND/frame_N --start-frame N+1)")
+      ->check(CLI::IsMember({"frame", "sequence", "one-step"}));
   diff->add_option("--junit", djunit, "Write JUnit XML (a testsuite per frame, a testcase per buffer) for CI systems");
   diff->add_option("--summary", dsummary, "Write a summary JSON (verdict, first failing frame and buffer, counts by verdict)");
   diff->add_option("--html", dhtml, "Write a self-contained HTML report (tables, difference pictures, worst elements)");
@@ -223,7 +227,8 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*diff) {
-      std::map<std::string, Tolerance> tol = dtol.empty() ? defaultTolerances() : loadTolerances(dtol);
+      const std::map<std::string, Tolerance> base = tolerancesForMode(dmode.empty() ? "frame" : dmode);
+      std::map<std::string, Tolerance> tol = dtol.empty() ? base : loadTolerances(dtol, base);
       RunDiff r;
       if (!dlayout.empty()) {
         try {
@@ -239,6 +244,8 @@ int main(int argc, char** argv) {
       std::string refFrames = dref, candFrames = dcand;
       const bool runs = dlayout.empty() && !fs::exists(fs::path(dref) / "manifest.json") && !runFrames(dref, &refFrames).empty() &&
                         !runFrames(dcand, &candFrames).empty();
+      if (dmode == "sequence" && !runs) throw Error(cat("--mode sequence compares two runs (folders of frame_NNNN); ", dref, " and ", dcand, " are not both runs"));
+      if (dmode == "one-step" && runs) throw Error("--mode one-step compares one frame: give the seeded run's frame folder and the candidate's");
       SequenceDiff seq;
       if (runs) {
         seq = diffRuns(dref, dcand, tol);

@@ -224,8 +224,19 @@ std::map<std::string, Tolerance> defaultTolerances() {
   return t;
 }
 
-std::map<std::string, Tolerance> loadTolerances(const std::string& path) {
+std::map<std::string, Tolerance> tolerancesForMode(const std::string& mode) {
   auto t = defaultTolerances();
+  if (mode == "frame" || mode == "sequence") return t;
+  if (mode != "one-step") throw Error(cat("diff mode '", mode, "' (one-step, frame or sequence)"));
+  // After one step from the same state (measured by tests/discrimination_test.cpp's harmless
+  // variants from moving states), rounding-level changes stay within tens of ulps.
+  t["*"] = {32, 1e-6, 256, 0.0,
+            "one step from the same state: FMA, reassociation and an approximate rsqrt through 20 iterations move a value by at "
+            "most ~30 ulps (measured); dt 0.1001 moves positions ~400"};
+  return t;
+}
+
+std::map<std::string, Tolerance> loadTolerances(const std::string& path, std::map<std::string, Tolerance> t) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(readWholeFile(path));

@@ -59,8 +59,14 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
 // Default tolerances per buffer (by name; "~part" matches names containing part; "*" the
 // fallback), each with its reason.
 std::map<std::string, Tolerance> defaultTolerances();
-// Tolerances from a JSON file {"name": {"max_ulp": .., "abs_floor": .., "warn_ulp": .., "max_fail_fraction": .., "reason": ".."}}.
-std::map<std::string, Tolerance> loadTolerances(const std::string& path);
+// The sets of `hairref diff --mode`: "frame" (the defaults: a candidate's frame against the
+// reference's, both run from the same start), "sequence" (the same, frame after frame of two
+// runs), "one-step" (a candidate's step from the reference's own state, --seed-state: only
+// that step's rounding, tens of ulps). Throws on another name.
+std::map<std::string, Tolerance> tolerancesForMode(const std::string& mode);
+// Tolerances from a JSON file {"name": {"max_ulp": .., "abs_floor": .., "warn_ulp": .., "max_fail_fraction": .., "reason": ".."}}
+// over `base` (a buffer the file leaves out keeps its base tolerance).
+std::map<std::string, Tolerance> loadTolerances(const std::string& path, std::map<std::string, Tolerance> base = defaultTolerances());
 const Tolerance& toleranceFor(const std::map<std::string, Tolerance>& t, const std::string& buffer);
 
 // A raw binary buffer described by a layout JSON: {"name", "count", "stride", "fields":
