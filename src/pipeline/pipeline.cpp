@@ -400,26 +400,22 @@ struct EngineT : Engine {
   }
 
   // The positions come from the candidate; the pin flags (w) stay the reference's own, so
-  // a candidate that lost a flag shows in the diff rather than being copied in.
+  // a candidate that lost a flag shows in the diff rather than being copied in. Under the
+  // sdk11 profile too, the state is state(): the simulator hands it to the sdk11 buffers
+  // before each frame.
   void seed(const Buffer& pos, const Buffer& prev) override {
-    sdk11::Simulation* sdk = sim.sdk11();
     SimState<Real>& st = sim.state();
-    const size_t n = sdk ? sdk->buffers().particlePositions.size() : st.pos.size();
     for (const Buffer* b : {&pos, &prev}) {
-      if (b->count != n) throw Error(cat("seed state: ", b->name, " has ", b->count, " vertices, the scene's asset ", n));
+      if (b->count != st.pos.size())
+        throw Error(cat("seed state: ", b->name, " has ", b->count, " vertices, the scene's asset ", st.pos.size()));
       const Format f = b->layout.fields.empty() ? Format::R32_FLOAT : b->layout.fields[0].format;
       if (f != Format::R32G32B32A32_FLOAT && f != Format::X_R64G64B64A64_FLOAT)
         throw Error(cat("seed state: ", b->name, " is ", formatInfo(f).name, "; float4 positions expected"));
+      std::vector<Vec4<Real>>& dst = b == &pos ? st.pos : st.prev;
       for (uint64_t i = 0; i < b->count; ++i) {
         const Vec3d p = f == Format::R32G32B32A32_FLOAT ? Vec3d(b->as<Vec4f>()[i].xyz()) : b->as<Vec4d>()[i].xyz();
         if (!isFinite(p)) throw Error(cat("seed state: ", b->name, " vertex ", i, " is NaN or Inf"));
-        if (sdk) {
-          std::vector<Vec4f>& dst = b == &pos ? sdk->buffers().particlePositions : sdk->buffers().previousParticlePositions;
-          dst[i] = Vec4f(Vec3f(p), dst[i].w);
-        } else {
-          std::vector<Vec4<Real>>& dst = b == &pos ? st.pos : st.prev;
-          dst[i] = Vec4<Real>(Vec3<Real>(p), dst[i].w);
-        }
+        dst[i] = Vec4<Real>(Vec3<Real>(p), dst[i].w);
       }
     }
   }
