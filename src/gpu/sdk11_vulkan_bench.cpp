@@ -158,18 +158,24 @@ sdk11::Sdk11RenderParams seedSetting(const Scene& sc, int64_t setting) {
   return p;
 }
 
+// The bench, where the device draws the main pass at the SDK's 8x MSAA (else skipped).
+VulkanBench* drawingBench(benchmark::State& st) {
+  VulkanBench* b = bench(st, false);
+  if (b && !b->backend->mainPass) {
+    st.SkipWithError(b->backend->manifest.at("main_pass").c_str());
+    return nullptr;
+  }
+  return b;
+}
+
 // A whole frame on the device at a seed setting (range(0)): the shadow map, ShadowPCF and
 // the main pass, and with range(1) = 1 (hair moving) also the simulation step, the
 // tessellation and the interpolation before it; with 0 (static) the hair of the sixth frame
 // is drawn again. The time is the device time of every pass in the frame; host_ms is the
 // whole call with the host's work and the read-backs of every buffer.
 void BM_VulkanFrame(benchmark::State& st) {
-  VulkanBench* b = bench(st, false);
+  VulkanBench* b = drawingBench(st);
   if (!b) return;
-  if (!b->backend->mainPass) {
-    st.SkipWithError(b->backend->manifest.at("main_pass").c_str());
-    return;
-  }
   const sdk11::Sdk11RenderParams p = seedSetting(b->sc, st.range(0));
   const bool moving = st.range(1) != 0;
   const TriMesh* face = b->la.hair.meshes.empty() ? nullptr : &b->la.hair.meshes[0];
@@ -197,12 +203,8 @@ BENCHMARK(BM_VulkanFrame)->ArgsProduct({{0, 1}, {0, 1}})->Iterations(10)->UseMan
 // The main pass alone (depth pre-pass, floor, face, scalp, hair strips with RenderPS) at a
 // seed setting, on the sixth frame's hair.
 void BM_VulkanMainPass(benchmark::State& st) {
-  VulkanBench* b = bench(st, false);
+  VulkanBench* b = drawingBench(st);
   if (!b) return;
-  if (!b->backend->mainPass) {
-    st.SkipWithError(b->backend->manifest.at("main_pass").c_str());
-    return;
-  }
   const sdk11::Sdk11RenderParams p = seedSetting(b->sc, st.range(0));
   const TriMesh* face = b->la.hair.meshes.empty() ? nullptr : &b->la.hair.meshes[0];
   for (auto _ : st) {
