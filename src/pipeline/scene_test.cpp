@@ -121,3 +121,14 @@ TEST(Scene, Sdk11ProfileRejectsGenericKnobsAndDoublePrecision) {
   LoadedAssets la = loadSceneAssets(dbl);
   EXPECT_THROW(Pipeline(dbl, std::move(la)), Error);
 }
+
+// The sdk11 frame's MSAA: the SDK's 8 by default, another standard count when asked (a
+// device without 8x), never a count D3D11 has no pattern for.
+TEST(Scene, Sdk11FrameSamples) {
+  const std::string sdk = "[sim]\nprofile = \"sdk11\"\n";
+  EXPECT_EQ(parseScene("s.toml", sdk).sdk11Render.samples, 8);
+  EXPECT_EQ(parseScene("s.toml", sdk + "[render]\nsamples = 4\n").sdk11Render.samples, 4);
+  const std::string e = errorOf(sdk + "[render]\nsamples = 6\n");
+  EXPECT_NE(e.find("'render.samples'"), std::string::npos) << e;
+  EXPECT_NE(e.find("D3D11 standard sample count"), std::string::npos) << e;
+}
