@@ -11,10 +11,11 @@ cd "$(dirname "$0")/.."
 OUT="${1:-out/fma_variant}"
 ASSETS="${2:-../shared/data/nvidia-longhair}"
 mkdir -p "$OUT"
+OUT="$(cd "$OUT" && pwd)"
 [ -x build/hairref ] || bash scripts/build.sh
 printf '#!/bin/sh\nexec g++ "$@" -mfma -ffp-contract=fast\n' > "$OUT/g++-fma"
 chmod +x "$OUT/g++-fma"
-cmake -S . -B "$OUT/build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER="$PWD/$OUT/g++-fma" -DHAIRREF_BUILD_TESTS=OFF > "$OUT/cmake.log"
+cmake -S . -B "$OUT/build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER="$OUT/g++-fma" -DHAIRREF_BUILD_TESTS=OFF > "$OUT/cmake.log"
 cmake --build "$OUT/build" -j2 --target hairref > "$OUT/build.log"
 scenes=(default); [ -d "$ASSETS" ] && scenes+=(nvidia-longhair-sdk11)
 for s in "${scenes[@]}"; do
