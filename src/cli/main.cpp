@@ -255,8 +255,7 @@ int main(int argc, char** argv) {
         refFrames = dref;
         candFrames = dcand;
       }
-      // The frame shown in full: the first that fails, else the last.
-      const size_t shown = seq.firstFailingFrame >= 0 ? size_t(seq.firstFailingFrame) : seq.diffs.size() - 1;
+      const size_t shown = size_t(frameToShow(seq));
       const std::string refShown = runs ? (fs::path(refFrames) / seq.frames[shown]).string() : dref;
       const std::string candShown = runs ? (fs::path(candFrames) / seq.frames[shown]).string() : dcand;
       if (runs) std::printf("%s\n%s:\n", sequenceTable(seq).c_str(), seq.frames[shown].c_str());

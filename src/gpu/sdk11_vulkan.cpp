@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <fstream>
 
 #include "core/error.h"
@@ -92,9 +93,10 @@ struct VulkanSdk11 {
   SpirvModule meshVS, meshPS, meshPSShadows, planeVS, planePS, hairVS, hairPS;
   std::unique_ptr<ShaderRunner> frame;
   int frameSize[3] = {0, 0, 0};
-  std::array<const void*, 3> frameTextures{};  // the textures and meshes the static buffers were bound from
-  const void* frameMeshes[2] = {nullptr, nullptr};
-  bool meshesBound = false;
+  // The textures and meshes the runner's static buffers were bound from (none: not yet).
+  std::optional<std::array<const void*, 3>> frameTextures;
+  std::optional<std::array<const void*, 2>> frameMeshes;
+  int4 frameLevelCounts{};  // levels of HairSpecMap01..04 in the bound texel table
 
   std::map<std::string, std::string> shaderHashes;
   std::map<std::string, double> seconds;
@@ -453,20 +455,18 @@ struct VulkanSdk11 {
       frameSize[0] = p.width;
       frameSize[1] = p.height;
       frameSize[2] = p.samples;
-      frameTextures = {};
-      meshesBound = false;
+      frameTextures.reset();
+      frameMeshes.reset();
     }
     ShaderRunner& r = *frame;
-    int4 levelCounts{0, 0, 0, 0};
     const std::array<const void*, 3> textures = {m.textures->hairTexture, m.textures->specularNoise, m.textures->hairSpecMaps};
-    if (frameTextures != textures) bindFrameTextures(r, *m.textures);
+    if (frameTextures != textures) frameLevelCounts = bindFrameTextures(r, *m.textures);
     frameTextures = textures;
-    if (m.textures->hairSpecMaps)
-      for (int k = 0; k < 4; ++k) levelCounts[size_t(k)] = int((*m.textures->hairSpecMaps)[size_t(k)].size());
     // The meshes, face then scalp, three vertices per triangle (object space: bound once).
     const uint32_t faceVertices = m.face ? uint32_t(3 * m.face->triangles.size()) : 0;
     const uint32_t scalpVertices = m.scalp ? uint32_t(3 * m.scalp->triangles.size()) : 0;
-    if (frameMeshes[0] != m.face || frameMeshes[1] != m.scalp || !meshesBound) {
+    const std::array<const void*, 2> meshes = {m.face, m.scalp};
+    if (frameMeshes != meshes) {
       std::vector<Vec4f> pos, nrm;
       for (const TriMesh* mesh : {m.face, m.scalp}) {
         if (!mesh) continue;
@@ -482,9 +482,7 @@ struct VulkanSdk11 {
       nrm = atLeastOne(nrm);
       r.setBuffer("g_MeshPositions", pos.data(), bytes(pos));
       r.setBuffer("g_MeshNormals", nrm.data(), bytes(nrm));
-      frameMeshes[0] = m.face;
-      frameMeshes[1] = m.scalp;
-      meshesBound = true;
+      frameMeshes = meshes;
     }
     std::vector<Vec4f> plane;
     for (const Vec3f& c : m.floorVertices) plane.push_back(Vec4f(c, 1.0f));
@@ -511,7 +509,7 @@ struct VulkanSdk11 {
     r.setUniformMembers("FramePass", {bytesOf(&m.viewProj), bytesOf(&m.faceViewProj), bytesOf(&m.totalTransform), bytesOf(&m.light.mLightView),
                                       bytesOf(&m.light.mLightViewProjClip2Tex), bytesOf(&eye), bytesOf(&view), bytesOf(&lightHair),
                                       bytesOf(&lightDir), bytesOf(&lightPos), bytesOf(&spec), bytesOf(&ks), bytesOf(&powers),
-                                      bytesOf(&levelCounts), bytesOf(&shadows), bytesOf(&mapSize)});
+                                      bytesOf(&frameLevelCounts), bytesOf(&shadows), bytesOf(&mapSize)});
     const double wall = r.draw({{0, 0, faceVertices + scalpVertices},
                                 {1, 0, m.floor ? 6u : 0u},
                                 {2, 0, faceVertices},
@@ -528,9 +526,11 @@ struct VulkanSdk11 {
 
   // The textures RenderPS and MeshPS read, as float4 texels (byte / 255, one channel read
   // as grey with alpha 1: sampleLinearWrap's rule) with a table of (offset, width, height).
-  static void bindFrameTextures(ShaderRunner& r, const sdk11::Sdk11Textures& t) {
+  // Returns the spec maps' level counts (0: white).
+  static int4 bindFrameTextures(ShaderRunner& r, const sdk11::Sdk11Textures& t) {
     std::vector<Vec4f> texels;
     std::vector<int4> table(2 + 16 * 4, int4{0, 0, 0, 0});
+    int4 levelCounts{0, 0, 0, 0};
     auto add = [&](size_t entry, const Image8* img) {
       if (!img || img->width == 0) return;
       table[entry] = {int(texels.size()), img->width, img->height, 0};
@@ -548,10 +548,12 @@ struct VulkanSdk11 {
         const auto& levels = (*t.hairSpecMaps)[m];
         if (levels.size() > 16) throw Error(cat("RenderPS (Vulkan): HairSpecMap0", m + 1, " has ", levels.size(), " levels; 16 at most"));
         for (size_t l = 0; l < levels.size(); ++l) add(2 + 16 * m + l, &levels[l]);
+        levelCounts[m] = int(levels.size());
       }
     texels = atLeastOne(texels);
     r.setBuffer("g_Texels", texels.data(), bytes(texels));
     r.setBuffer("g_TextureLevels", table.data(), bytes(table));
+    return levelCounts;
   }
 
   sdk11::ObstacleTexture voxelizeObstacles(const sdk11::CbOnceOnly& cb, const std::vector<sdk11::Implicit>& implicits,

@@ -421,6 +421,25 @@ struct ShaderRunner::Impl {
     check(vkBindBufferMemory(device, b.buffer, b.memory, 0), "vkBindBufferMemory");
     b.bytes = bytes;
   }
+  // A device-local image with its memory and a view of the whole of it; each handle is
+  // stored as soon as it exists, so the owner frees what a failed step left.
+  void makeImage(const VkImageCreateInfo& ii, VkImageViewType viewType, VkImageAspectFlags aspect, VkImage* image,
+                 VkDeviceMemory* memory, VkImageView* view) {
+    check(vkCreateImage(device, &ii, nullptr, image), "vkCreateImage");
+    VkMemoryRequirements req;
+    vkGetImageMemoryRequirements(device, *image, &req);
+    VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+    ai.allocationSize = req.size;
+    ai.memoryTypeIndex = memoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+    check(vkAllocateMemory(device, &ai, nullptr, memory), "vkAllocateMemory (image)");
+    check(vkBindImageMemory(device, *image, *memory, 0), "vkBindImageMemory");
+    VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
+    vi.image = *image;
+    vi.viewType = viewType;
+    vi.format = ii.format;
+    vi.subresourceRange = {aspect, 0, 1, 0, 1};
+    check(vkCreateImageView(device, &vi, nullptr, view), "vkCreateImageView");
+  }
   void upload(Bound& b, const void* data, size_t bytes) {
     void* p = nullptr;
     check(vkMapMemory(device, b.memory, 0, bytes, 0, &p), "vkMapMemory");
@@ -585,7 +604,6 @@ ShaderRunner::ShaderRunner(std::shared_ptr<Device> device, const std::vector<Dra
   const VkSampleCountFlagBits samples = VkSampleCountFlagBits(S);
   auto format = [](TargetFormat f) { return f == TargetFormat::kR32F ? VK_FORMAT_R32_SFLOAT : VK_FORMAT_R8G8B8A8_UNORM; };
   auto image = [&](VkFormat f, VkSampleCountFlagBits n, VkImageUsageFlags usage, VkImageAspectFlags aspect) {
-    Impl::Image im;
     VkImageCreateInfo ii{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
     ii.imageType = VK_IMAGE_TYPE_2D;
     ii.format = f;
@@ -594,22 +612,9 @@ ShaderRunner::ShaderRunner(std::shared_ptr<Device> device, const std::vector<Dra
     ii.samples = n;
     ii.tiling = VK_IMAGE_TILING_OPTIMAL;
     ii.usage = usage;
-    check(vkCreateImage(I.device, &ii, nullptr, &im.image), "vkCreateImage (target)");
-    I.images.push_back(im);  // destroyed with the runner from here on
-    Impl::Image& back = I.images.back();
-    VkMemoryRequirements req;
-    vkGetImageMemoryRequirements(I.device, back.image, &req);
-    VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-    ai.allocationSize = req.size;
-    ai.memoryTypeIndex = I.memoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-    check(vkAllocateMemory(I.device, &ai, nullptr, &back.memory), "vkAllocateMemory (target)");
-    check(vkBindImageMemory(I.device, back.image, back.memory, 0), "vkBindImageMemory");
-    VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
-    vi.image = back.image;
-    vi.viewType = VK_IMAGE_VIEW_TYPE_2D;
-    vi.format = f;
-    vi.subresourceRange = {aspect, 0, 1, 0, 1};
-    check(vkCreateImageView(I.device, &vi, nullptr, &back.view), "vkCreateImageView (target)");
+    I.images.emplace_back();  // destroyed with the runner from here on
+    Impl::Image& im = I.images.back();
+    I.makeImage(ii, VK_IMAGE_VIEW_TYPE_2D, aspect, &im.image, &im.memory, &im.view);
   };
   const size_t C = target.colors.size();
   const VkImageUsageFlags readUsage = VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
@@ -892,20 +897,7 @@ void ShaderRunner::setImage3D(const std::string& name, int w, int h, int d, cons
     ii.samples = VK_SAMPLE_COUNT_1_BIT;
     ii.tiling = VK_IMAGE_TILING_OPTIMAL;
     ii.usage = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
-    check(vkCreateImage(I.device, &ii, nullptr, &b.image), "vkCreateImage");
-    VkMemoryRequirements req;
-    vkGetImageMemoryRequirements(I.device, b.image, &req);
-    VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-    ai.allocationSize = req.size;
-    ai.memoryTypeIndex = I.memoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-    check(vkAllocateMemory(I.device, &ai, nullptr, &b.imageMemory), "vkAllocateMemory (image)");
-    check(vkBindImageMemory(I.device, b.image, b.imageMemory, 0), "vkBindImageMemory");
-    VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
-    vi.image = b.image;
-    vi.viewType = VK_IMAGE_VIEW_TYPE_3D;
-    vi.format = VK_FORMAT_R32G32B32A32_SFLOAT;
-    vi.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-    check(vkCreateImageView(I.device, &vi, nullptr, &b.imageView), "vkCreateImageView");
+    I.makeImage(ii, VK_IMAGE_VIEW_TYPE_3D, VK_IMAGE_ASPECT_COLOR_BIT, &b.image, &b.imageMemory, &b.imageView);
     VkDescriptorImageInfo di{VK_NULL_HANDLE, b.imageView, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
     I.writeDescriptor(r.binding, VK_DESCRIPTOR_TYPE_SAMPLED_IMAGE, nullptr, &di, nullptr);
   }

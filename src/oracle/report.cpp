@@ -82,9 +82,9 @@ std::string worstBuffer(const RunDiff& d) {
   return worst->fields.empty() ? cat(worst->name, " (", worst->message, ")") : cat(worst->name, " (", worstOver, " over tolerance)");
 }
 
-int frameToShow(const SequenceDiff& s) { return s.firstFailingFrame >= 0 ? s.firstFailingFrame : int(s.diffs.size()) - 1; }
-
 }  // namespace
+
+int frameToShow(const SequenceDiff& s) { return s.firstFailingFrame >= 0 ? s.firstFailingFrame : int(s.diffs.size()) - 1; }
 
 std::vector<std::string> runFrames(const std::string& dir, std::string* framesDir) {
   if (!fs::is_directory(dir)) return {};

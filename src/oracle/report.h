@@ -31,6 +31,9 @@ SequenceDiff diffRuns(const std::string& refRun, const std::string& candRun, con
 // One pair of paths as a sequence of one, for the reports below.
 SequenceDiff singleDiff(const RunDiff& d);
 
+// The frame the reports show in full: the first that fails, else the last (-1: none).
+int frameToShow(const SequenceDiff& s);
+
 // Per frame: verdict, first divergent buffer, the worst buffer by max ulp; then where the
 // runs part.
 std::string sequenceTable(const SequenceDiff& s);
