@@ -59,3 +59,42 @@ TEST(OneStep, SeededStepPassesTheSameBuildFailsAnotherAndKeepsTheReferencePins) 
   EXPECT_NE(hairref::test::runCli("diff " + dir + "/ref/default/frame_0002 " + dir + "/bug/default/frame_0002 --mode sequence", &out), 0);
   EXPECT_NE(out.find("--mode sequence compares two runs"), std::string::npos) << out;
 }
+
+// --one-step-from: every frame of a run is one step of this build from a candidate's
+// previous frame, the sdk11 wind's textures included. Seeded from its own run it is that
+// run bit for bit (so the seed is the whole state); seeded from another build, each frame's
+// diff holds that build's one step; the wind textures are taken from the candidate.
+TEST(OneStep, WholeRunFromACandidateIsOneStepPerFrame) {
+  const std::string dir = hairref::test::tempDir("one_step_run");
+  const std::string scene = hairref::test::sourceDir() + "/data/scenes/procedural-sdk11.toml";
+  const std::string args = " --frames 8 --sim-only --quiet";
+  std::string out;
+  ASSERT_EQ(hairref::test::runCli("run " + scene + args + " --out " + dir + "/ref", &out), 0) << out;
+  ASSERT_EQ(hairref::test::runCli("run " + scene + args + " --out " + dir + "/self --one-step-from " + dir + "/ref", &out), 0) << out;
+  const std::string run = "/procedural-sdk11/frame_000";
+  for (int f = 0; f < 8; ++f)
+    for (const char* b : {"particlePositions", "previousParticlePositions", "g_FluidVelocityTexture", "RENDER_TARGET_PRESSURE"}) {
+      const std::string file = run + std::to_string(f) + "/" + b + ".npy";
+      EXPECT_TRUE(hairref::test::readFile(dir + "/ref" + file) == hairref::test::readFile(dir + "/self" + file)) << file;
+    }
+  // Another rule (the frame-angle fix): its own run parts from the reference at the first
+  // integrating frame; the one-step run from it fails the one-step diff there too.
+  ASSERT_EQ(hairref::test::runCli("run " + scene + args + " --out " + dir + "/fix --set sim.fix_frame_angle=true", &out), 0) << out;
+  ASSERT_EQ(hairref::test::runCli("run " + scene + args + " --out " + dir + "/from_fix --one-step-from " + dir + "/fix", &out), 0) << out;
+  EXPECT_EQ(hairref::test::runCli("diff " + dir + "/from_fix " + dir + "/fix --mode one-step", &out), 1) << out;
+  EXPECT_NE(out.find("first divergent buffer (pipeline order): g_coordinateFrames"), std::string::npos) << out;
+  // The wind comes from the candidate: doubled x velocities in its frame 5 reach frame 6.
+  const std::string bent = dir + "/bent";
+  fs::copy(dir + "/ref", bent, fs::copy_options::recursive);
+  Buffer v = readNpy(dir + "/ref" + run + "5/g_FluidVelocityTexture.npy");
+  for (uint64_t i = 0; i < v.count; ++i) v.as<Vec4f>()[i].x *= 2.0f;
+  v.name = "g_FluidVelocityTexture";
+  writeNpy(bent + run + "5/g_FluidVelocityTexture.npy", v);
+  ASSERT_EQ(hairref::test::runCli("run " + scene + args + " --out " + dir + "/from_bent --one-step-from " + bent, &out), 0) << out;
+  const std::string w5 = run + "5/g_FluidVelocityTexture.npy", w6 = run + "6/g_FluidVelocityTexture.npy";
+  EXPECT_TRUE(hairref::test::readFile(dir + "/from_bent" + w5) == hairref::test::readFile(dir + "/ref" + w5));
+  EXPECT_FALSE(hairref::test::readFile(dir + "/from_bent" + w6) == hairref::test::readFile(dir + "/ref" + w6));
+  // A candidate without the frames the run needs is an error naming the folder.
+  EXPECT_NE(hairref::test::runCli("run " + scene + " --frames 10 --sim-only --quiet --out " + dir + "/short --one-step-from " + dir + "/ref", &out), 0);
+  EXPECT_NE(out.find("no frame_0008"), std::string::npos) << out;
+}

@@ -70,7 +70,7 @@ int cmdInfo(const std::string& scenePath, const std::string& assets) {
   return 0;
 }
 
-std::string gSeed;
+std::string gSeed, gOneStepFrom;
 int gStart = 0;
 std::string gBackend = "cpu", gDevice, gShaderBug;  // --backend, --device, --inject-shader-bug
 
@@ -106,6 +106,7 @@ int cmdRun(const std::string& scenePath, const std::string& assets, int frames, 
   opt.quiet = quiet;
   opt.simOnly = simOnly;
   opt.seedState = gSeed;
+  opt.oneStepFrom = gOneStepFrom;
   opt.startFrame = uint32_t(gStart);
   chooseBackend(&opt);
   opt.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
@@ -149,6 +150,11 @@ int main(int argc, char** argv) {
   run->add_flag("--quiet", quiet, "No progress output");
   run->add_option("--seed-state", gSeed, "One-step diffs: start from a candidate's frame folder (its g_HairVertexPositions\n"
                                          "and ...Prev); with --start-frame N+1 --frames 1, diff the result against its frame N+1");
+  run->add_option("--one-step-from", gOneStepFrom,
+                  "One-step diffs of a whole run: a candidate's run folder; each frame after the first starts\n"
+                  "from the candidate's previous frame (positions, and the sdk11 wind's textures), so\n"
+                  "'hairref diff OUT CAND --mode one-step' judges every frame's step alone")
+      ->excludes("--seed-state");
   run->add_option("--start-frame", gStart, "Number of the first frame (head pose and frame folder names)")->check(CLI::Range(0, 100000000));
   run->add_flag("--sim-only", simOnly, "Simulation stages only: no geometry, no image (soaks, simulation studies)");
   run->add_option("--backend", gBackend, "Where the sdk11 profile's shader passes run: cpu (default) or vulkan (their HLSL twins\n"
@@ -188,7 +194,8 @@ int main(int argc, char** argv) {
   diff->add_option("--json", djson, "Also write the report as JSON to this file");
   diff->add_option("--mode", dmode, "Tolerance set: frame (default: both runs from the same start), sequence (two runs,\n"
                                     "frame by frame; the default for run folders) or one-step (a candidate's step from\n"
-                                    "the reference's state: hairref run --seed-state CAND/frame_N --start-frame N+1)")
+                                    "the reference's state: a frame of hairref run --seed-state CAND/frame_N --start-frame\n"
+                                    "N+1, or a whole run of hairref run --one-step-from CAND)")
       ->check(CLI::IsMember({"frame", "sequence", "one-step"}));
   diff->add_option("--junit", djunit, "Write JUnit XML (a testsuite per frame, a testcase per buffer) for CI systems");
   diff->add_option("--summary", dsummary, "Write a summary JSON (verdict, first failing frame and buffer, counts by verdict)");
@@ -245,7 +252,6 @@ int main(int argc, char** argv) {
       const bool runs = dlayout.empty() && !fs::exists(fs::path(dref) / "manifest.json") && !runFrames(dref, &refFrames).empty() &&
                         !runFrames(dcand, &candFrames).empty();
       if (dmode == "sequence" && !runs) throw Error(cat("--mode sequence compares two runs (folders of frame_NNNN); ", dref, " and ", dcand, " are not both runs"));
-      if (dmode == "one-step" && runs) throw Error("--mode one-step compares one frame: give the seeded run's frame folder and the candidate's");
       SequenceDiff seq;
       if (runs) {
         seq = diffRuns(dref, dcand, tol);

@@ -91,6 +91,7 @@ struct Engine {
   virtual uint64_t heldBytes(const std::string& stage) const = 0;
   virtual std::vector<DenseGridView> grids() const = 0;
   virtual void seed(const Buffer& pos, const Buffer& prev) = 0;
+  virtual bool seedWind(const Buffer& velocity, const Buffer& pressure) = 0;  // false: no sdk11 wind
   virtual void setSdk11Passes(sdk11::Simulation::Dispatch d, sdk11::Fluid::Passes fluid) = 0;
 };
 
@@ -420,6 +421,32 @@ struct EngineT : Engine {
     }
   }
 
+  // The sdk11 wind's two persistent textures; the fluid's counters and random draws are
+  // this run's own, which a run of the same scene reproduces frame for frame.
+  bool seedWind(const Buffer& velocity, const Buffer& pressure) override {
+    sdk11::Simulation* sdk = sim.sdk11();
+    sdk11::Fluid* fluid = sdk ? sdk->fluid() : nullptr;
+    if (!fluid) return false;
+    sdk11::Fluid::Textures t = fluid->textures();
+    auto check = [](const Buffer& b, size_t n, Format f) {
+      const Format got = b.layout.fields.empty() ? Format::R32_FLOAT : b.layout.fields[0].format;
+      if (b.count != n || got != f || b.layout.fields.size() != 1)
+        throw Error(cat("seed state: ", b.name, " is ", b.count, " x ", formatInfo(got).name, "; the scene's wind has ", n, " x ",
+                        formatInfo(f).name));
+    };
+    check(velocity, t.velocity0.size(), Format::R32G32B32A32_FLOAT);
+    check(pressure, t.pressure.size(), Format::R32_FLOAT);
+    const auto v = velocity.as<Vec4f>();
+    const auto q = pressure.as<float>();
+    for (size_t i = 0; i < t.velocity0.size(); ++i) {
+      if (!isFinite(v[i].xyz()) || !std::isfinite(v[i].w) || !std::isfinite(q[i]))
+        throw Error(cat("seed state: the wind's texel ", i, " is NaN or Inf"));
+      t.velocity0[i] = v[i];
+      t.pressure[i] = q[i];
+    }
+    return true;
+  }
+
   std::vector<DenseGridView> grids() const override {
     // OpenVDB grids are float: a double run writes float copies of its grids.
     std::vector<DenseGridView> g;
@@ -682,6 +709,9 @@ void Pipeline::selectDumps(const std::vector<std::string>& names) {
 FrameOutput Pipeline::runFrame(uint32_t frame, bool simOnly) { return impl_->engine->runFrame(frame, impl_->want, simOnly); }
 std::vector<DenseGridView> Pipeline::grids() const { return impl_->engine->grids(); }
 void Pipeline::seedState(const Buffer& pos, const Buffer& prev) { impl_->engine->seed(pos, prev); }
+void Pipeline::seedWind(const Buffer& velocity, const Buffer& pressure) {
+  if (!impl_->engine->seedWind(velocity, pressure)) throw Error("seed state: the scene has no sdk11 wind to seed");
+}
 
 void Pipeline::useSdk11Backend(std::shared_ptr<Sdk11Backend> backend) {
   Impl& I = *impl_;
@@ -693,6 +723,37 @@ void Pipeline::useSdk11Backend(std::shared_ptr<Sdk11Backend> backend) {
 }
 
 const Sdk11Backend* Pipeline::sdk11Backend() const { return impl_->backend.get(); }
+
+namespace {
+
+// A candidate's frame folder into the pipeline: the positions under the profile's buffer
+// names (the sdk11 profile's are the shader's) and, with `wind` under the sdk11 wind, the
+// fluid's textures.
+void seedFromFrame(Pipeline& p, const Scene& sc, const std::string& dir, bool wind) {
+  const bool sdk = sc.sim.profile == SimProfile::kSdk11;
+  auto read = [&](const std::string& name) {
+    const fs::path f = fs::path(dir) / (name + ".npy");
+    if (!fs::exists(f)) throw Error(cat("seed state: ", dir, " has no ", name, ".npy (the candidate run must dump it)"));
+    Buffer b = readNpy(f.string());
+    b.name = name;
+    return b;
+  };
+  p.seedState(read(sdk ? "particlePositions" : "g_HairVertexPositions"),
+              read(sdk ? "previousParticlePositions" : "g_HairVertexPositionsPrev"));
+  if (wind && sdk && sc.sim.sdk11.g_applyHForce)
+    p.seedWind(read("g_FluidVelocityTexture"), read("RENDER_TARGET_PRESSURE"));
+}
+
+// Frame f of a run folder: RUN/frame_NNNN or RUN/<scene>/frame_NNNN.
+std::string runFrameDir(const std::string& run, const std::string& scene, uint32_t f) {
+  char name[32];
+  std::snprintf(name, sizeof name, "frame_%04u", f);
+  for (const fs::path& d : {fs::path(run) / name, fs::path(run) / scene / name})
+    if (fs::is_directory(d)) return d.string();
+  throw Error(cat("--one-step-from ", run, ": no ", name, " (here or under ", scene, "/); the candidate run must cover the frames"));
+}
+
+}  // namespace
 
 RunResult runScene(const Scene& sc, const RunOptions& opt) {
   Stopwatch total;
@@ -706,15 +767,7 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
   }
   if (!opt.dump.empty()) p.selectDumps(opt.dump);
   if (!opt.seedState.empty()) {
-    // The positions under the profile's buffer names (the sdk11 profile's are the shader's).
-    const bool sdk = sc.sim.profile == SimProfile::kSdk11;
-    const std::string posName = sdk ? "particlePositions" : "g_HairVertexPositions";
-    const std::string prevName = sdk ? "previousParticlePositions" : "g_HairVertexPositionsPrev";
-    Buffer pos = readNpy((fs::path(opt.seedState) / (posName + ".npy")).string());
-    Buffer prev = readNpy((fs::path(opt.seedState) / (prevName + ".npy")).string());
-    pos.name = posName;
-    prev.name = prevName;
-    p.seedState(pos, prev);
+    seedFromFrame(p, sc, opt.seedState, false);
     log(cat("seeded the simulation state from ", opt.seedState));
   }
   if (p.asset().strandCount() > 0 && sc.sim.meshSdf && p.asset().meshes.empty())
@@ -724,6 +777,7 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
   if (opt.writeFiles) fs::create_directories(res.outDir);
   double lastReport = 0;
   for (uint32_t f = opt.startFrame; f < opt.startFrame + sc.frames; ++f) {
+    if (!opt.oneStepFrom.empty() && f > opt.startFrame) seedFromFrame(p, sc, runFrameDir(opt.oneStepFrom, sc.name, f - 1), true);
     Stopwatch fw;
     FrameOutput fo = p.runFrame(f, opt.simOnly);
     double frameSeconds = fw.seconds();

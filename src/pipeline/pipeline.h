@@ -86,6 +86,9 @@ class Pipeline {
   // One-step diffs: replace the simulation state with a candidate's dumped buffers
   // (g_HairVertexPositions and ...Prev of its frame N); the next runFrame steps from it.
   void seedState(const Buffer& pos, const Buffer& prev);
+  // The sdk11 wind's state (VELOCITY0 and the warm-start pressure) from a candidate's dump;
+  // the fluid's host counters stay this run's. Throws without the sdk11 wind.
+  void seedWind(const Buffer& velocity, const Buffer& pressure);
   // The sdk11 profile's shader passes on a backend (pipeline/sdk11_backend.h; the Vulkan
   // build is gpu/sdk11_vulkan.h). Throws when the scene is not the sdk11 profile.
   void useSdk11Backend(std::shared_ptr<Sdk11Backend> backend);
@@ -110,6 +113,11 @@ struct RunOptions {
   bool simOnly = false;            // simulation only: no geometry, no image
   std::string seedState;           // folder with a candidate's frame N (one-step diffs)
   uint32_t startFrame = 0;         // first frame to run (N + 1 when seeding from frame N)
+  // A candidate's run folder: every frame f after the first starts from the candidate's
+  // frame f - 1 (its positions and, under the sdk11 profile, its wind textures), so each
+  // frame is one step of this build from the candidate's state (one-step diffs of a whole
+  // run, docs/oracle.md).
+  std::string oneStepFrom;
   // The sdk11 passes on a backend (hairref run --backend vulkan); null: all on the CPU.
   std::function<std::shared_ptr<Sdk11Backend>(const Scene&)> makeSdk11Backend;
   std::function<void(const std::string&)> log;  // progress and summary lines (stderr in the CLI)

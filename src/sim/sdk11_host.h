@@ -172,6 +172,7 @@ class Simulation {
   const StrandVariables& strandVariables() const { return vars_; }
   const std::vector<Implicit>& implicits() const { return implicits_; }
   const Fluid* fluid() const { return fluid_.get(); }
+  Fluid* fluid() { return fluid_.get(); }  // a one-step diff seeds its textures
   const FluidStepInfo& lastFluidStep() const { return fluidInfo_; }
 
  private:

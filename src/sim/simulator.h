@@ -82,6 +82,7 @@ class Simulator {
   const WindDiagnostics& windDiagnostics() const { return windDiag_; }
   // The SDK 11 simulation's buffers and constants (sdk11 profile), else null.
   const sdk11::Simulation* sdk11() const { return sdk_.get(); }
+  sdk11::Simulation* sdk11() { return sdk_.get(); }
   // The sdk11 dispatch and fluid passes on a backend (sdk11::Simulation::setDispatch,
   // setFluidPasses); no-op in other profiles.
   void setSdk11Passes(sdk11::Simulation::Dispatch d, sdk11::Fluid::Passes fluid) {
