@@ -41,7 +41,36 @@ double ulpDistance(float a, float b) {
   return double(oa > ob ? oa - ob : ob - oa);
 }
 
+const char* tolUnitName(TolUnit u) {
+  switch (u) {
+    case TolUnit::kComponent: return "component";
+    case TolUnit::kVector: return "vector";
+    case TolUnit::kScale: return "scale";
+  }
+  return "?";
+}
+
+int errBucket(double units) {
+  if (!(units > 0)) return 0;
+  if (!std::isfinite(units)) return kErrBuckets - 1;
+  const int k = int(std::ceil(std::log2(units))) - kErrLog2Min + 1;
+  return std::clamp(k, 1, kErrBuckets - 1);
+}
+
+double errBucketUpper(int b) { return b <= 0 ? 0.0 : std::ldexp(1.0, b - 1 + kErrLog2Min); }
+
 namespace {
+
+// The ulp of magnitude m in the field's format (TolUnit).
+double formatUlp(const FormatInfo& fi, double m) {
+  if (fi.kind == 'n') return 1.0 / 255.0;
+  if (fi.kind == 'u' || fi.kind == 'i') return 1.0;
+  const int mant = fi.componentBytes == 8 ? 52 : fi.componentBytes == 4 ? 23 : 10;
+  const int minExp = fi.componentBytes == 8 ? -1022 : fi.componentBytes == 4 ? -126 : -14;
+  int e = 0;
+  if (m > 0 && std::isfinite(m)) std::frexp(m, &e);  // m in [2^(e-1), 2^e)
+  return std::ldexp(1.0, std::max(e - 1, minExp) - mant);
+}
 
 float halfToFloat(uint16_t h) {
   uint32_t sign = uint32_t(h & 0x8000) << 16, exp = (h >> 10) & 0x1F, man = h & 0x3FF, bits;
@@ -75,6 +104,32 @@ double component(const Buffer& b, uint64_t e, const Field& f, int c) {
     case 'n': return double(uint8_t(*p)) / 255.0;
   }
   return 0;
+}
+
+// A field's largest finite reference magnitude, as the ulp of its format (TolUnit::kScale).
+double fieldScaleUlp(const Buffer& b, const Field& f) {
+  const FormatInfo& fi = formatInfo(f.format);
+  double m = 0;
+  for (uint64_t e = 0; e < b.count; ++e)
+    for (int c = 0; c < fi.components; ++c)
+      if (const double a = std::abs(component(b, e, f, c)); std::isfinite(a)) m = std::max(m, a);
+  return formatUlp(fi, m);
+}
+
+// The ulp a difference at element e is counted in (kComponent: unused, 0).
+double elementUlp(const Buffer& b, uint64_t e, const Field& f, TolUnit u, double scaleUlp) {
+  if (u == TolUnit::kScale) return scaleUlp;
+  if (u != TolUnit::kVector) return 0;
+  const FormatInfo& fi = formatInfo(f.format);
+  double len2 = 0;
+  for (int c = 0; c < fi.components; ++c)
+    if (const double a = component(b, e, f, c); std::isfinite(a)) len2 += a * a;
+  return formatUlp(fi, std::sqrt(len2));
+}
+
+// Two finite values apart, in the tolerance's units.
+double unitsApart(double a, double b, TolUnit u, double ulp) {
+  return u == TolUnit::kComponent ? ulpDistance(float(a), float(b)) : std::abs(a - b) / ulp;
 }
 
 int bucket(double ulps) {
@@ -119,9 +174,13 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
     FieldDiff fd;
     fd.field = f.name;
     fd.ulpHistogram.assign(7, 0);
-    const int comps = formatInfo(f.format).components;
+    fd.errLog2.assign(kErrBuckets, 0);
+    const FormatInfo& info = formatInfo(f.format);
+    const int comps = info.components;
     double sumSq = 0;
+    const double scaleUlp = tol.unit == TolUnit::kScale ? fieldScaleUlp(ref, f) : 0.0;
     for (uint64_t e = 0; e < ref.count; ++e) {
+      const double unitUlp = elementUlp(ref, e, f, tol.unit, scaleUlp);
       for (int c = 0; c < comps; ++c) {
         double a = component(ref, e, f, c), b = component(cand, e, *cf[fi], c);
         ++fd.components;
@@ -132,7 +191,7 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
         double ulps, ad;
         if (std::isnan(a) && std::isnan(b)) { ulps = 0; ad = 0; ++fd.nanBoth; }
         else if (!std::isfinite(a) || !std::isfinite(b)) { ulps = a == b ? 0 : std::numeric_limits<double>::infinity(); ad = ulps; }
-        else { ad = std::abs(a - b); ulps = ulpDistance(float(a), float(b)); }
+        else { ad = std::abs(a - b); ulps = unitsApart(a, b, tol.unit, unitUlp); }
         const double rel = ad / std::max(std::abs(a), 1e-30);
         fd.maxAbs = std::max(fd.maxAbs, ad);
         if (std::isfinite(rel)) fd.maxRel = std::max(fd.maxRel, rel);
@@ -140,6 +199,7 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
         if (std::isfinite(ad)) sumSq += ad * ad;
         ++fd.ulpHistogram[size_t(bucket(ulps))];
         const bool ok = ulps <= tol.maxUlp || ad <= tol.absFloor;
+        ++fd.errLog2[size_t(ad <= tol.absFloor ? 0 : errBucket(ulps))];
         if (!ok) ++fd.overTolerance;
         if (!ok && !(ulps <= tol.warnUlp)) ++fd.overWarn;
         if (!ok && (int(fd.worst.size()) < worstCount || ulps > fd.worst.back().ulps)) {
@@ -166,7 +226,8 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
     for (auto& fd : d.fields)
       if (!fd.worst.empty()) {
         const Worst& w = fd.worst.front();
-        d.message = cat(fd.overWarn, " of ", fd.components, " components beyond ", tol.warnUlp, " ulps; worst: element ", w.element,
+        d.message = cat(fd.overWarn, " of ", fd.components, " components beyond ", tol.warnUlp,
+                        tol.unit == TolUnit::kComponent ? " ulps" : cat(" ulps of the ", tolUnitName(tol.unit)), "; worst: element ", w.element,
                         w.strand >= 0 ? cat(" (strand ", w.strand, ", vertex ", w.vertex, ")") : std::string(), " component ",
                         w.component, ": reference ", w.ref, ", candidate ", w.cand);
         break;
@@ -249,6 +310,11 @@ std::map<std::string, Tolerance> loadTolerances(const std::string& path, std::ma
     x.absFloor = v.value("abs_floor", x.absFloor);
     x.warnUlp = v.value("warn_ulp", x.warnUlp);
     x.maxFailFraction = v.value("max_fail_fraction", x.maxFailFraction);
+    const std::string unit = v.value("unit", std::string(tolUnitName(x.unit)));
+    if (unit == "component") x.unit = TolUnit::kComponent;
+    else if (unit == "vector") x.unit = TolUnit::kVector;
+    else if (unit == "scale") x.unit = TolUnit::kScale;
+    else fail(path, name, cat("unit '", unit, "' (component, vector or scale)"));
     x.reason = v.value("reason", std::string());
     if (x.reason.empty()) fail(path, name, "every tolerance needs a \"reason\"");
     t[name] = x;
@@ -445,14 +511,17 @@ void writeDiffPictures(const std::string& ref, const std::string& cand, const Ru
     if (strands == 0 || width == 0 || strands > 20000) continue;
     const int comps = formatInfo(a.layout.fields[0].format).components;
     const Tolerance& t = toleranceFor(tol, bd.name);
+    const Field& fa = a.layout.fields[0];
+    const double scaleUlp = t.unit == TolUnit::kScale ? fieldScaleUlp(a, fa) : 0.0;
     std::vector<float> rgb(size_t(strands) * width * 3, 0.05f);
     for (uint32_t s = 0; s < strands; ++s)
       for (uint32_t v = o[s]; v < o[s + 1] && v < a.count; ++v) {
         double worst = 0;
+        const double unitUlp = elementUlp(a, v, fa, t.unit, scaleUlp);
         for (int c = 0; c < comps; ++c) {
           // component(): any format (R16 halves, padded strides), not only packed float32.
-          const float x = float(component(a, v, a.layout.fields[0], c)), y = float(component(b, v, b.layout.fields[0], c));
-          worst = std::max(worst, std::abs(double(x) - y) <= t.absFloor ? 0.0 : ulpDistance(x, y));
+          const double x = component(a, v, fa, c), y = component(b, v, b.layout.fields[0], c);
+          worst = std::max(worst, std::abs(x - y) <= t.absFloor ? 0.0 : unitsApart(x, y, t.unit, unitUlp));
         }
         float lum = float(std::min(1.0, std::log2(1.0 + worst) / 24.0));
         size_t px = (size_t(s) * width + (v - o[s])) * 3;
@@ -504,7 +573,7 @@ std::string diffJson(const RunDiff& d) {
     nlohmann::json jb{{"name", b.name}, {"verdict", verdictName(b.verdict)}, {"message", b.message},
                       {"tolerance", {{"max_ulp", b.tolerance.maxUlp}, {"abs_floor", b.tolerance.absFloor},
                                      {"warn_ulp", b.tolerance.warnUlp}, {"max_fail_fraction", b.tolerance.maxFailFraction},
-                                     {"reason", b.tolerance.reason}}}};
+                                     {"unit", tolUnitName(b.tolerance.unit)}, {"reason", b.tolerance.reason}}}};
     for (auto& f : b.fields) {
       nlohmann::json jf{{"field", f.field}, {"components", f.components}, {"max_abs", f.maxAbs}, {"max_rel", f.maxRel},
                         {"max_ulp", std::isfinite(f.maxUlp) ? f.maxUlp : -1.0}, {"rms", f.rms}, {"ulp_histogram", f.ulpHistogram},

@@ -13,13 +13,31 @@
 
 namespace hairref {
 
+// What one "ulp" of a difference is. kComponent: the float32 ulps between the two values
+// (the distance in representable floats; a component near zero has tiny ulps). kVector: the
+// ulp, in the field's own format, of the reference element's vector length (a position's
+// rounding is relative to |p|, not to a coordinate that happens to be near 0). kScale: that
+// ulp of the field's largest finite reference magnitude (scalar grids, depths, colour).
+// The format's ulp: float32 2^(e-23), R16 half 2^(e-10) (subnormal below 2^-14), float64
+// 2^(e-52), UNORM8 1/255, integers 1.
+enum class TolUnit { kComponent, kVector, kScale };
+const char* tolUnitName(TolUnit u);
+
 struct Tolerance {
-  double maxUlp = 16;          // pass: every component within this many float32 ulps...
+  double maxUlp = 16;          // pass: every component within this many ulps (of `unit`)...
   double absFloor = 1e-6;      // ...or this absolute difference (values near zero)
   double warnUlp = 4096;       // warn (not fail) up to here
   double maxFailFraction = 0;  // fraction of components allowed beyond warn before failing
   std::string reason;          // why these values (docs/oracle.md)
+  TolUnit unit = TolUnit::kComponent;
 };
+
+// Differences in a tolerance's units on a log2 scale (calibration, hairref calibrate):
+// bucket 0 holds differences within the absolute floor (or none), bucket k >= 1 those in
+// (2^(k-1+kErrLog2Min-1), 2^(k-1+kErrLog2Min)] units.
+inline constexpr int kErrLog2Min = -8, kErrBuckets = 66;
+int errBucket(double units);
+double errBucketUpper(int bucket);  // the bucket's upper bound in units (0 for bucket 0)
 
 enum class Verdict { kPass, kWarn, kFail, kUnusable };
 const char* verdictName(Verdict v);
@@ -39,6 +57,7 @@ struct FieldDiff {
   uint64_t overTolerance = 0, overWarn = 0;
   uint64_t nanRef = 0, nanCand = 0, nanBoth = 0, infRef = 0, infCand = 0;  // NaN in both passes, and is reported
   std::vector<Worst> worst;  // largest ulp errors, worst first
+  std::vector<uint64_t> errLog2;  // kErrBuckets: every component's difference (errBucket)
 };
 
 struct BufferDiff {
@@ -64,7 +83,8 @@ std::map<std::string, Tolerance> defaultTolerances();
 // runs), "one-step" (a candidate's step from the reference's own state, --seed-state: only
 // that step's rounding, tens of ulps). Throws on another name.
 std::map<std::string, Tolerance> tolerancesForMode(const std::string& mode);
-// Tolerances from a JSON file {"name": {"max_ulp": .., "abs_floor": .., "warn_ulp": .., "max_fail_fraction": .., "reason": ".."}}
+// Tolerances from a JSON file {"name": {"max_ulp": .., "abs_floor": .., "warn_ulp": .., "max_fail_fraction": .., "unit":
+// "component"|"vector"|"scale", "reason": ".."}}
 // over `base` (a buffer the file leaves out keeps its base tolerance).
 std::map<std::string, Tolerance> loadTolerances(const std::string& path, std::map<std::string, Tolerance> base = defaultTolerances());
 const Tolerance& toleranceFor(const std::map<std::string, Tolerance>& t, const std::string& buffer);

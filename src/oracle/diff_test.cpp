@@ -39,6 +39,56 @@ TEST(Diff, UlpDistanceCountsRepresentableFloats) {
   EXPECT_EQ(ulpDistance(-std::numeric_limits<float>::denorm_min(), std::numeric_limits<float>::denorm_min()), 2.0);
 }
 
+// The units of a tolerance, hand-evaluated: the same difference is judged against the
+// component's own ulp, the element's vector length or the field's scale, in its format.
+TEST(Diff, ToleranceUnitsCountTheFormatsUlpOfTheRightMagnitude) {
+  // A vertex at (1000, 0.001, 0): y moves by 1e-4. ulp(0.001 f32) = 2^-33, so ~859,000
+  // component ulps; ulp(|p| = 1000) = 2^(9-23) = 6.1e-5, so 1.64 vector ulps.
+  Buffer a = makeFloat4Buffer("p", "sim", std::vector<Vec4f>{Vec4f(1000.0f, 0.001f, 0.0f, 0.0f)});
+  Buffer b = makeFloat4Buffer("p", "sim", std::vector<Vec4f>{Vec4f(1000.0f, 0.0011f, 0.0f, 0.0f)});
+  Tolerance t{16, 0, 4096, 0, "test"};
+  BufferDiff comp = diffBuffers(a, b, t);
+  EXPECT_EQ(comp.verdict, Verdict::kFail);
+  EXPECT_NEAR(comp.fields[0].maxUlp, (0.0011f - 0.001f) / std::ldexp(1.0, -33), 1.0);
+  t.unit = TolUnit::kVector;
+  BufferDiff vec = diffBuffers(a, b, t);
+  EXPECT_EQ(vec.verdict, Verdict::kPass);
+  EXPECT_NEAR(vec.fields[0].maxUlp, double(0.0011f - 0.001f) / std::ldexp(1.0, -14), 1e-9);
+  // Each difference lands in its power-of-two bucket: 1.64 in (1, 2].
+  EXPECT_EQ(vec.fields[0].errLog2[size_t(errBucket(1.64))], 1u);
+  EXPECT_EQ(errBucketUpper(errBucket(1.64)), 2.0);
+  EXPECT_EQ(errBucketUpper(errBucket(1.0)), 1.0);
+  EXPECT_EQ(errBucket(0.0), 0);
+  // A scalar field whose largest value is 8: ulp 2^(3-23); a value 0.01 off by 10 of them.
+  const double u8 = std::ldexp(1.0, -20);
+  Buffer s = makeFloatBuffer("s", "sim", std::vector<float>{8.0f, 0.01f, -3.0f});
+  Buffer s2 = makeFloatBuffer("s", "sim", std::vector<float>{8.0f, float(0.01 + 10 * u8), -3.0f});
+  t.unit = TolUnit::kScale;
+  EXPECT_NEAR(diffBuffers(s, s2, t).fields[0].maxUlp, 10.0, 0.01);
+  // R16 half floats: the ulp of 8 is 2^(3-10); one half step there is 1 unit.
+  const uint16_t h8 = 0x4800, h8up = 0x4801, hsmall = 0x2000;  // 8, 8 + 2^-7, 2^-7
+  const Layout lh = Layout::single("v", Format::R16_FLOAT);
+  Buffer ha = makeRawBuffer("h", "wind", lh, std::vector<uint16_t>{h8, hsmall});
+  Buffer hb = makeRawBuffer("h", "wind", lh, std::vector<uint16_t>{h8up, hsmall});
+  EXPECT_DOUBLE_EQ(diffBuffers(ha, hb, t).fields[0].maxUlp, 1.0);
+  // UNORM8: one step of 1/255 is one unit at any magnitude.
+  const Layout lu = Layout::single("v", Format::R8_UNORM);
+  Buffer ua = makeRawBuffer("u", "render", lu, std::vector<uint8_t>{200, 3});
+  Buffer ub = makeRawBuffer("u", "render", lu, std::vector<uint8_t>{200, 5});
+  EXPECT_NEAR(diffBuffers(ua, ub, t).fields[0].maxUlp, 2.0, 1e-9);
+  // A tolerances file names the unit; another word is an error naming it.
+  const std::string dir = hairref::test::tempDir("tol_unit");
+  hairref::test::writeFile(dir + "/t.json", R"({"p": {"unit": "vector", "reason": "positions"}})");
+  EXPECT_EQ(loadTolerances(dir + "/t.json").at("p").unit, TolUnit::kVector);
+  hairref::test::writeFile(dir + "/bad.json", R"({"p": {"unit": "meters", "reason": "x"}})");
+  try {
+    loadTolerances(dir + "/bad.json");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("unit 'meters'"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Diff, RoundingPassesAndOneVertexOnePercentOffFailsNamingIt) {
   Buffer ref = positions(10, 8), off = offsets(10, 8);
   Buffer cand = ref;
