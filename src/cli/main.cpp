@@ -11,6 +11,7 @@
 #include "hairref/build_info.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/render_study.h"
+#include "oracle/calibrate.h"
 #include "oracle/diff.h"
 #include "oracle/report.h"
 #include "study/converge.h"
@@ -207,6 +208,22 @@ int main(int argc, char** argv) {
   diff->add_option("--pictures", dpics, "Write difference pictures to this folder (image_diff.png, <buffer>_strands.png)");
   diff->add_option("--layout", dlayout, "Layout JSON of a raw binary candidate: {\"count\", \"stride\", \"fields\": [{\"name\", \"format\", \"offset\"}]}");
 
+  CLI::App* calib = app.add_subcommand("calibrate", "Tolerances from measurement (docs/oracle.md, \"Calibration\"): diff harmless\n"
+                                                    "candidates against the reference frame by frame and write, per buffer, the\n"
+                                                    "tolerance that passes what was measured and warns up to --margin times it.\n"
+                                                    "scripts/calibrate_tolerances.sh makes the runs.");
+  std::vector<std::string> cpairs;
+  std::string cout_ = "tolerances.json", ctable, cmode = "one-step", cbase;
+  double cmargin = 4;
+  calib->add_option("pairs", cpairs, "NAME:REFERENCE_RUN:CANDIDATE_RUN, one per candidate (for one-step: the reference run\n"
+                                     "is hairref run --one-step-from CANDIDATE_RUN)")->required();
+  calib->add_option("--out", cout_, "Tolerances JSON to write (hairref diff --tolerances reads it; default tolerances.json)");
+  calib->add_option("--table", ctable, "Also write the distributions as a markdown table");
+  calib->add_option("--margin", cmargin, "Warn up to this many times the measured difference (default 4)")->check(CLI::Range(1.0, 1e6));
+  calib->add_option("--mode", cmode, "The diff mode the tolerances are for (one-step, frame, sequence; default one-step):\n"
+                                     "the failing shares start from that mode's defaults")
+      ->check(CLI::IsMember({"frame", "sequence", "one-step"}));
+
   CLI::App* conv = app.add_subcommand("converge", "Run convergence studies (data/studies/*.toml): sweep one scene key, measure the\n"
                                                   "error of a buffer against a reference run and the time; write CSV, JSON,\n"
                                                   "markdown and PNG plots to --out.");
@@ -224,6 +241,20 @@ int main(int argc, char** argv) {
   try {
     if (*run) return cmdRun(scene, assets, frames, out, threads, dump, quiet, simOnly);
     if (*info) return cmdInfo(scene, assets);
+    if (*calib) {
+      std::vector<CalibrationPair> pairs;
+      for (const std::string& p : cpairs) {
+        const size_t a = p.find(':'), b = a == std::string::npos ? a : p.find(':', a + 1);
+        if (b == std::string::npos) throw Error(cat("calibrate: '", p, "' is not NAME:REFERENCE_RUN:CANDIDATE_RUN"));
+        pairs.push_back({p.substr(0, a), p.substr(a + 1, b - a - 1), p.substr(b + 1)});
+      }
+      const Calibration c = calibrate(pairs, tolerancesForMode(cmode), cmargin, cmode);
+      std::ofstream(cout_) << calibrationJson(c);
+      const std::string table = calibrationTable(c);
+      if (!ctable.empty()) std::ofstream(ctable) << table;
+      std::printf("%swrote %s\n", table.c_str(), cout_.c_str());
+      return 0;
+    }
     if (*conv) {
       for (auto& f : studies) {
         StudySpec spec = loadStudy(f);

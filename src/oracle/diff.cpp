@@ -107,24 +107,24 @@ double component(const Buffer& b, uint64_t e, const Field& f, int c) {
 }
 
 // A field's largest finite reference magnitude, as the ulp of its format (TolUnit::kScale).
-double fieldScaleUlp(const Buffer& b, const Field& f) {
+double fieldScaleUlp(const Buffer& b, const Field& f, const std::optional<Format>& ulpFormat) {
   const FormatInfo& fi = formatInfo(f.format);
   double m = 0;
   for (uint64_t e = 0; e < b.count; ++e)
     for (int c = 0; c < fi.components; ++c)
       if (const double a = std::abs(component(b, e, f, c)); std::isfinite(a)) m = std::max(m, a);
-  return formatUlp(fi, m);
+  return formatUlp(formatInfo(ulpFormat.value_or(f.format)), m);
 }
 
 // The ulp a difference at element e is counted in (kComponent: unused, 0).
-double elementUlp(const Buffer& b, uint64_t e, const Field& f, TolUnit u, double scaleUlp) {
+double elementUlp(const Buffer& b, uint64_t e, const Field& f, TolUnit u, double scaleUlp, const std::optional<Format>& ulpFormat) {
   if (u == TolUnit::kScale) return scaleUlp;
   if (u != TolUnit::kVector) return 0;
   const FormatInfo& fi = formatInfo(f.format);
   double len2 = 0;
   for (int c = 0; c < fi.components; ++c)
     if (const double a = component(b, e, f, c); std::isfinite(a)) len2 += a * a;
-  return formatUlp(fi, std::sqrt(len2));
+  return formatUlp(formatInfo(ulpFormat.value_or(f.format)), std::sqrt(len2));
 }
 
 // Two finite values apart, in the tolerance's units.
@@ -178,9 +178,9 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
     const FormatInfo& info = formatInfo(f.format);
     const int comps = info.components;
     double sumSq = 0;
-    const double scaleUlp = tol.unit == TolUnit::kScale ? fieldScaleUlp(ref, f) : 0.0;
+    const double scaleUlp = tol.unit == TolUnit::kScale ? fieldScaleUlp(ref, f, tol.ulpFormat) : 0.0;
     for (uint64_t e = 0; e < ref.count; ++e) {
-      const double unitUlp = elementUlp(ref, e, f, tol.unit, scaleUlp);
+      const double unitUlp = elementUlp(ref, e, f, tol.unit, scaleUlp, tol.ulpFormat);
       for (int c = 0; c < comps; ++c) {
         double a = component(ref, e, f, c), b = component(cand, e, *cf[fi], c);
         ++fd.components;
@@ -267,8 +267,10 @@ std::map<std::string, Tolerance> defaultTolerances() {
   const Tolerance r16 = {32768, 4e-6, 524288, 0.001,
                          "R16 texels: pass 4 half-float steps (2^13 float ulps each; floor 4e-6, 64 of the smallest steps), warn 64; "
                          "0.1% may go further (0.04% measured over 30 frames: the driver's exp moves a texel one step and advection grows it)"};
-  t["RENDER_TARGET_PRESSURE"] = r16;
-  t["g_FluidVelocityTexture"] = r16;
+  Tolerance r16h = r16;
+  r16h.ulpFormat = Format::R16_FLOAT;  // the texels' own steps for the calibrated units
+  t["RENDER_TARGET_PRESSURE"] = r16h;
+  t["g_FluidVelocityTexture"] = r16h;
   // The frame's inputs inherit those differences: the light-view depth of the hair moves
   // with the positions, a texel at a strip's edge can flip to empty, and a PCF tap (1/36)
   // flips where a depth crosses the comparison (measured on the SDK asset: z 2.4e-3, 2 of
@@ -281,7 +283,7 @@ std::map<std::string, Tolerance> defaultTolerances() {
                    "hair coverage in 1/8 steps (8x MSAA): a sample at a strip's edge flips when a vertex moves by 1e-4; 0.1% of pixels may"};
   t["image"] = {64, 1e-4, 1 << 20, 0.001,
                 "linear colour: shading uses pow/exp from the C library (rule N7) and ray hits flip at edges; 0.1% of "
-                "pixel components may differ more (silhouette samples)"};
+                "pixel components may differ more (silhouette samples)", TolUnit::kComponent, Format::R8_UNORM};
   return t;
 }
 
@@ -315,6 +317,12 @@ std::map<std::string, Tolerance> loadTolerances(const std::string& path, std::ma
     else if (unit == "vector") x.unit = TolUnit::kVector;
     else if (unit == "scale") x.unit = TolUnit::kScale;
     else fail(path, name, cat("unit '", unit, "' (component, vector or scale)"));
+    if (v.contains("ulp_format")) {
+      Format f;
+      const std::string fn = v["ulp_format"].is_string() ? v["ulp_format"].get<std::string>() : std::string("?");
+      if (!parseFormat(fn, &f)) fail(path, name, cat("ulp_format '", fn, "' is not a format (R16_FLOAT, R8_UNORM, R32_FLOAT, ...)"));
+      x.ulpFormat = f;
+    }
     x.reason = v.value("reason", std::string());
     if (x.reason.empty()) fail(path, name, "every tolerance needs a \"reason\"");
     t[name] = x;
@@ -512,12 +520,12 @@ void writeDiffPictures(const std::string& ref, const std::string& cand, const Ru
     const int comps = formatInfo(a.layout.fields[0].format).components;
     const Tolerance& t = toleranceFor(tol, bd.name);
     const Field& fa = a.layout.fields[0];
-    const double scaleUlp = t.unit == TolUnit::kScale ? fieldScaleUlp(a, fa) : 0.0;
+    const double scaleUlp = t.unit == TolUnit::kScale ? fieldScaleUlp(a, fa, t.ulpFormat) : 0.0;
     std::vector<float> rgb(size_t(strands) * width * 3, 0.05f);
     for (uint32_t s = 0; s < strands; ++s)
       for (uint32_t v = o[s]; v < o[s + 1] && v < a.count; ++v) {
         double worst = 0;
-        const double unitUlp = elementUlp(a, v, fa, t.unit, scaleUlp);
+        const double unitUlp = elementUlp(a, v, fa, t.unit, scaleUlp, t.ulpFormat);
         for (int c = 0; c < comps; ++c) {
           // component(): any format (R16 halves, padded strides), not only packed float32.
           const double x = component(a, v, fa, c), y = component(b, v, b.layout.fields[0], c);
@@ -574,6 +582,7 @@ std::string diffJson(const RunDiff& d) {
                       {"tolerance", {{"max_ulp", b.tolerance.maxUlp}, {"abs_floor", b.tolerance.absFloor},
                                      {"warn_ulp", b.tolerance.warnUlp}, {"max_fail_fraction", b.tolerance.maxFailFraction},
                                      {"unit", tolUnitName(b.tolerance.unit)}, {"reason", b.tolerance.reason}}}};
+    if (b.tolerance.ulpFormat) jb["tolerance"]["ulp_format"] = formatInfo(*b.tolerance.ulpFormat).name;
     for (auto& f : b.fields) {
       nlohmann::json jf{{"field", f.field}, {"components", f.components}, {"max_abs", f.maxAbs}, {"max_rel", f.maxRel},
                         {"max_ulp", std::isfinite(f.maxUlp) ? f.maxUlp : -1.0}, {"rms", f.rms}, {"ulp_histogram", f.ulpHistogram},

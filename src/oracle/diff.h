@@ -6,6 +6,7 @@
 // tolerances stored as data (oracle/tolerances.h).
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,10 @@ struct Tolerance {
   double maxFailFraction = 0;  // fraction of components allowed beyond warn before failing
   std::string reason;          // why these values (docs/oracle.md)
   TolUnit unit = TolUnit::kComponent;
+  // The format whose ulp kVector/kScale count in, when the dump holds a narrower format's
+  // values in a wider one (the wind's R16 texels as float32, the frame's RGBA8 colour as
+  // float): "ulp_format" in a tolerances file. Unset: the field's own format.
+  std::optional<Format> ulpFormat;
 };
 
 // Differences in a tolerance's units on a log2 scale (calibration, hairref calibrate):
