@@ -321,12 +321,11 @@ int main(int argc, char** argv) {
       std::printf("%s", renderErrorTable(renderErrorStudy(o)).c_str());
       return 0;
     }
-  } catch (const Error& e) {
-    std::fprintf(stderr, "hairref: error: %s\n", e.what());
-    return 1;
   } catch (const std::exception& e) {
+    // diff's input it cannot read is "unusable" (2), never "fail" (1): a CI reading the
+    // status must not take a broken reference for a broken candidate.
     std::fprintf(stderr, "hairref: error: %s\n", e.what());
-    return 1;
+    return *diff ? 2 : 1;
   }
   return 0;
 }

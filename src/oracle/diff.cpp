@@ -414,36 +414,45 @@ RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::ma
   if (fs::is_directory(ref) && fs::is_directory(cand)) {
     std::string ri, ci;
     auto rf = manifestFiles(ref, &ri);
-    auto cf = manifestFiles(cand, &ci);
-    std::map<std::string, Buffer> offsetBuffers;
-    for (auto& [n, p] : rf)
-      if (n.find("Offsets") != std::string::npos) offsetBuffers[n] = readNpy(p);
-    nlohmann::json m = nlohmann::json::parse(readWholeFile((fs::path(ref) / "manifest.json").string()));
-    std::map<std::string, std::string> indexedBy;
-    for (auto& b : m["buffers"]) indexedBy[b["name"].get<std::string>()] = b.value("indexed_by", std::string());
-    // In the reference manifest's order: the pipeline's, stage by stage.
-    std::vector<std::string> order;
-    for (auto& b : m["buffers"])
-      if (rf.count(b["name"].get<std::string>())) order.push_back(b["name"].get<std::string>());
-    for (auto& [n, p] : rf)
-      if (std::find(order.begin(), order.end(), n) == order.end()) order.push_back(n);
-    for (const std::string& n : order) {
-      const std::string& p = rf[n];
-      if (!cf.count(n)) {
-        r.buffers.push_back({n, Verdict::kUnusable, "missing in the candidate", {}, toleranceFor(tol, n)});
-        continue;
-      }
-      const Buffer* off = offsetBuffers.count(indexedBy[n]) ? &offsetBuffers[indexedBy[n]] : nullptr;
-      one(n, p, cf[n], off);
+    std::map<std::string, std::string> cf;
+    bool candidateReadable = true;
+    try {
+      cf = manifestFiles(cand, &ci);
+    } catch (const Error& e) {  // the table goes on: this frame is unusable, naming why
+      r.buffers.push_back({"frame", Verdict::kUnusable, e.what(), {}, toleranceFor(tol, "frame")});
+      candidateReadable = false;
     }
-    // The image planes: one the reference has and the candidate lacks is a failure.
-    auto missing = [&](const std::string& n) {
-      r.buffers.push_back({n, Verdict::kFail, "missing in the candidate (the reference has this image plane)", {}, toleranceFor(tol, n)});
-    };
-    if (!ri.empty()) ci.empty() ? missing("image") : one("image", ri, ci, nullptr);
-    for (const char* extra : {"depth", "coverage", "shadow"}) {
-      fs::path a = fs::path(ref) / (std::string(extra) + ".npy"), b = fs::path(cand) / (std::string(extra) + ".npy");
-      if (fs::exists(a)) fs::exists(b) ? one(extra, a.string(), b.string(), nullptr) : missing(extra);
+    if (candidateReadable) {
+      std::map<std::string, Buffer> offsetBuffers;
+      for (auto& [n, p] : rf)
+        if (n.find("Offsets") != std::string::npos) offsetBuffers[n] = readNpy(p);
+      nlohmann::json m = nlohmann::json::parse(readWholeFile((fs::path(ref) / "manifest.json").string()));
+      std::map<std::string, std::string> indexedBy;
+      for (auto& b : m["buffers"]) indexedBy[b["name"].get<std::string>()] = b.value("indexed_by", std::string());
+      // In the reference manifest's order: the pipeline's, stage by stage.
+      std::vector<std::string> order;
+      for (auto& b : m["buffers"])
+        if (rf.count(b["name"].get<std::string>())) order.push_back(b["name"].get<std::string>());
+      for (auto& [n, p] : rf)
+        if (std::find(order.begin(), order.end(), n) == order.end()) order.push_back(n);
+      for (const std::string& n : order) {
+        const std::string& p = rf[n];
+        if (!cf.count(n)) {
+          r.buffers.push_back({n, Verdict::kUnusable, "missing in the candidate", {}, toleranceFor(tol, n)});
+          continue;
+        }
+        const Buffer* off = offsetBuffers.count(indexedBy[n]) ? &offsetBuffers[indexedBy[n]] : nullptr;
+        one(n, p, cf[n], off);
+      }
+      // The image planes: one the reference has and the candidate lacks is a failure.
+      auto missing = [&](const std::string& n) {
+        r.buffers.push_back({n, Verdict::kFail, "missing in the candidate (the reference has this image plane)", {}, toleranceFor(tol, n)});
+      };
+      if (!ri.empty()) ci.empty() ? missing("image") : one("image", ri, ci, nullptr);
+      for (const char* extra : {"depth", "coverage", "shadow"}) {
+        fs::path a = fs::path(ref) / (std::string(extra) + ".npy"), b = fs::path(cand) / (std::string(extra) + ".npy");
+        if (fs::exists(a)) fs::exists(b) ? one(extra, a.string(), b.string(), nullptr) : missing(extra);
+      }
     }
   } else {
     auto isImage = [](const std::string& f) {

@@ -104,6 +104,9 @@ struct RunDiff {
   std::string firstDivergent;       // the first buffer that fails or is unusable, in that order ("" none)
 };
 // Two run-frame folders (manifest.json + .npy) or two .npy files; buffers paired by name.
+// A candidate that cannot be read (a malformed manifest or .npy) is a RunDiff with one
+// unusable entry "frame" naming the problem, so a run's table goes on; a reference that
+// cannot be read throws (Error naming the file).
 RunDiff diffPaths(const std::string& ref, const std::string& cand, const std::map<std::string, Tolerance>& tol);
 std::string diffTable(const RunDiff& d);
 // Difference pictures into dir: image_diff.png (|cand - ref| x gain per pixel) and, for each

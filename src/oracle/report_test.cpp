@@ -155,3 +155,27 @@ TEST(Report, StrandPictureOfAnR16BufferMarksTheOneVertexThatIsOff) {
   EXPECT_EQ(red, 16);
   EXPECT_EQ(redAtCell, 16);
 }
+
+// Exit precedence (docs/oracle.md, "Output"): a run with a failing frame and an unreadable
+// one exits 2 (unusable outranks fail), and the table and JSON are still written, naming
+// both the failure and what could not be read.
+TEST(Report, AnUnreadableCandidateFrameIsUnusableAndTheTableGoesOn) {
+  const std::string dir = hairref::test::tempDir("report_unreadable");
+  for (int f = 0; f < 3; ++f) writeFrame(dir + "/ref/scene/frame_000" + std::to_string(f), false, false);
+  writeFrame(dir + "/cand/scene/frame_0000", true, false);
+  writeFrame(dir + "/cand/scene/frame_0001", false, false);
+  writeFrame(dir + "/cand/scene/frame_0002", false, false);
+  hairref::test::writeFile(dir + "/cand/scene/frame_0001/manifest.json", "{not json");
+  std::string out;
+  EXPECT_EQ(hairref::test::runCli("diff " + dir + "/ref " + dir + "/cand --json " + dir + "/r.json", &out), 2) << out;
+  EXPECT_NE(out.find("frame_0000   fail"), std::string::npos) << out;
+  EXPECT_NE(out.find("frame_0001   unusable  frame"), std::string::npos) << out;
+  EXPECT_NE(out.find("manifest.json: not valid JSON"), std::string::npos) << out;
+  EXPECT_NE(out.find("frame_0002   pass"), std::string::npos) << out;
+  const auto j = nlohmann::json::parse(hairref::test::readFile(dir + "/r.json"));
+  EXPECT_EQ(j["verdict"], "unusable");
+  // An unreadable reference is the user's error: no table, exit 2 with the file named.
+  hairref::test::writeFile(dir + "/ref/scene/frame_0002/manifest.json", "{not json");
+  EXPECT_EQ(hairref::test::runCli("diff " + dir + "/ref/scene/frame_0002 " + dir + "/cand/scene/frame_0002", &out), 2);
+  EXPECT_NE(out.find("ref/scene/frame_0002/manifest.json: not valid JSON"), std::string::npos) << out;
+}
