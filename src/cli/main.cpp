@@ -1,13 +1,16 @@
 // hairref: the command-line tool. Thin: parse arguments, call the library, print.
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "io/text.h"
 #include "hairref/build_info.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/render_study.h"
@@ -206,7 +209,9 @@ int main(int argc, char** argv) {
   diff->add_option("--tolerances", dtol, "Tolerances JSON: {\"buffer\": {\"max_ulp\", \"abs_floor\", \"warn_ulp\", \"max_fail_fraction\", \"reason\"}}");
   std::string dpics;
   diff->add_option("--pictures", dpics, "Write difference pictures to this folder (image_diff.png, <buffer>_strands.png)");
-  diff->add_option("--layout", dlayout, "Layout JSON of a raw binary candidate: {\"count\", \"stride\", \"fields\": [{\"name\", \"format\", \"offset\"}]}");
+  diff->add_option("--layout", dlayout, "Layout JSON of a raw binary candidate: {\"count\", \"stride\", \"fields\": [{\"name\", \"format\", \"offset\"}]};\n"
+                                        "against a reference .npy it may give only a padded \"stride\" (the rest is the\n"
+                                        "reference's), and 'reference' is the reference's layout as it stands");
 
   CLI::App* calib = app.add_subcommand("calibrate", "Tolerances from measurement (docs/oracle.md, \"Calibration\"): diff harmless\n"
                                                     "candidates against the reference frame by frame and write, per buffer, the\n"
@@ -270,9 +275,20 @@ int main(int argc, char** argv) {
       RunDiff r;
       if (!dlayout.empty()) {
         try {
-          Buffer ref = readNpy(dref), cand = readRawBuffer(dcand, dlayout);
+          // The reference's name, strand index and layout from its frame's manifest, when it
+          // lies in one: the candidate's layout may then give only what differs (a padded stride).
+          Buffer ref = readNpy(dref);
+          ref.name = fs::path(dref).stem().string();
+          const fs::path manifest = fs::path(dref).parent_path() / "manifest.json";
+          if (fs::exists(manifest))
+            for (const auto& b : nlohmann::json::parse(readWholeFile(manifest.string())).value("buffers", nlohmann::json::array()))
+              if (b.value("name", std::string()) == ref.name) ref.indexedBy = b.value("indexed_by", std::string());
+          Buffer cand = readRawBuffer(dcand, dlayout, &ref);
           ref.name = cand.name;
-          r.buffers.push_back(diffBuffers(ref, cand, toleranceFor(tol, cand.name)));
+          std::optional<Buffer> offsets;
+          const fs::path offsetFile = fs::path(dref).parent_path() / (cand.indexedBy + ".npy");
+          if (!cand.indexedBy.empty() && fs::exists(offsetFile)) offsets = readNpy(offsetFile.string());
+          r.buffers.push_back(diffBuffers(ref, cand, toleranceFor(tol, cand.name), offsets ? &*offsets : nullptr));
         } catch (const Error& e) {
           r.buffers.push_back({dcand, Verdict::kUnusable, e.what(), {}, tol.at("*")});
         }

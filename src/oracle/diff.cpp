@@ -338,27 +338,36 @@ const Tolerance& toleranceFor(const std::map<std::string, Tolerance>& t, const s
   return t.at("*");
 }
 
-Buffer readRawBuffer(const std::string& bin, const std::string& layoutPath) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(readWholeFile(layoutPath));
-  } catch (const nlohmann::json::exception& e) {
-    fail(layoutPath, "", std::string("not valid JSON: ") + e.what());
+Buffer readRawBuffer(const std::string& bin, const std::string& layoutPath, const Buffer* like) {
+  nlohmann::json j = nlohmann::json::object();
+  if (!(like && layoutPath == "reference")) {
+    try {
+      j = nlohmann::json::parse(readWholeFile(layoutPath));
+    } catch (const nlohmann::json::exception& e) {
+      fail(layoutPath, "", std::string("not valid JSON: ") + e.what());
+    }
+    if (!j.is_object()) fail(layoutPath, "", "a layout is a JSON object");
   }
   Buffer b;
-  b.name = j.value("name", fs::path(bin).stem().string());
-  b.indexedBy = j.value("indexed_by", std::string());
-  if (!j.contains("count") || !j.contains("fields")) fail(layoutPath, "", "a layout needs \"count\" and \"fields\"");
-  b.count = j["count"].get<uint64_t>();
+  b.name = j.value("name", like ? like->name : fs::path(bin).stem().string());
+  b.indexedBy = j.value("indexed_by", like ? like->indexedBy : std::string());
   uint32_t end = 0;
-  for (auto& f : j["fields"]) {
-    Format fmt;
-    std::string fname = f.value("format", std::string());
-    if (!parseFormat(fname, &fmt)) fail(layoutPath, f.value("name", std::string("?")), "unknown format '" + fname + "'");
-    uint32_t offset = f.value("offset", end);
-    b.layout.fields.push_back({f.value("name", std::string("value")), fmt, offset});
-    end = std::max(end, offset + uint32_t(formatBytes(fmt)));
+  if (!j.contains("fields") && like) {
+    b.layout.fields = like->layout.fields;
+    for (const Field& f : b.layout.fields) end = std::max(end, f.offset + uint32_t(formatBytes(f.format)));
+  } else {
+    if (!j.contains("fields")) fail(layoutPath, "", "a layout needs \"fields\" (or diff a reference .npy, whose fields it takes)");
+    for (auto& f : j["fields"]) {
+      Format fmt;
+      std::string fname = f.value("format", std::string());
+      if (!parseFormat(fname, &fmt)) fail(layoutPath, f.value("name", std::string("?")), "unknown format '" + fname + "'");
+      uint32_t offset = f.value("offset", end);
+      b.layout.fields.push_back({f.value("name", std::string("value")), fmt, offset});
+      end = std::max(end, offset + uint32_t(formatBytes(fmt)));
+    }
   }
+  if (!j.contains("count") && !like) fail(layoutPath, "", "a layout needs \"count\" (or diff a reference .npy, whose count it takes)");
+  b.count = j.contains("count") ? j["count"].get<uint64_t>() : like->count;
   b.layout.stride = j.value("stride", end);
   if (b.layout.stride < end) fail(layoutPath, "stride", cat("stride ", b.layout.stride, " is smaller than the fields (", end, " bytes)"));
   std::string d = readWholeFile(bin);

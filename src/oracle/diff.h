@@ -96,7 +96,10 @@ const Tolerance& toleranceFor(const std::map<std::string, Tolerance>& t, const s
 
 // A raw binary buffer described by a layout JSON: {"name", "count", "stride", "fields":
 // [{"name", "format", "offset"}], "indexed_by"}; sizes are checked against the file.
-Buffer readRawBuffer(const std::string& binPath, const std::string& layoutJsonPath);
+// With `like` (the reference buffer) the layout may leave out "count" and "fields" (and
+// give only a GPU's padded "stride"): they are the reference's; layoutJsonPath "reference"
+// is the reference's layout as it stands (docs/oracle.md, "Inputs").
+Buffer readRawBuffer(const std::string& binPath, const std::string& layoutJsonPath, const Buffer* like = nullptr);
 
 struct RunDiff {
   std::vector<BufferDiff> buffers;  // run folders: in the reference manifest's (pipeline) order, then the image planes

@@ -152,6 +152,46 @@ TEST(Diff, RawBinaryWithALayoutAndTruncation) {
   EXPECT_EQ(diffBuffers(hr, h, defaultTolerances().at("*")).fields[0].maxAbs, 0.0);
 }
 
+// A GPU's raw dump of an SDK buffer with a padded stride: the layout gives only the
+// stride; count, fields and the strand index come from the reference's frame folder, so
+// a vertex off is named by strand and vertex.
+TEST(Diff, RawDumpWithOnlyAPaddedStrideTakesTheReferencesLayoutAndStrands) {
+  const std::string dir = hairref::test::tempDir("diff_raw_padded");
+  std::string out;
+  ASSERT_EQ(hairref::test::runCli("run " + hairref::test::sourceDir() + "/data/scenes/procedural-sdk11.toml --frames 1 --sim-only "
+                                  "--quiet --out " + dir + "/run", &out), 0) << out;
+  const std::string frame = dir + "/run/procedural-sdk11/frame_0000";
+  const Buffer ref = readNpy(frame + "/particlePositions.npy");
+  const Buffer off = readNpy(frame + "/g_StrandOffsets.npy");
+  auto padded = [&](uint64_t bad) {  // each float4 followed by 16 bytes of padding
+    std::string bytes;
+    for (uint64_t i = 0; i < ref.count; ++i) {
+      Vec4f p = ref.as<Vec4f>()[i];
+      if (i == bad) p.y += 0.5f;
+      bytes.append(reinterpret_cast<const char*>(&p), 16);
+      bytes.append(16, '\xAB');
+    }
+    return bytes;
+  };
+  hairref::test::writeFile(dir + "/stride.json", R"({"stride": 32})");
+  hairref::test::writeFile(dir + "/good.bin", padded(~0ull));
+  EXPECT_EQ(hairref::test::runCli("diff " + frame + "/particlePositions.npy " + dir + "/good.bin --layout " + dir + "/stride.json", &out), 0)
+      << out;
+  EXPECT_NE(out.find("verdict: pass"), std::string::npos) << out;
+  const uint32_t strand = 7, vertex = 3;
+  const uint64_t bad = off.as<uint32_t>()[strand] + vertex;
+  hairref::test::writeFile(dir + "/bad.bin", padded(bad));
+  EXPECT_EQ(hairref::test::runCli("diff " + frame + "/particlePositions.npy " + dir + "/bad.bin --layout " + dir + "/stride.json", &out), 1)
+      << out;
+  EXPECT_NE(out.find("(strand 7, vertex 3)"), std::string::npos) << out;
+  // 'reference': the reference's layout as it stands (packed float4 here).
+  hairref::test::writeFile(dir + "/packed.bin", std::string(reinterpret_cast<const char*>(ref.data.data()), ref.data.size()));
+  EXPECT_EQ(hairref::test::runCli("diff " + frame + "/particlePositions.npy " + dir + "/packed.bin --layout reference", &out), 0) << out;
+  // The padded file read as packed has twice the bytes: unusable, the sizes named.
+  EXPECT_EQ(hairref::test::runCli("diff " + frame + "/particlePositions.npy " + dir + "/good.bin --layout reference", &out), 2) << out;
+  EXPECT_NE(out.find("bytes; the file has"), std::string::npos) << out;
+}
+
 TEST(Diff, CliFolderDiffExitCodes) {
   std::string dir = hairref::test::tempDir("diff_cli");
   std::string scene = hairref::test::sourceDir() + "/data/scenes/default.toml";
