@@ -23,8 +23,21 @@ Scene shippedScene(const std::string& name, const std::string& assetsDir) {
   return loadScene(sourceDir() + "/data/scenes/" + name + ".toml", ov);
 }
 
+namespace {
+// The process's scratch folder, removed when the test process ends (set
+// HAIRREF_KEEP_TEST_FILES to keep it for a look): a CI run would otherwise leave gigabytes.
+struct TempRoot {
+  fs::path path = fs::temp_directory_path() / ("hairref_test_" + std::to_string(::getpid()));
+  ~TempRoot() {
+    std::error_code ec;
+    if (!std::getenv("HAIRREF_KEEP_TEST_FILES")) fs::remove_all(path, ec);
+  }
+};
+}  // namespace
+
 std::string tempDir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("hairref_test_" + std::to_string(::getpid())) / name;
+  static TempRoot root;
+  fs::path p = root.path / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();
