@@ -262,7 +262,7 @@ void loadTfx(const std::string& path, HairAsset* asset) {
 
 // ---------------------------------------------------------------- OBJ
 TriMesh loadObj(const std::string& path) {
-  LineReader r = LineReader::open(path);
+  LineReader r = LineReader::open(path, "a Wavefront OBJ mesh ('v x y z', 'f a b c' lines)");
   TriMesh m;
   m.name = path;
   std::string_view line;

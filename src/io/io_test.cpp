@@ -96,6 +96,37 @@ TEST(Sdk11Hair, MalformedFilesNameFileAndLine) {
   expectError([&] { HairAsset a; loadSdk11Hair(d + "/missing.txt", {}, &a); }, {"missing.txt", "cannot open"});
 }
 
+// A wrong file (another format, one endless line) gets a short error that says what was
+// expected and what the file looks like, quoting at most about 60 characters.
+TEST(Sdk11Hair, AWrongFileSaysWhatItLooksLikeInAShortLine) {
+  std::string d = tempDir("sdk11_wrong");
+  auto message = [&](const std::string& bytes) {
+    writeFile(d + "/h.txt", bytes);
+    try {
+      HairAsset a;
+      loadSdk11Hair(d + "/h.txt", {}, &a);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string longLine = message(std::string(6000, 'x') + "\n");
+  EXPECT_LT(longLine.size(), 400u) << longLine;
+  EXPECT_NE(longLine.find("... (6000 bytes)"), std::string::npos) << longLine;
+  EXPECT_NE(longLine.find("this reads the SDK 11 hair text"), std::string::npos) << longLine;
+  std::string tfx(320, '\0');
+  const float version = 4.0f;
+  std::memcpy(tfx.data(), &version, 4);
+  const std::string binary = message(tfx);
+  EXPECT_LT(binary.size(), 400u) << binary;
+  EXPECT_NE(binary.find("looks like a TressFX .tfx file"), std::string::npos) << binary;
+  EXPECT_NE(binary.find("\\x00"), std::string::npos) << "bytes that are not text are escaped: " << binary;
+  EXPECT_NE(message("\x89PNG\r\n\x1a\n" + std::string(40, '\0')).find("looks like a PNG image"), std::string::npos);
+  EXPECT_NE(message("v 1 2 3\nv 4 5 6\nf 1 2 3\n").find("looks like text starting 'v 1 2 3'"), std::string::npos);
+  // Deeper in the file the hint is left out: the file is the right kind, the line is wrong.
+  EXPECT_EQ(message("2 //\nt 0 0\n1 2 x3\n4 5 6\n").find("looks like"), std::string::npos);
+}
+
 TEST(Sdk11Collisions, BuildsScaleRotateTranslateTimesInverseInitialTransform) {
   std::string d = tempDir("coll");
   writeFile(d + "/c.txt",

@@ -11,7 +11,7 @@
 namespace hairref {
 
 void loadSdk11Hair(const std::string& path, const Sdk11HairOptions& opt, HairAsset* asset) {
-  LineReader r = LineReader::open(path);
+  LineReader r = LineReader::open(path, "the SDK 11 hair text (hair_vertices.txt: 'N //', 't u v', then N lines 'x y z' per guide)");
   std::string_view line;
   auto nextNonBlank = [&](std::string_view* l) {
     while (r.next(l))
@@ -24,21 +24,21 @@ void loadSdk11Hair(const std::string& path, const Sdk11HairOptions& opt, HairAss
     // Header "N //"
     auto tok = splitWs(line);
     int64_t n = parseInt(r, tok[0], "the vertex count of a guide");
-    if (tok.size() > 1 && !startsWith(tok[1], "//")) r.fail(cat("expected 'N //' to start a guide, found '", line, "'"));
+    if (tok.size() > 1 && !startsWith(tok[1], "//")) r.fail(cat("expected 'N //' to start a guide, found ", quoteText(line)));
     if (n < 2 || n > kMaxVerticesPerStrand)
       r.fail(cat("guide ", guides, " claims ", n, " vertices; a guide has 2 to ", kMaxVerticesPerStrand));
     if (guides >= kMaxStrands) r.fail(cat("more than ", kMaxStrands, " guides"));
     // Root uv "t u v"
     if (!nextNonBlank(&line)) r.fail(cat("file ends before the 't u v' line of guide ", guides));
     tok = splitWs(line);
-    if (tok.size() != 3 || tok[0] != "t") r.fail(cat("expected 't u v' (root scalp uv) for guide ", guides, ", found '", line, "'"));
+    if (tok.size() != 3 || tok[0] != "t") r.fail(cat("expected 't u v' (root scalp uv) for guide ", guides, ", found ", quoteText(line)));
     Vec2f uv{float(parseFinite(r, tok[1], "root u")), float(parseFinite(r, tok[2], "root v"))};
     strand.clear();
     for (int64_t i = 0; i < n; ++i) {
       if (!nextNonBlank(&line))
         r.fail(cat("file ends inside guide ", guides, ": ", i, " of ", n, " vertices read (truncated file or wrong count)"));
       tok = splitWs(line);
-      if (tok.size() != 3) r.fail(cat("expected 'x y z' for vertex ", i, " of guide ", guides, ", found '", line, "'"));
+      if (tok.size() != 3) r.fail(cat("expected 'x y z' for vertex ", i, " of guide ", guides, ", found ", quoteText(line)));
       double x = parseFinite(r, tok[0], "x"), y = parseFinite(r, tok[1], "y"), z = parseFinite(r, tok[2], "z");
       strand.push_back(Vec4f(float(x), float(y), float(opt.flipZ ? -z : z), 0.0f));
       if (!opt.shortHair || i < opt.shortVertices) asset->sourcePositions.push_back(Vec3d(x, y, opt.flipZ ? -z : z));
@@ -93,7 +93,7 @@ std::vector<double> numbersOnLine(const LineReader& r, std::string_view l, size_
 }  // namespace
 
 void loadSdk11Collisions(const std::string& path, HairAsset* asset) {
-  LineReader r = LineReader::open(path);
+  LineReader r = LineReader::open(path, "the SDK 11 collision objects (collision_objects.txt: 'sphere' / 'cylinder' and a transform)");
   std::string_view line;
   auto nextData = [&](std::string_view* l) {
     while (r.next(l)) {
@@ -135,15 +135,15 @@ void loadSdk11Collisions(const std::string& path, HairAsset* asset) {
       o.name = pendingName.empty() ? cat("implicit", parsed.size()) : pendingName;
       for (auto& lb : pending)
         if (lb != "s" && lb != "c") o.labels.insert(lb);
-      if (!nextData(&line)) r.fail(cat("file ends before the basePoseToMeshBind matrix of '", o.name, "'"));
+      if (!nextData(&line)) r.fail(cat("file ends before the basePoseToMeshBind matrix of ", quoteText(o.name)));
       auto bindV = numbersOnLine(r, line, 16, "basePoseToMeshBind");
-      if (!nextData(&line)) r.fail(cat("file ends before the scale of '", o.name, "'"));
+      if (!nextData(&line)) r.fail(cat("file ends before the scale of ", quoteText(o.name)));
       std::vector<float> sf, rf, tf;
       auto s = numbersOnLine(r, line, 3, "scale", &sf);
-      if (s[0] == 0 || s[1] == 0 || s[2] == 0) r.fail(cat("scale of '", o.name, "' has a zero component: the implicit would be degenerate"));
-      if (!nextData(&line)) r.fail(cat("file ends before the rotation of '", o.name, "'"));
+      if (s[0] == 0 || s[1] == 0 || s[2] == 0) r.fail(cat("scale of ", quoteText(o.name), " has a zero component: the implicit would be degenerate"));
+      if (!nextData(&line)) r.fail(cat("file ends before the rotation of ", quoteText(o.name)));
       auto rot = numbersOnLine(r, line, 3, "rotation (radians)", &rf);
-      if (!nextData(&line)) r.fail(cat("file ends before the translation of '", o.name, "'"));
+      if (!nextData(&line)) r.fail(cat("file ends before the translation of ", quoteText(o.name)));
       auto tr = numbersOnLine(r, line, 3, "translation", &tf);
       o.hasSdkRecord = true;
       o.sdkScale = Vec3f(sf[0], sf[1], sf[2]);
@@ -173,7 +173,7 @@ void loadSdk11Collisions(const std::string& path, HairAsset* asset) {
 }
 
 HeadAnimation loadRecordedTransforms(const std::string& path, bool accumulate) {
-  LineReader r = LineReader::open(path);
+  LineReader r = LineReader::open(path, "the SDK 11 recorded transforms (16 numbers per frame)");
   HeadAnimation a;
   a.source = path;
   std::string_view line;
@@ -267,14 +267,14 @@ Image8 loadRaw8(const std::string& path, int width, int height) {
 }
 
 std::vector<std::array<uint32_t, 3>> loadTriangulation(const std::string& path, uint32_t guideCount) {
-  LineReader r = LineReader::open(path);
+  LineReader r = LineReader::open(path, "the SDK 11 guide triangulation (three guide indices per line)");
   std::vector<std::array<uint32_t, 3>> tris;
   std::string_view line;
   while (r.next(&line)) {
     auto t = trim(line);
     if (t.empty() || t[0] == '#') continue;
     auto tok = splitWs(t);
-    if (tok.size() != 3) r.fail(cat("expected three guide indices, found '", t, "'"));
+    if (tok.size() != 3) r.fail(cat("expected three guide indices, found ", quoteText(t)));
     std::array<uint32_t, 3> tri{};
     for (int k = 0; k < 3; ++k) {
       int64_t v = parseInt(r, tok[k], "a guide index");
