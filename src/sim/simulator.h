@@ -60,6 +60,10 @@ class Simulator {
   // rootStiffness: per strand, in [0, 1] (from the stiffness map); empty = config.stiffness.
   // The sdk11 profile samples stiffnessMap itself (CreateForceVB) and composes the
   // animation's recorded increments in float, as the SDK host does.
+  // The simulator keeps a reference to `asset` (and the animation and map it is given): the
+  // caller's must outlive it, so a temporary asset is refused at compile time.
+  Simulator(const SimConfig& cfg, HairAsset&& asset, const std::vector<float>& rootStiffness = {},
+            const Image8* stiffnessMap = nullptr, const HeadAnimation* animation = nullptr) = delete;
   Simulator(const SimConfig& cfg, const HairAsset& asset, const std::vector<float>& rootStiffness = {},
             const Image8* stiffnessMap = nullptr, const HeadAnimation* animation = nullptr);
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 #include "io/procedural.h"
 #include "sim/simulator.h"
@@ -23,6 +24,12 @@ template <class Real> bool sameBits(const SimState<Real>& a, const SimState<Real
          std::memcmp(a.prev.data(), b.prev.data(), a.prev.size() * sizeof(a.prev[0])) == 0;
 }
 }  // namespace
+
+// The simulator keeps a reference to its asset: a temporary one would dangle, so it does
+// not compile (issue 15: no stage keeps a reference to a caller's temporary).
+static_assert(!std::is_constructible_v<Simulator<float>, const SimConfig&, HairAsset&&>);
+static_assert(!std::is_constructible_v<Simulator<float>, const SimConfig&, HairAsset>);
+static_assert(std::is_constructible_v<Simulator<float>, const SimConfig&, const HairAsset&>);
 
 TEST(Simulator, StaticStepSkipLeavesResultUnchanged) {
   HairAsset a = smallAsset();
