@@ -29,6 +29,23 @@ find_package(OpenEXR CONFIG REQUIRED)
 
 option(HAIRREF_BUILD_TESTS "Build unit tests and benchmarks" ON)
 
+# Sanitizer builds (scripts/test.sh --sanitize address|thread, docs/testing.md):
+# HAIRREF_SANITIZE = "address,undefined" or "thread" instruments everything built here.
+# HAIRREF_FUZZ (clang only) adds the libFuzzer targets of tests/fuzz/ (scripts/fuzz.sh).
+set(HAIRREF_SANITIZE "" CACHE STRING "Sanitizers for every target (address,undefined or thread)")
+option(HAIRREF_FUZZ "Build the libFuzzer targets (clang; with AddressSanitizer and UBSan)" OFF)
+if(HAIRREF_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "HAIRREF_FUZZ needs clang (cmake -DCMAKE_CXX_COMPILER=clang++; scripts/fuzz.sh does this)")
+  endif()
+  set(HAIRREF_SANITIZE "address,undefined")
+  set(CMAKE_CXX_FLAGS "${CMAKE_CXX_FLAGS} -fsanitize=fuzzer-no-link")
+endif()
+if(HAIRREF_SANITIZE)
+  set(CMAKE_CXX_FLAGS "${CMAKE_CXX_FLAGS} -fsanitize=${HAIRREF_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=undefined -g")
+  set(CMAKE_EXE_LINKER_FLAGS "${CMAKE_EXE_LINKER_FLAGS} -fsanitize=${HAIRREF_SANITIZE}")
+endif()
+
 # Record compiler and flags for manifests (rule N7).
 string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
 set(HAIRREF_COMPILE_FLAGS "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}}")
@@ -187,4 +204,15 @@ if(HAIRREF_BUILD_TESTS)
       target_compile_definitions(hairref_bench PRIVATE HAIRREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
     endif()
   endif()
+endif()
+
+if(HAIRREF_FUZZ)
+  # One executable per loader from one source (tests/fuzz/fuzz_loaders.cpp).
+  foreach(target sdk11_hair sdk11_collisions recorded_transforms triangulation dds raw8 sdkmesh cyhair tfx obj scene_toml
+                 npy layout_json png exr)
+    add_executable(fuzz_${target} tests/fuzz/fuzz_loaders.cpp)
+    target_compile_definitions(fuzz_${target} PRIVATE HAIRREF_FUZZ_TARGET="${target}")
+    target_link_libraries(fuzz_${target} PRIVATE hairref_lib)
+    target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
+  endforeach()
 endif()

@@ -4,7 +4,8 @@ set -euo pipefail
 PACKAGES=(cmake g++ make python3 libeigen3-dev libembree-dev libopenvdb-dev libboost-iostreams-dev zlib1g-dev
           libtbb-dev libstb-dev libgtest-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
           libbenchmark-dev libopenexr-dev
-          libvulkan-dev glslang-tools spirv-tools mesa-vulkan-drivers)
+          libvulkan-dev glslang-tools spirv-tools mesa-vulkan-drivers
+          clang libclang-rt-14-dev)  # the fuzz targets (scripts/fuzz.sh): libFuzzer, ASan, UBSan
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -1,17 +1,35 @@
 #!/usr/bin/env bash
 # One command from a fresh Debian 12 machine: install what is missing, build, and run the
 # test suite (labels 'fast' and 'stability'; 'slow' runs with HAIRREF_TEST_LABELS=slow or all).
+#   bash scripts/test.sh                      the suite, then the fuzz smoke (5 s per loader)
+#   bash scripts/test.sh --sanitize address   the fast suite under ASan + UBSan (build-address/)
+#   bash scripts/test.sh --sanitize thread    the fast suite under ThreadSanitizer (build-thread/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 # The GPU side must build and its lavapipe test must run, not be skipped (rule: CI runs
 # the GPU build on lavapipe).
 export HAIRREF_REQUIRE_VULKAN=ON
+SAN=""
+if [ "${1:-}" = "--sanitize" ]; then
+  case "${2:-}" in
+    address) SAN="address,undefined" ;;
+    thread) SAN="thread" ;;
+    *) echo "test.sh: --sanitize address|thread" >&2; exit 2 ;;
+  esac
+  export HAIRREF_SANITIZE="$SAN" HAIRREF_BUILD_DIR="build-$2" HAIRREF_TEST_LABELS="${HAIRREF_TEST_LABELS:-fast}"
+  # Leaks at exit of the TBB and Vulkan loaders' globals are not the project's; every other
+  # report stops the test (halt_on_error), and UBSan's are fatal (-fno-sanitize-recover).
+  export ASAN_OPTIONS="detect_leaks=0:halt_on_error=1" UBSAN_OPTIONS="print_stacktrace=1" TSAN_OPTIONS="halt_on_error=1"
+fi
 bash scripts/build.sh
 LABELS="${HAIRREF_TEST_LABELS:-fast|stability}"
-cd build
+cd "${HAIRREF_BUILD_DIR:-build}"
 if [ "$LABELS" = "all" ]; then
   ctest --output-on-failure -j 2
 else
   ctest --output-on-failure -j 2 -L "$LABELS"
 fi
+cd ..
+# The fuzz smoke: every loader's libFuzzer target for a few seconds (a crash fails the run).
+if [ -z "$SAN" ] && [ "${HAIRREF_FUZZ_SMOKE:-1}" = 1 ]; then bash scripts/fuzz.sh "${HAIRREF_FUZZ_SECONDS:-5}"; fi
