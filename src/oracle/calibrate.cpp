@@ -58,12 +58,9 @@ Calibration calibrate(const std::vector<CalibrationPair>& pairs, const std::map<
   Calibration c;
   c.margin = margin;
   c.mode = mode;
-  // The measuring tolerances: every buffer of the first reference frame in its unit, with no
-  // absolute floor, so each difference is counted as it is.
-  std::string rd, cd;
-  const std::vector<std::string> first = runFrames(pairs[0].reference, &rd);
-  if (first.empty()) fail(pairs[0].reference, "", "not a run folder (no frame_NNNN folders with a manifest.json)");
-  const nlohmann::json manifest = nlohmann::json::parse(readWholeFile((fs::path(rd) / first[0] / "manifest.json").string()));
+  // The measuring tolerances: every buffer of each pair's first reference frame (the
+  // pipeline's order, the first pair's first) in its unit, with no absolute floor, so each
+  // difference is counted as it is.
   std::map<std::string, Tolerance> measure = base;
   std::vector<std::string> order;
   auto add = [&](const std::string& name, TolUnit unit) {
@@ -74,15 +71,22 @@ Calibration calibrate(const std::vector<CalibrationPair>& pairs, const std::map<
     measure[name] = t;
     order.push_back(name);
   };
-  for (const auto& b : manifest.at("buffers"))
-    add(b.at("name").get<std::string>(), unitFor(b.at("fields").at(0).at("format").get<std::string>()));
-  if (manifest.contains("image") && manifest["image"].is_object()) {
-    add("image", TolUnit::kScale);
-    add("coverage", TolUnit::kScale);
+  for (const CalibrationPair& p : pairs) {
+    std::string rd;
+    const std::vector<std::string> first = runFrames(p.reference, &rd);
+    if (first.empty()) fail(p.reference, "", "not a run folder (no frame_NNNN folders with a manifest.json)");
+    const nlohmann::json manifest = nlohmann::json::parse(readWholeFile((fs::path(rd) / first[0] / "manifest.json").string()));
+    for (const auto& b : manifest.at("buffers"))
+      add(b.at("name").get<std::string>(), unitFor(b.at("fields").at(0).at("format").get<std::string>()));
+    if (manifest.contains("image") && manifest["image"].is_object() && fs::exists(fs::path(rd) / first[0] / "image.npy")) {
+      add("image", TolUnit::kScale);
+      add("coverage", TolUnit::kScale);
+    }
   }
   std::map<std::string, BufferCalibration> cal;
   for (const CalibrationPair& p : pairs) {
     c.candidates.push_back(p.candidate);
+    std::string rd, cd;
     const std::vector<std::string> rf = runFrames(p.reference, &rd), cf = runFrames(p.run, &cd);
     if (rf.empty()) fail(p.reference, "", "not a run folder");
     if (cf.empty()) fail(p.run, "", "not a run folder");
