@@ -317,3 +317,29 @@ TEST(VulkanBackend, MainPassTwinDrawsTheCpuFrame) {
     EXPECT_LE(double(coverage), 0.001 * double(cpu.pixels.size())) << sc.name;
   }
 }
+
+// The calibrated one-step tolerances (data/tolerances/sdk11-one-step.json, from
+// scripts/calibrate_tolerances.sh) in both directions on a head the calibration never saw
+// (procedural seed 7): the Vulkan build's every moving frame, judged one step at a time,
+// passes; the same build with the time step 0.1% long fails from the first integrating frame.
+TEST(VulkanBackend, CalibratedOneStepTolerancesPassAHeldOutHeadAndFailABug) {
+  std::string why;
+  if (!backendOrSkip(proceduralSdk11(1), "", &why)) GTEST_SKIP() << why;
+  const std::string src = hairref::test::sourceDir(), out = hairref::test::tempDir("vk_calibrated");
+  const std::string run = "run " + src + "/data/scenes/procedural-sdk11.toml --frames 12 --sim-only --quiet --set scene.seed=7 ";
+  const std::string tol = " --mode one-step --tolerances " + src + "/data/tolerances/sdk11-one-step.json";
+  std::string text;
+  for (const std::string bug : {"", "TIME_STEP"}) {
+    const std::string cand = out + "/vk" + bug, steps = out + "/one_step" + bug;
+    ASSERT_EQ(hairref::test::runCli(run + "--backend vulkan --out " + cand + (bug.empty() ? "" : " --inject-shader-bug " + bug), &text), 0)
+        << text;
+    ASSERT_EQ(hairref::test::runCli(run + "--one-step-from " + cand + " --out " + steps, &text), 0) << text;
+    const int status = hairref::test::runCli("diff " + steps + " " + cand + tol, &text);
+    if (bug.empty()) {
+      EXPECT_EQ(status, 0) << "a false alarm: " << text;
+    } else {
+      EXPECT_EQ(status, 1) << text;
+      EXPECT_NE(text.find("the runs part at frame_0004: particlePositions"), std::string::npos) << text;
+    }
+  }
+}

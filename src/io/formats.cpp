@@ -208,6 +208,7 @@ void loadTfx(const std::string& path, HairAsset* asset) {
   if (strands == 0 || strands > kMaxStrands) b.failAt(4, cat("strand count ", strands, " is outside 1..", kMaxStrands));
   if (vps < 2 || vps > uint32_t(kMaxVerticesPerStrand)) b.failAt(8, cat("vertices per strand ", vps, " is outside 2..", kMaxVerticesPerStrand));
   uint64_t total = uint64_t(strands) * vps;
+  if (!(version >= 1.0f && version < 100.0f)) b.failAt(0, cat("version ", version, " is not a TressFX version (3.x or 4.x)"));
   int major = int(std::floor(version));
   std::vector<Vec4f> strand;
   std::string what;

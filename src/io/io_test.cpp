@@ -399,6 +399,11 @@ TEST(Tfx, Malformed) {
   put<float>(ver, 0, 5.0f);
   writeFile(d + "/ver.tfx", ver);
   expectError([&] { HairAsset a; loadTfx(d + "/ver.tfx", &a); }, {"version 5"});
+  // Found by fuzzing (scripts/fuzz.sh, tfx): a version past int's range was converted to
+  // int (undefined behaviour) before it was checked.
+  put<float>(ver, 0, 3.0e9f);
+  writeFile(d + "/hugever.tfx", ver);
+  expectError([&] { HairAsset a; loadTfx(d + "/hugever.tfx", &a); }, {"hugever.tfx:byte 0", "is not a TressFX version"});
 }
 
 TEST(Obj, TrianglesPolygonsAndNegativeIndices) {
@@ -444,6 +449,18 @@ TEST(Npy, WriteReadRoundTripAndHeaderAlignment) {
   EXPECT_NE(npyHeader(s).find("'names': ['pos', 'id']"), std::string::npos);
   writeFile(d + "/short.npy", raw.substr(0, raw.size() - 4));
   expectError([&] { readNpy(d + "/short.npy"); }, {"short.npy", "data bytes"});
+  // Found by fuzzing (scripts/fuzz.sh, npy): a shape entry that is no number threw
+  // std::invalid_argument out of the loader, and a missing tuple read past the header.
+  auto withShape = [&](const std::string& shape) {
+    std::string bad = raw;
+    const size_t at = bad.find("(3, 4)");
+    bad.replace(at, 6, shape + std::string(6 - shape.size(), ' '));
+    writeFile(d + "/shape.npy", bad);
+  };
+  withShape("(3, x)");
+  expectError([&] { readNpy(d + "/shape.npy"); }, {"shape.npy:header", "shape entry 'x'"});
+  withShape("3, 4 ");
+  expectError([&] { readNpy(d + "/shape.npy"); }, {"shape.npy:header", "not a '(n, ...)' tuple"});
 }
 
 TEST(Png, SrgbEncodingOfKnownValues) {

@@ -1,5 +1,6 @@
 #include "io/npy.h"
 
+#include <charconv>
 #include <fstream>
 #include <sstream>
 
@@ -98,7 +99,9 @@ Buffer readNpy(const std::string& path) {
   std::string descr = h.substr(dp + 1, de - dp - 1);
   if (h.find("True", field("fortran_order")) < h.find(',', field("fortran_order")))
     fail(path, "header", "fortran_order arrays are not supported");
-  size_t sp = h.find('(', field("shape")), se = h.find(')', sp);
+  size_t sp = h.find('(', field("shape"));
+  size_t se = sp == std::string::npos ? sp : h.find(')', sp);
+  if (se == std::string::npos) fail(path, "header", "the shape is not a '(n, ...)' tuple");
   std::vector<uint64_t> shape;
   std::string inner = h.substr(sp + 1, se - sp - 1);
   std::stringstream ss(inner);
@@ -106,7 +109,11 @@ Buffer readNpy(const std::string& path) {
   while (std::getline(ss, tok, ',')) {
     auto t = trim(tok);
     if (t.empty()) continue;
-    shape.push_back(std::stoull(std::string(t)));
+    uint64_t n = 0;
+    auto res = std::from_chars(t.data(), t.data() + t.size(), n);
+    if (res.ec != std::errc() || res.ptr != t.data() + t.size() || n > (uint64_t(1) << 40))
+      fail(path, "header", cat("shape entry ", quoteText(t), " is not a dimension (an integer up to 2^40)"));
+    shape.push_back(n);
   }
   if (shape.empty()) fail(path, "header", "a 0-dimensional array is not a buffer");
   // (n,) and (n, c <= 4) map to n elements of c components; more dimensions flatten into
@@ -118,6 +125,9 @@ Buffer readNpy(const std::string& path) {
   } else {
     for (auto v : shape) elems *= v;
   }
+  long double product = 1;  // the same product without wrapping: a shape the file cannot hold
+  for (auto v : shape) product *= (long double)v;
+  if (product > (long double)(uint64_t(1) << 40)) fail(path, "header", cat("the shape holds ", double(product), " values; the file cannot"));
   Format f;
   std::string base;
   if (descr == "<f4") base = "R32";
