@@ -206,7 +206,9 @@ int main(int argc, char** argv) {
   diff->add_option("--html", dhtml, "Write a self-contained HTML report (tables, difference pictures, worst elements)");
   diff->add_option("--usda", dusda, "Write the reference and candidate strands of a position buffer as .usda curves with\n"
                                     "the error per vertex (primvars:error; red where beyond tolerance)");
-  diff->add_option("--tolerances", dtol, "Tolerances JSON: {\"buffer\": {\"max_ulp\", \"abs_floor\", \"warn_ulp\", \"max_fail_fraction\", \"reason\"}}");
+  diff->add_option("--tolerances", dtol, "Tolerances JSON: {\"buffer\": {\"max_ulp\", \"abs_floor\", \"warn_ulp\", \"max_fail_fraction\",\n"
+                                         "\"unit\": component|vector|scale, \"ulp_format\", \"reason\"}}; the calibrated sdk11 sets are\n"
+                                         "data/tolerances/sdk11-one-step.json and sdk11-sequence.json (docs/oracle.md)");
   std::string dpics;
   diff->add_option("--pictures", dpics, "Write difference pictures to this folder (image_diff.png, <buffer>_strands.png)");
   diff->add_option("--layout", dlayout, "Layout JSON of a raw binary candidate: {\"count\", \"stride\", \"fields\": [{\"name\", \"format\", \"offset\"}]};\n"
