@@ -61,3 +61,39 @@ TEST(Sdk11Stability, TwoPassesOfTheRecordedTakeWithWind) {
   EXPECT_LT(relSecond, 1.25 * relFirst);
   EXPECT_LT(keSecond, 2.0 * keFirst);
 }
+
+// The SDK's frame rotation takes asin(|x0 x x1|): where two segments are nearly
+// perpendicular the sine rounds past 1 and the frame goes NaN, in the SDK as here (rule for
+// rule). On the procedural head of seed 4 that happens at frames 8, 10 and 11 (20 axes each,
+// measured when this test was written). The run must count it, keep the positions finite
+// (the frames do not feed back into them), and the atan2 fix must remove it.
+TEST(Sdk11Stability, NanFramesOfTheSdksAsinAreCountedAndStayOutOfThePositions) {
+  SceneOverrides ov;
+  ov.frames = 12;
+  ov.set = {"scene.seed=4"};
+  Scene sc = loadScene(hairref::test::sourceDir() + "/data/scenes/procedural-sdk11.toml", ov);
+  for (const bool fix : {false, true}) {
+    sc.sim.sdk11.fixes.frameAngle = fix;
+    RunOptions opt;
+    opt.writeFiles = false;
+    opt.simOnly = true;
+    opt.quiet = true;
+    opt.dump = {"particlePositions"};
+    const RunResult r = runScene(sc, opt);
+    uint64_t nanFrames = 0, framesWithNan = 0;
+    for (const FrameOutput& fo : r.frames) {
+      EXPECT_EQ(fo.sim.nonFinite, 0u);
+      for (const Buffer& b : fo.buffers)
+        for (uint64_t i = 0; i < b.count; ++i) ASSERT_TRUE(isFinite(b.as<Vec4f>()[i].xyz())) << b.name << " " << i;
+      nanFrames += fo.sim.nonFiniteFrames;
+      framesWithNan += fo.sim.nonFiniteFrames > 0;
+    }
+    ASSERT_EQ(r.frames.size(), 12u);
+    if (fix) {
+      EXPECT_EQ(nanFrames, 0u) << "atan2 has no domain to leave";
+    } else {
+      EXPECT_EQ(framesWithNan, 3u);
+      EXPECT_EQ(nanFrames, 60u);
+    }
+  }
+}

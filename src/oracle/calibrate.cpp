@@ -110,6 +110,7 @@ Calibration calibrate(const std::vector<CalibrationPair>& pairs, const std::map<
           for (int k = 0; k < kErrBuckets; ++k) h[size_t(k)] += fd.errLog2[size_t(k)];
           n += fd.components;
           b.nonFinite += fd.nanCand + fd.nanRef - 2 * fd.nanBoth + (fd.infCand > fd.infRef ? fd.infCand - fd.infRef : fd.infRef - fd.infCand);
+          n -= fd.nanRefOnly;  // not measured: the reference has no value there
         }
         for (int k = 0; k < kErrBuckets; ++k) b.pooled[size_t(k)] += h[size_t(k)];
         b.components += n;

@@ -189,6 +189,14 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
         if (std::isinf(a)) ++fd.infRef;
         if (std::isinf(b)) ++fd.infCand;
         double ulps, ad;
+        if (std::isnan(a) && !std::isnan(b)) {
+          // The reference's own NaN (an ill-conditioned rule, e.g. the SDK's asin of a sine
+          // rounded past 1): nothing to judge the candidate against. It warns, never fails,
+          // and is counted apart; every other component is judged as usual.
+          ++fd.nanRefOnly;
+          ++fd.overTolerance;
+          continue;
+        }
         if (std::isnan(a) && std::isnan(b)) { ulps = 0; ad = 0; ++fd.nanBoth; }
         else if (!std::isfinite(a) || !std::isfinite(b)) { ulps = a == b ? 0 : std::numeric_limits<double>::infinity(); ad = ulps; }
         else { ad = std::abs(a - b); ulps = unitsApart(a, b, tol.unit, unitUlp); }
@@ -582,6 +590,7 @@ std::string diffTable(const RunDiff& d) {
                     f.maxAbs, f.maxRel, f.maxUlp, f.rms, (unsigned long long)f.overTolerance);
       os << line;
       if (f.nanCand || f.infCand) os << "    candidate has " << f.nanCand << " NaN and " << f.infCand << " Inf components\n";
+      if (f.nanRefOnly) os << "    reference is NaN at " << f.nanRefOnly << " components the candidate has finite (not judged: warn)\n";
       if (f.nanBoth) os << "    " << f.nanBoth << " components are NaN in both (passed as equal)\n";
     }
     if (!b.message.empty()) os << "    " << b.message << "\n";
@@ -605,6 +614,7 @@ std::string diffJson(const RunDiff& d) {
       nlohmann::json jf{{"field", f.field}, {"components", f.components}, {"max_abs", f.maxAbs}, {"max_rel", f.maxRel},
                         {"max_ulp", std::isfinite(f.maxUlp) ? f.maxUlp : -1.0}, {"rms", f.rms}, {"ulp_histogram", f.ulpHistogram},
                         {"over_tolerance", f.overTolerance}, {"nan_candidate", f.nanCand}, {"nan_both", f.nanBoth},
+                        {"nan_reference_only", f.nanRefOnly},
                         {"inf_candidate", f.infCand}};
       for (auto& w : f.worst)
         jf["worst"].push_back({{"element", w.element}, {"component", w.component}, {"strand", w.strand}, {"vertex", w.vertex},

@@ -61,6 +61,7 @@ struct FieldDiff {
   std::vector<uint64_t> ulpHistogram;  // buckets: 0, 1, 2-4, 5-16, 17-256, 257-4096, > 4096
   uint64_t overTolerance = 0, overWarn = 0;
   uint64_t nanRef = 0, nanCand = 0, nanBoth = 0, infRef = 0, infCand = 0;  // NaN in both passes, and is reported
+  uint64_t nanRefOnly = 0;  // NaN in the reference only: not judged, a warning (the reference's own instability)
   std::vector<Worst> worst;  // largest ulp errors, worst first
   std::vector<uint64_t> errLog2;  // kErrBuckets: every component's difference (errBucket)
 };

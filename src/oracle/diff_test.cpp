@@ -117,6 +117,17 @@ TEST(Diff, NanWrongSizeAndWrongLayoutAreReported) {
   BufferDiff d = diffBuffers(ref, cand, tol.at("*"));
   EXPECT_EQ(d.verdict, Verdict::kFail);
   EXPECT_EQ(d.fields[0].nanCand, 1u);
+  // NaN in the reference alone (an ill-conditioned rule of the reference, such as the
+  // SDK's asin of a sine rounded past 1): not judged, a warning; a real error elsewhere in
+  // the same buffer still fails.
+  Buffer nanRef = ref;
+  nanRef.as<Vec4f>()[7].z = std::numeric_limits<float>::quiet_NaN();
+  d = diffBuffers(nanRef, ref, tol.at("*"));
+  EXPECT_EQ(d.verdict, Verdict::kWarn);
+  EXPECT_EQ(d.fields[0].nanRefOnly, 1u);
+  Buffer off = ref;
+  off.as<Vec4f>()[3].y *= 1.01f;
+  EXPECT_EQ(diffBuffers(nanRef, off, tol.at("*")).verdict, Verdict::kFail);
   Buffer shorter = makeFloat4Buffer("g_HairVertexPositions", "sim", std::vector<Vec4f>(3));
   d = diffBuffers(ref, shorter, tol.at("*"));
   EXPECT_EQ(d.verdict, Verdict::kUnusable);

@@ -47,7 +47,7 @@ std::string manifestJson(const Pipeline& p, const FrameOutput& f, const std::vec
   j["diagnostics"] = {{"sim", {{"max_rel_length_error", f.sim.maxRelLengthError}, {"rms_rel_length_error", f.sim.rmsRelLengthError},
                                {"max_penetration", f.sim.maxPenetration}, {"penetrating_vertices", f.sim.penetratingVertices},
                                {"collisions_resolved", f.sim.collisionsResolved}, {"degenerate", f.sim.degenerate},
-                               {"non_finite", f.sim.nonFinite}, {"strands_reset", f.sim.strandsReset},
+                               {"non_finite", f.sim.nonFinite}, {"non_finite_frames", f.sim.nonFiniteFrames}, {"strands_reset", f.sim.strandsReset},
                                {"max_angle_error", f.sim.maxAngleError}, {"kinetic_energy", f.sim.kineticEnergy},
                                {"iterations_used", f.sim.iterationsUsed}, {"skipped_static", f.sim.skipped}}},
                       {"wind", {{"pressure_iterations", f.wind.pressureIterations}, {"pressure_residual", f.wind.pressureResidual},

@@ -163,6 +163,9 @@ SimDiagnostics Simulator<Real>::stepSdk11(const Mat4& head, uint64_t frame, cons
     state_.prev = b.previousParticlePositions;
     frames_ = b.g_coordinateFrames;
     d.degenerate = sd.sphereCentres + sd.cylinderAxes;
+    // The SDK's frame rotation takes asin(|x0 x x1|), NaN where the sine rounds past 1
+    // (nearly perpendicular segments); counted so the run says so (docs/sdk11.md).
+    for (const Vec4<Real>& v : frames_) d.nonFiniteFrames += !isFinite(v.xyz());
     if (timer && *timer) (*timer)("sim.update_particles", sw.seconds());
     Stopwatch sm;
     ObstacleSet set;
