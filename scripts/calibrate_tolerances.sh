@@ -132,7 +132,7 @@ judge() {  # judge LABEL CANDIDATE_RUN ONE_STEP_RUN -> "LABEL | frames | failing
   if [[ " ${cands[*]} " == *" vulkan "* ]]; then
     # The names from the tool itself (an unknown name's error lists them).
     list=$("$REF" run data/scenes/procedural-sdk11.toml --frames 1 --sim-only --quiet --out "$OUT/probe" --backend vulkan \
-      --device "$DEVICE" --inject-shader-bug '?' 2>&1 | sed -n 's/.*(there are: \(.*\))$/\1/p' | tr -d ',')
+      --device "$DEVICE" --inject-shader-bug '?' 2>&1 | sed -n 's/.*(there are: \(.*\))$/\1/p' | tr -d ',' || true)
     for b in $list; do bugs+=("vbug:$b"); done
   fi
   for b in "${bugs[@]}"; do

@@ -61,9 +61,11 @@ if [ -d "$ASSETS" ]; then
   for x in "$ASSETS"/tressfx-ponytail/*.tfx; do [ -f "$x" ] && [ "$(stat -c %s "$x")" -lt 262144 ] && cp "$x" "$S/tfx/"; done
 fi
 
+# A short run (the CI smoke) uses a fixed seed, so it explores the same way each time.
+SEED=(); [ "$SECONDS_EACH" -le 10 ] && SEED=(-seed=1)
 run_one() {
   local t=$1 log="$OUT/$1.log"
-  "$B/fuzz_$t" "$OUT/corpus/$t" "$S/$t" -max_total_time="$SECONDS_EACH" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
+  "$B/fuzz_$t" "$OUT/corpus/$t" "$S/$t" -max_total_time="$SECONDS_EACH" -max_len=65536 -rss_limit_mb=2048 -timeout=10 "${SEED[@]}" \
     -artifact_prefix="$OUT/crashes/$t/" -print_final_stats=1 > "$log" 2>&1 || true
 }
 running=0

@@ -262,10 +262,16 @@ std::map<std::string, Tolerance> defaultTolerances() {
   // SDK asset over 30 moving frames (docs/gpu.md): frames 4.4e-4, tessellated frames
   // 2.5e-3 (Gram-Schmidt of a y nearly along the chord), interpolated positions 2.4e-3
   // (clump offsets along those frames). The floors are 4x those.
-  t["g_coordinateFrames"] = {16, 2e-3, 4096, 0.0,
-                             "sdk11 frames (unit axes): GPU asin is a polynomial; 4.4e-4 measured on lavapipe over 30 frames, 4x margin"};
-  t["g_tessellatedCoordinateFrames"] = {16, 1e-2, 4096, 0.0,
-                                        "tessellated sdk11 frames: the simulated frames' asin error through Gram-Schmidt; 2.5e-3 measured, 4x margin"};
+  // The SDK's asin(|x0 x x1|) goes NaN where the sine rounds past 1 (nearly perpendicular
+  // segments, docs/sdk11.md "Fix options"); whose rounding crosses 1 differs between
+  // correct builds, so a few axes may be NaN on one side only: 60 of 32,172 components
+  // (0.19%) on the calibration's held-out head of seed 4. 0.5% may go beyond the warn bound.
+  t["g_coordinateFrames"] = {16, 2e-3, 4096, 0.005,
+                             "sdk11 frames (unit axes): GPU asin is a polynomial (4.4e-4 measured on lavapipe over 30 frames, 4x margin); "
+                             "0.5% of components may go further: the SDK's asin goes NaN where a sine rounds past 1, on either side (0.19% measured)"};
+  t["g_tessellatedCoordinateFrames"] = {16, 1e-2, 4096, 0.005,
+                                        "tessellated sdk11 frames: the simulated frames' asin error through Gram-Schmidt (2.5e-3 measured, 4x margin); "
+                                        "0.5% may go further, as for the simulated frames"};
   t["g_InterpolatedPositionAndWidth"] = {16, 1e-2, 4096, 0.0,
                                          "interpolated positions (hair units, head ~10): clump offsets along the tessellated frames; 2.4e-3 measured, 4x margin"};
   // The wind's textures hold R16 half floats, whose ulp is 2^13 float32 ulps: one rounding
