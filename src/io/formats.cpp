@@ -54,6 +54,8 @@ std::vector<TriMesh> loadSdkMesh(const std::string& path) {
     }
     if (posOff < 0) b.failAt(vh + 24, cat("mesh ", m, " has no float3 POSITION element"));
     if (stride < uint64_t(posOff) + 12) b.failAt(vh + 16, cat("stride ", stride, " is too small"));
+    // Bounded before multiplying: a count and stride whose product wraps would pass need().
+    if (nv > (uint64_t(1) << 32) || stride > 65535) b.failAt(vh, cat(nv, " vertices of stride ", stride, " cannot be in a file"));
     b.need(vdata, nv * stride, cat(nv, " vertices of stride ", stride));
     uint64_t ih = ibOff + uint64_t(ibi) * 32;
     uint64_t ni = b.get<uint64_t>(ih, "index count");
@@ -61,6 +63,7 @@ std::vector<TriMesh> loadSdkMesh(const std::string& path) {
     uint64_t idata = b.get<uint64_t>(ih + 24, "index data offset");
     uint64_t isz = itype == 0 ? 2 : 4;
     if (itype > 1) b.failAt(ih + 16, cat("index type ", itype, " is neither 16 nor 32 bit"));
+    if (ni > (uint64_t(1) << 40)) b.failAt(ih, cat(ni, " indices cannot be in a file"));
     b.need(idata, ni * isz, cat(ni, " indices"));
     mesh.positions.resize(nv);
     if (nrmOff >= 0) mesh.normals.resize(nv);
@@ -106,6 +109,7 @@ void loadCyHair(const std::string& path, HairAsset* asset, CyHairExtras* extras)
   if (std::memcmp(b.ptr(0), "HAIR", 4) != 0) b.failAt(0, "missing 'HAIR' signature: not a cyHair file");
   uint32_t hairs = b.get<uint32_t>(4, "hair count"), points = b.get<uint32_t>(8, "point count");
   uint32_t flags = b.get<uint32_t>(12, "array flags"), dseg = b.get<uint32_t>(16, "default segments");
+  if (hairs == 0 || points == 0) b.failAt(4, cat(hairs, " hairs of ", points, " points: the file holds no hair"));
   CyHairExtras ex;
   ex.defaultThickness = b.get<float>(20, "default thickness");
   ex.defaultTransparency = b.get<float>(24, "default transparency");

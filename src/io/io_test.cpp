@@ -285,6 +285,12 @@ TEST(SdkMesh, ReadsPositionsNormalsIndicesAndChecksBounds) {
   put<uint64_t>(huge, 104, uint64_t(1) << 40);  // vertex count
   writeFile(d + "/huge.sdkmesh", huge);
   expectError([&] { loadSdkMesh(d + "/huge.sdkmesh"); }, {"huge.sdkmesh:byte", "vertices"});
+  // Found by fuzzing (scripts/fuzz.sh, sdkmesh): 2^59 vertices of stride 32 wrap to 0 bytes,
+  // passed the size check and threw std::length_error from the allocation.
+  std::string wraps = makeSdkMesh();
+  put<uint64_t>(wraps, 104, uint64_t(1) << 59);
+  writeFile(d + "/wraps.sdkmesh", wraps);
+  expectError([&] { loadSdkMesh(d + "/wraps.sdkmesh"); }, {"wraps.sdkmesh:byte 104", "cannot be in a file"});
   std::string badIdx = makeSdkMesh();
   put<uint16_t>(badIdx, badIdx.size() - 2, 7);
   writeFile(d + "/idx.sdkmesh", badIdx);
@@ -321,6 +327,13 @@ TEST(CyHair, WriteReadRoundTripAndMalformed) {
   put<uint32_t>(huge, 4, 0xFFFFFFFFu);
   writeFile(d + "/huge.hair", huge);
   expectError([&] { HairAsset c; loadCyHair(d + "/huge.hair", &c); }, {"huge.hair:byte 4", "outside"});
+  // Found by fuzzing (scripts/fuzz.sh, cyhair): no hairs and no points with a thickness
+  // array flagged passed a null pointer to memcpy (undefined behaviour).
+  std::string empty = f.substr(0, 128);
+  put<uint32_t>(empty, 4, 0);
+  put<uint32_t>(empty, 8, 0);
+  writeFile(d + "/empty.hair", empty);
+  expectError([&] { HairAsset c; loadCyHair(d + "/empty.hair", &c); }, {"empty.hair:byte 4", "holds no hair"});
   std::string nan = f;
   put<float>(nan, 128 + 4 + 12 * 2 + 4, std::numeric_limits<float>::infinity());
   writeFile(d + "/nan.hair", nan);
