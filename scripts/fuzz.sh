@@ -38,11 +38,12 @@ head -c 256 /dev/zero | tr '\0' '\200' > "$S/raw8/half.raw"
 printf '{"name": "p", "count": 4, "stride": 16, "fields": [{"name": "v", "format": "R32G32B32A32_FLOAT", "offset": 0}]}' > "$S/layout_json/float4.json"
 cp data/scenes/*.toml "$S/scene_toml/"
 # Frames written by hairref: .npy buffers, the PNG and EXR image.
-if [ -x build/hairref ]; then
+HAIRREF="${HAIRREF_BIN:-build}/hairref"
+if [ -x "$HAIRREF" ]; then
   tmp=$(mktemp -d)
-  build/hairref run data/scenes/procedural-sdk11.toml --frames 1 --quiet --set render.width=8 --set render.height=6 \
+  "$HAIRREF" run data/scenes/procedural-sdk11.toml --frames 1 --quiet --set render.width=8 --set render.height=6 \
     --set render.samples=1 --out "$tmp" > /dev/null 2>&1 || true
-  f=$(ls -d "$tmp"/*/frame_0000 2>/dev/null | head -1)
+  f=$(ls -d "$tmp"/*/frame_0000 2>/dev/null | head -1 || true)
   if [ -n "$f" ]; then
     for n in "$f"/*.npy; do [ "$(stat -c %s "$n")" -lt 65536 ] && cp "$n" "$S/npy/"; done
     cp "$f/image.png" "$S/png/" 2>/dev/null || true
@@ -86,6 +87,11 @@ for t in "${targets[@]}"; do
   c=$(ls "$OUT/crashes/$t" | wc -l)
   crashes=$((crashes + c))
   printf '%-20s %12s %8s %8s %8s\n' "$t" "${execs:-?}" "${cov:-?}" "$n" "$c"
-  [ "$c" -gt 0 ] && { grep -m1 -A6 'ERROR\|SUMMARY\|uncaught\|deadly' "$log" | sed 's/^/    /'; ls "$OUT/crashes/$t" | sed 's/^/    crash file: /'; }
+  if [ "$c" -gt 0 ]; then
+    grep -m1 -A6 'ERROR\|SUMMARY\|uncaught\|deadly' "$log" | sed 's/^/    /' || true
+    ls "$OUT/crashes/$t" | sed 's/^/    crash file: /'
+  fi
+  # A target that never ran (no executions reported) is a failure, not a pass.
+  [ -n "$execs" ] || { echo "    $t did not run: see $log"; crashes=$((crashes + 1)); }
 done
 [ "$crashes" -eq 0 ]

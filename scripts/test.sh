@@ -24,12 +24,12 @@ if [ "${1:-}" = "--sanitize" ]; then
 fi
 bash scripts/build.sh
 LABELS="${HAIRREF_TEST_LABELS:-fast|stability}"
-cd "${HAIRREF_BUILD_DIR:-build}"
 if [ "$LABELS" = "all" ]; then
-  ctest --output-on-failure -j 2
+  (cd "${HAIRREF_BUILD_DIR:-build}" && ctest --output-on-failure -j 2)
 else
-  ctest --output-on-failure -j 2 -L "$LABELS"
+  (cd "${HAIRREF_BUILD_DIR:-build}" && ctest --output-on-failure -j 2 -L "$LABELS")
 fi
-cd ..
 # The fuzz smoke: every loader's libFuzzer target for a few seconds (a crash fails the run).
-if [ -z "$SAN" ] && [ "${HAIRREF_FUZZ_SMOKE:-1}" = 1 ]; then bash scripts/fuzz.sh "${HAIRREF_FUZZ_SECONDS:-5}"; fi
+if [ -z "$SAN" ] && [ "${HAIRREF_FUZZ_SMOKE:-1}" = 1 ]; then
+  HAIRREF_BIN="${HAIRREF_BUILD_DIR:-build}" bash scripts/fuzz.sh "${HAIRREF_FUZZ_SECONDS:-5}"
+fi

@@ -84,7 +84,7 @@ TEST(Determinism, Sdk11SeededStepReproducesTheFullRun) {
   full.outDir = hairref::test::tempDir("sdk11_full");
   full.simOnly = true;
   full.quiet = true;
-  full.dump = {"particlePositions", "previousParticlePositions"};
+  full.dump = {"particlePositions", "previousParticlePositions", "g_coordinateFrames"};
   RunResult a = runScene(sc, full);
   RunOptions seeded = full;
   seeded.outDir = hairref::test::tempDir("sdk11_seeded");

@@ -156,7 +156,7 @@ int main(int argc, char** argv) {
                                          "and ...Prev); with --start-frame N+1 --frames 1, diff the result against its frame N+1");
   run->add_option("--one-step-from", gOneStepFrom,
                   "One-step diffs of a whole run: a candidate's run folder; each frame after the first starts\n"
-                  "from the candidate's previous frame (positions, and the sdk11 wind's textures), so\n"
+                  "from the candidate's previous frame (positions; the sdk11 frames and wind textures), so\n"
                   "'hairref diff OUT CAND --mode one-step' judges every frame's step alone")
       ->excludes("--seed-state");
   run->add_option("--start-frame", gStart, "Number of the first frame (head pose and frame folder names)")->check(CLI::Range(0, 100000000));
@@ -256,9 +256,14 @@ int main(int argc, char** argv) {
         pairs.push_back({p.substr(0, a), p.substr(a + 1, b - a - 1), p.substr(b + 1)});
       }
       const Calibration c = calibrate(pairs, tolerancesForMode(cmode), cmargin, cmode);
-      std::ofstream(cout_) << calibrationJson(c);
       const std::string table = calibrationTable(c);
-      if (!ctable.empty()) std::ofstream(ctable) << table;
+      auto writeOut = [](const std::string& path, const std::string& text) {
+        std::ofstream f(path);
+        f << text;
+        if (!f) throw Error(cat(path, ": cannot write (does the folder exist?)"));
+      };
+      writeOut(cout_, calibrationJson(c));
+      if (!ctable.empty()) writeOut(ctable, table);
       std::printf("%swrote %s\n", table.c_str(), cout_.c_str());
       return 0;
     }

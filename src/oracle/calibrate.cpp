@@ -25,6 +25,13 @@ TolUnit unitFor(const std::string& formatName) {
   return formatInfo(f).components >= 2 ? TolUnit::kVector : TolUnit::kScale;
 }
 
+// Integer buffers (offsets, counts, indices) have no rounding: their bound is what was
+// measured, 0 when nothing differed, never the 1-unit floor of the float buffers.
+bool isInteger(const std::string& formatName) {
+  Format f;
+  return parseFormat(formatName, &f) && (formatInfo(f).kind == 'u' || formatInfo(f).kind == 'i');
+}
+
 // The smallest bucket bound that leaves at most `fraction` of n components above it.
 int quantileBucket(const std::vector<uint64_t>& h, uint64_t n, double fraction) {
   uint64_t above = n;
@@ -63,6 +70,7 @@ Calibration calibrate(const std::vector<CalibrationPair>& pairs, const std::map<
   // difference is counted as it is.
   std::map<std::string, Tolerance> measure = base;
   std::vector<std::string> order;
+  std::map<std::string, bool> integer;
   auto add = [&](const std::string& name, TolUnit unit) {
     if (std::find(order.begin(), order.end(), name) != order.end()) return;
     Tolerance t = toleranceFor(base, name);
@@ -76,8 +84,11 @@ Calibration calibrate(const std::vector<CalibrationPair>& pairs, const std::map<
     const std::vector<std::string> first = runFrames(p.reference, &rd);
     if (first.empty()) fail(p.reference, "", "not a run folder (no frame_NNNN folders with a manifest.json)");
     const nlohmann::json manifest = nlohmann::json::parse(readWholeFile((fs::path(rd) / first[0] / "manifest.json").string()));
-    for (const auto& b : manifest.at("buffers"))
-      add(b.at("name").get<std::string>(), unitFor(b.at("fields").at(0).at("format").get<std::string>()));
+    for (const auto& b : manifest.at("buffers")) {
+      const std::string format = b.at("fields").at(0).at("format").get<std::string>();
+      add(b.at("name").get<std::string>(), unitFor(format));
+      integer[b.at("name").get<std::string>()] = isInteger(format);
+    }
     if (manifest.contains("image") && manifest["image"].is_object() && fs::exists(fs::path(rd) / first[0] / "image.npy")) {
       add("image", TolUnit::kScale);
       add("coverage", TolUnit::kScale);
@@ -132,7 +143,7 @@ Calibration calibrate(const std::vector<CalibrationPair>& pairs, const std::map<
     t.unit = b.unit;
     t.ulpFormat = m.ulpFormat;
     t.absFloor = 0;
-    t.maxUlp = std::max(1.0, b.quantile);
+    t.maxUlp = integer[name] ? b.quantile : std::max(1.0, b.quantile);
     t.warnUlp = t.maxUlp * margin;
     t.maxFailFraction = m.maxFailFraction;
     std::ostringstream r;

@@ -67,7 +67,7 @@ double formatUlp(const FormatInfo& fi, double m) {
   if (fi.kind == 'u' || fi.kind == 'i') return 1.0;
   const int mant = fi.componentBytes == 8 ? 52 : fi.componentBytes == 4 ? 23 : 10;
   const int minExp = fi.componentBytes == 8 ? -1022 : fi.componentBytes == 4 ? -126 : -14;
-  int e = 0;
+  int e = minExp + 1;  // zero (or no finite value): the format's smallest normal step
   if (m > 0 && std::isfinite(m)) std::frexp(m, &e);  // m in [2^(e-1), 2^e)
   return std::ldexp(1.0, std::max(e - 1, minExp) - mant);
 }
@@ -207,7 +207,7 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
         if (std::isfinite(ad)) sumSq += ad * ad;
         ++fd.ulpHistogram[size_t(bucket(ulps))];
         const bool ok = ulps <= tol.maxUlp || ad <= tol.absFloor;
-        ++fd.errLog2[size_t(ad <= tol.absFloor ? 0 : errBucket(ulps))];
+        if (std::isfinite(ulps)) ++fd.errLog2[size_t(ad <= tol.absFloor ? 0 : errBucket(ulps))];  // non-finite: counted apart
         if (!ok) ++fd.overTolerance;
         if (!ok && !(ulps <= tol.warnUlp)) ++fd.overWarn;
         if (!ok && (int(fd.worst.size()) < worstCount || ulps > fd.worst.back().ulps)) {
@@ -228,6 +228,14 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
     total += fd.components;
     if (fd.overTolerance > 0 && d.verdict == Verdict::kPass) d.verdict = Verdict::kWarn;
     d.fields.push_back(fd);
+  }
+  uint64_t nanRefOnly = 0;
+  for (const FieldDiff& fd : d.fields) nanRefOnly += fd.nanRefOnly;
+  if (total && double(nanRefOnly) > std::max(tol.maxFailFraction, 1e-3) * double(total)) {
+    // More of the reference is NaN than any rounding explains: the reference is broken.
+    d.verdict = Verdict::kUnusable;
+    d.message = cat("the reference is NaN at ", nanRefOnly, " of ", total, " components the candidate has finite: a broken reference");
+    return d;
   }
   if (total && double(beyondWarn) > tol.maxFailFraction * double(total)) {
     d.verdict = Verdict::kFail;
@@ -320,8 +328,11 @@ std::map<std::string, Tolerance> loadTolerances(const std::string& path, std::ma
   } catch (const nlohmann::json::exception& e) {
     fail(path, "", std::string("not valid JSON: ") + e.what());
   }
+  if (!j.is_object()) fail(path, "", "tolerances are a JSON object of buffer names");
   for (auto& [name, v] : j.items()) {
+    if (!v.is_object()) fail(path, name, "a tolerance is an object {\"max_ulp\", ..., \"reason\"}");
     Tolerance x = t.count(name) ? t[name] : t["*"];
+    try {
     x.maxUlp = v.value("max_ulp", x.maxUlp);
     x.absFloor = v.value("abs_floor", x.absFloor);
     x.warnUlp = v.value("warn_ulp", x.warnUlp);
@@ -338,6 +349,9 @@ std::map<std::string, Tolerance> loadTolerances(const std::string& path, std::ma
       x.ulpFormat = f;
     }
     x.reason = v.value("reason", std::string());
+    } catch (const nlohmann::json::exception& e) {
+      fail(path, name, std::string("a value of the wrong type: ") + e.what());
+    }
     if (x.reason.empty()) fail(path, name, "every tolerance needs a \"reason\"");
     t[name] = x;
   }
@@ -363,27 +377,35 @@ Buffer readRawBuffer(const std::string& bin, const std::string& layoutPath, cons
     if (!j.is_object()) fail(layoutPath, "", "a layout is a JSON object");
   }
   Buffer b;
-  b.name = j.value("name", like ? like->name : fs::path(bin).stem().string());
-  b.indexedBy = j.value("indexed_by", like ? like->indexedBy : std::string());
-  uint32_t end = 0;
-  if (!j.contains("fields") && like) {
-    b.layout.fields = like->layout.fields;
-    for (const Field& f : b.layout.fields) end = std::max(end, f.offset + uint32_t(formatBytes(f.format)));
-  } else {
-    if (!j.contains("fields")) fail(layoutPath, "", "a layout needs \"fields\" (or diff a reference .npy, whose fields it takes)");
-    for (auto& f : j["fields"]) {
-      Format fmt;
-      std::string fname = f.value("format", std::string());
-      if (!parseFormat(fname, &fmt)) fail(layoutPath, f.value("name", std::string("?")), "unknown format '" + fname + "'");
-      uint32_t offset = f.value("offset", end);
-      b.layout.fields.push_back({f.value("name", std::string("value")), fmt, offset});
-      end = std::max(end, offset + uint32_t(formatBytes(fmt)));
+  uint64_t end = 0;
+  try {  // a value of the wrong JSON type is an error naming the file, like a wrong value
+    b.name = j.value("name", like ? like->name : fs::path(bin).stem().string());
+    b.indexedBy = j.value("indexed_by", like ? like->indexedBy : std::string());
+    if (!j.contains("fields") && like) {
+      b.layout.fields = like->layout.fields;
+      for (const Field& f : b.layout.fields) end = std::max(end, uint64_t(f.offset) + formatBytes(f.format));
+    } else {
+      if (!j.contains("fields") || !j["fields"].is_array())
+        fail(layoutPath, "", "a layout needs a \"fields\" array (or diff a reference .npy, whose fields it takes)");
+      for (auto& f : j["fields"]) {
+        Format fmt;
+        std::string fname = f.value("format", std::string());
+        if (!parseFormat(fname, &fmt)) fail(layoutPath, f.value("name", std::string("?")), "unknown format " + quoteText(fname));
+        const uint64_t offset = f.value("offset", end);
+        if (offset > 65536) fail(layoutPath, f.value("name", std::string("?")), cat("offset ", offset, " is past any element (64 KB)"));
+        b.layout.fields.push_back({f.value("name", std::string("value")), fmt, uint32_t(offset)});
+        end = std::max(end, offset + formatBytes(fmt));
+      }
     }
+    if (!j.contains("count") && !like) fail(layoutPath, "", "a layout needs \"count\" (or diff a reference .npy, whose count it takes)");
+    b.count = j.contains("count") ? j["count"].get<uint64_t>() : like->count;
+    const uint64_t stride = j.value("stride", like && !j.contains("fields") ? std::max<uint64_t>(like->layout.stride, end) : end);
+    if (stride < end) fail(layoutPath, "stride", cat("stride ", stride, " is smaller than the fields (", end, " bytes)"));
+    if (stride > 65536) fail(layoutPath, "stride", cat("stride ", stride, " is past any element (64 KB)"));
+    b.layout.stride = uint32_t(stride);
+  } catch (const nlohmann::json::exception& e) {
+    fail(layoutPath, "", std::string("a value of the wrong type: ") + e.what());
   }
-  if (!j.contains("count") && !like) fail(layoutPath, "", "a layout needs \"count\" (or diff a reference .npy, whose count it takes)");
-  b.count = j.contains("count") ? j["count"].get<uint64_t>() : like->count;
-  b.layout.stride = j.value("stride", end);
-  if (b.layout.stride < end) fail(layoutPath, "stride", cat("stride ", b.layout.stride, " is smaller than the fields (", end, " bytes)"));
   std::string d = readWholeFile(bin);
   if (uint64_t(d.size()) != b.count * b.layout.stride)
     fail(bin, cat("byte ", d.size()), cat("layout says ", b.count, " x ", b.layout.stride, " = ", b.count * b.layout.stride,
@@ -404,7 +426,11 @@ std::map<std::string, std::string> manifestFiles(const std::string& dir, std::st
   } catch (const nlohmann::json::exception& e) {
     fail((fs::path(dir) / "manifest.json").string(), "", std::string("not valid JSON: ") + e.what());
   }
-  for (auto& b : m["buffers"]) files[b["name"].get<std::string>()] = (fs::path(dir) / b["file"].get<std::string>()).string();
+  try {
+    for (auto& b : m.at("buffers")) files[b.at("name").get<std::string>()] = (fs::path(dir) / b.at("file").get<std::string>()).string();
+  } catch (const nlohmann::json::exception& e) {
+    fail((fs::path(dir) / "manifest.json").string(), "buffers", std::string("not a hairref manifest: ") + e.what());
+  }
   if (fs::exists(fs::path(dir) / "image.npy")) *image = (fs::path(dir) / "image.npy").string();
   return files;
 }

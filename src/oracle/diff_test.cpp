@@ -120,14 +120,21 @@ TEST(Diff, NanWrongSizeAndWrongLayoutAreReported) {
   // NaN in the reference alone (an ill-conditioned rule of the reference, such as the
   // SDK's asin of a sine rounded past 1): not judged, a warning; a real error elsewhere in
   // the same buffer still fails.
-  Buffer nanRef = ref;
+  const Buffer big = positions(40, 50);  // 8,000 components
+  Buffer nanRef = big;
   nanRef.as<Vec4f>()[7].z = std::numeric_limits<float>::quiet_NaN();
-  d = diffBuffers(nanRef, ref, tol.at("*"));
+  d = diffBuffers(nanRef, big, tol.at("*"));
   EXPECT_EQ(d.verdict, Verdict::kWarn);
   EXPECT_EQ(d.fields[0].nanRefOnly, 1u);
-  Buffer off = ref;
+  Buffer off = big;
   off.as<Vec4f>()[3].y *= 1.01f;
   EXPECT_EQ(diffBuffers(nanRef, off, tol.at("*")).verdict, Verdict::kFail);
+  // A reference NaN at more than 0.1% of the components (here 10 of 8,000) is broken:
+  // unusable, not a warning a CI would pass.
+  for (int i = 0; i < 10; ++i) nanRef.as<Vec4f>()[100 + i].x = std::numeric_limits<float>::quiet_NaN();
+  d = diffBuffers(nanRef, big, tol.at("*"));
+  EXPECT_EQ(d.verdict, Verdict::kUnusable);
+  EXPECT_NE(d.message.find("a broken reference"), std::string::npos) << d.message;
   Buffer shorter = makeFloat4Buffer("g_HairVertexPositions", "sim", std::vector<Vec4f>(3));
   d = diffBuffers(ref, shorter, tol.at("*"));
   EXPECT_EQ(d.verdict, Verdict::kUnusable);

@@ -92,6 +92,7 @@ struct Engine {
   virtual std::vector<DenseGridView> grids() const = 0;
   virtual void seed(const Buffer& pos, const Buffer& prev) = 0;
   virtual bool seedWind(const Buffer& velocity, const Buffer& pressure) = 0;  // false: no sdk11 wind
+  virtual bool seedFrames(const Buffer& frames) = 0;                           // false: not the sdk11 profile
   virtual void setSdk11Passes(sdk11::Simulation::Dispatch d, sdk11::Fluid::Passes fluid) = 0;
 };
 
@@ -419,6 +420,22 @@ struct EngineT : Engine {
         dst[i] = Vec4<Real>(Vec3<Real>(p), dst[i].w);
       }
     }
+    sim.stateReplaced();
+  }
+
+  // The sdk11 coordinate frames are state too: the next dispatch rotates the last frame's.
+  bool seedFrames(const Buffer& frames) override {
+    sdk11::Simulation* sdk = sim.sdk11();
+    if (!sdk) return false;
+    std::vector<Vec4f>& dst = sdk->buffers().g_coordinateFrames;
+    const Format f = frames.layout.fields.empty() ? Format::R32_FLOAT : frames.layout.fields[0].format;
+    if (frames.count != dst.size() || f != Format::R32G32B32A32_FLOAT || frames.layout.fields.size() != 1)
+      throw Error(cat("seed state: ", frames.name, " is ", frames.count, " x ", formatInfo(f).name, "; the scene has ", dst.size(),
+                      " x R32G32B32A32_FLOAT"));
+    // NaN axes are seeded as they are: the SDK's asin makes them, and the next dispatch
+    // meets them as the shader would.
+    for (uint64_t i = 0; i < frames.count; ++i) dst[i] = frames.as<Vec4f>()[i];
+    return true;
   }
 
   // The sdk11 wind's two persistent textures; the fluid's counters and random draws are
@@ -709,6 +726,9 @@ void Pipeline::selectDumps(const std::vector<std::string>& names) {
 FrameOutput Pipeline::runFrame(uint32_t frame, bool simOnly) { return impl_->engine->runFrame(frame, impl_->want, simOnly); }
 std::vector<DenseGridView> Pipeline::grids() const { return impl_->engine->grids(); }
 void Pipeline::seedState(const Buffer& pos, const Buffer& prev) { impl_->engine->seed(pos, prev); }
+void Pipeline::seedFrames(const Buffer& frames) {
+  if (!impl_->engine->seedFrames(frames)) throw Error("seed state: coordinate frames are seeded under the sdk11 profile only");
+}
 void Pipeline::seedWind(const Buffer& velocity, const Buffer& pressure) {
   if (!impl_->engine->seedWind(velocity, pressure)) throw Error("seed state: the scene has no sdk11 wind to seed");
 }
@@ -727,8 +747,9 @@ const Sdk11Backend* Pipeline::sdk11Backend() const { return impl_->backend.get()
 namespace {
 
 // A candidate's frame folder into the pipeline: the positions under the profile's buffer
-// names (the sdk11 profile's are the shader's) and, with `wind` under the sdk11 wind, the
-// fluid's textures.
+// names (the sdk11 profile's are the shader's), the sdk11 coordinate frames and, with `wind`
+// under the sdk11 wind, the fluid's textures. (The default profile's blended frames and its
+// wind grid are not seeded: one-step diffs of it compare the simulation without wind.)
 void seedFromFrame(Pipeline& p, const Scene& sc, const std::string& dir, bool wind) {
   const bool sdk = sc.sim.profile == SimProfile::kSdk11;
   auto read = [&](const std::string& name) {
@@ -740,6 +761,7 @@ void seedFromFrame(Pipeline& p, const Scene& sc, const std::string& dir, bool wi
   };
   p.seedState(read(sdk ? "particlePositions" : "g_HairVertexPositions"),
               read(sdk ? "previousParticlePositions" : "g_HairVertexPositionsPrev"));
+  if (sdk) p.seedFrames(read("g_coordinateFrames"));
   if (wind && sdk && sc.sim.sdk11.g_applyHForce)
     p.seedWind(read("g_FluidVelocityTexture"), read("RENDER_TARGET_PRESSURE"));
 }
@@ -777,7 +799,7 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
   if (opt.writeFiles) fs::create_directories(res.outDir);
   double lastReport = 0;
   for (uint32_t f = opt.startFrame; f < opt.startFrame + sc.frames; ++f) {
-    if (!opt.oneStepFrom.empty() && f > opt.startFrame) seedFromFrame(p, sc, runFrameDir(opt.oneStepFrom, sc.name, f - 1), true);
+    if (!opt.oneStepFrom.empty() && f > 0) seedFromFrame(p, sc, runFrameDir(opt.oneStepFrom, sc.name, f - 1), true);
     Stopwatch fw;
     FrameOutput fo = p.runFrame(f, opt.simOnly);
     double frameSeconds = fw.seconds();

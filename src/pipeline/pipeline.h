@@ -89,6 +89,8 @@ class Pipeline {
   // The sdk11 wind's state (VELOCITY0 and the warm-start pressure) from a candidate's dump;
   // the fluid's host counters stay this run's. Throws without the sdk11 wind.
   void seedWind(const Buffer& velocity, const Buffer& pressure);
+  // The sdk11 coordinate frames (g_coordinateFrames), which the next dispatch rotates.
+  void seedFrames(const Buffer& frames);
   // The sdk11 profile's shader passes on a backend (pipeline/sdk11_backend.h; the Vulkan
   // build is gpu/sdk11_vulkan.h). Throws when the scene is not the sdk11 profile.
   void useSdk11Backend(std::shared_ptr<Sdk11Backend> backend);

@@ -72,6 +72,9 @@ class Simulator {
 
   const SimState<Real>& state() const { return state_; }
   SimState<Real>& state() { return state_; }
+  // The state was replaced from outside (a one-step seed): the next step may not be skipped
+  // as static, since the last fixed point was another state's.
+  void stateReplaced() { havePrevious_ = false; lastWasFixedPoint_ = false; }
   const std::vector<Real>& rest() const { return rest_; }
   const std::vector<Real>& stiffness() const { return stiffness_; }
   const std::vector<Vec4<Real>>& frames() const { return frames_; }
