@@ -119,9 +119,12 @@ Calibration calibrate(const std::vector<CalibrationPair>& pairs, const std::map<
         uint64_t n = 0;
         for (const FieldDiff& fd : bd.fields) {
           for (int k = 0; k < kErrBuckets; ++k) h[size_t(k)] += fd.errLog2[size_t(k)];
-          n += fd.components;
-          b.nonFinite += fd.nanCand + fd.nanRef - 2 * fd.nanBoth + (fd.infCand > fd.infRef ? fd.infCand - fd.infRef : fd.infRef - fd.infCand);
-          n -= fd.nanRefOnly;  // not measured: the reference has no value there
+          // Components non-finite on one side only are counted apart (the table shows them)
+          // and left out of the quantile: a harmless build's NaN must not stretch a bound
+          // to "anything finite passes".
+          const uint64_t oneSided = fd.nanCand + fd.nanRef - 2 * fd.nanBoth + (fd.infCand > fd.infRef ? fd.infCand - fd.infRef : fd.infRef - fd.infCand);
+          b.nonFinite += oneSided;
+          n += fd.components - oneSided;
         }
         for (int k = 0; k < kErrBuckets; ++k) b.pooled[size_t(k)] += h[size_t(k)];
         b.components += n;

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <limits>
 
 #include "core/error.h"
 #include "io/npy.h"
@@ -63,6 +64,15 @@ TEST(Calibrate, BoundsAreTheMeasuredDifferenceAndJudgeTheNextCandidate) {
   const SequenceDiff bad = diffRuns(dir + "/ref", nudgedRun(dir + "/ref", dir + "/c20", 3, 20.0), tol);
   EXPECT_EQ(bad.verdict, Verdict::kFail);
   EXPECT_EQ(bad.firstDivergent, "particlePositions");
+  // A candidate's NaN is counted apart and leaves the bound alone (it would otherwise be
+  // the top bucket: "anything finite passes").
+  const std::string nan = nudgedRun(dir + "/ref", dir + "/nan", 1, std::numeric_limits<double>::quiet_NaN());
+  const Calibration withNan = calibrate({{"nudged", dir + "/ref", cand}, {"nan", dir + "/ref", nan}}, tolerancesForMode("one-step"), 4, "one-step");
+  for (const BufferCalibration& b : withNan.buffers)
+    if (b.buffer == "particlePositions") {
+      EXPECT_EQ(b.quantile, 4.0);
+      EXPECT_EQ(b.nonFinite, 1u);
+    }
   // The CLI: the same numbers in the table; a malformed pair is an error naming it.
   EXPECT_EQ(hairref::test::runCli("calibrate nudged:" + dir + "/ref:" + cand + " --out " + dir + "/cli.json", &out), 0) << out;
   EXPECT_NE(out.find("| particlePositions | vector | 4 |"), std::string::npos) << out;
