@@ -168,7 +168,7 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
     for (uint64_t i = 0; i < offsets->count; ++i) off[i] = uint32_t(component(*offsets, i, offsets->layout.fields[0], 0));
     if (off.back() != ref.count) off.clear();  // not indexed by these offsets
   }
-  uint64_t beyondWarn = 0, total = 0;
+  uint64_t beyondWarn = 0, total = 0, nanRefOnly = 0;
   for (size_t fi = 0; fi < ref.layout.fields.size(); ++fi) {
     const Field& f = ref.layout.fields[fi];
     FieldDiff fd;
@@ -225,12 +225,11 @@ BufferDiff diffBuffers(const Buffer& ref, const Buffer& cand, const Tolerance& t
     }
     fd.rms = fd.components ? std::sqrt(sumSq / double(fd.components)) : 0.0;
     beyondWarn += fd.overWarn;
+    nanRefOnly += fd.nanRefOnly;
     total += fd.components;
     if (fd.overTolerance > 0 && d.verdict == Verdict::kPass) d.verdict = Verdict::kWarn;
     d.fields.push_back(fd);
   }
-  uint64_t nanRefOnly = 0;
-  for (const FieldDiff& fd : d.fields) nanRefOnly += fd.nanRefOnly;
   if (total && double(nanRefOnly) > std::max(tol.maxFailFraction, 1e-3) * double(total)) {
     // More of the reference is NaN than any rounding explains: the reference is broken.
     d.verdict = Verdict::kUnusable;
