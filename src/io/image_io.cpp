@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "core/error.h"
+#include "io/text.h"
 
 #define STB_IMAGE_WRITE_IMPLEMENTATION
 #include <stb_image_write.h>
@@ -26,9 +27,43 @@ float srgb8ToLinear(uint8_t v) {
   return float(s <= 0.04045 ? s / 12.92 : std::pow((s + 0.055) / 1.055, 2.4));
 }
 
+namespace {
+
+uint32_t bigEndian32(const std::string& b, size_t at) {
+  return uint32_t(uint8_t(b[at])) << 24 | uint32_t(uint8_t(b[at + 1])) << 16 | uint32_t(uint8_t(b[at + 2])) << 8 |
+         uint32_t(uint8_t(b[at + 3]));
+}
+
+// Walks a PNG's chunks before stb decodes it: every chunk must fit in the file and the last
+// be IEND, so a cut file is named with the byte where it breaks. Empty IDAT chunks (legal,
+// and carrying nothing) are dropped, because stb hands memcpy a null buffer for them (found
+// by the png fuzz target).
+std::string checkedPngChunks(const std::string& path, const std::string& b) {
+  const std::string signature = "\x89PNG\r\n\x1a\n";
+  if (b.compare(0, signature.size(), signature) != 0)
+    fail(path, "byte 0", "is not a PNG image; it looks like " + looksLike(b));
+  if (b.size() > size_t(INT32_MAX)) fail(path, "", "is larger than 2 GiB; not read");
+  std::string out = signature;
+  size_t at = signature.size();
+  while (true) {
+    if (b.size() - at < 12) fail(path, cat("byte ", at), "the file ends inside a chunk header (cut short?)");
+    const uint32_t length = bigEndian32(b, at);
+    const std::string type = b.substr(at + 4, 4);
+    if (length > b.size() - at - 12)
+      fail(path, cat("byte ", at), cat("chunk ", quoteText(type), " of ", length, " bytes runs past the end of the file (cut short?)"));
+    if (!(type == "IDAT" && length == 0)) out.append(b, at, 12 + length);
+    at += 12 + length;
+    if (type == "IEND") return out;
+  }
+}
+
+}  // namespace
+
 std::vector<float> readPngLinear(const std::string& path, int* w, int* h) {
+  const std::string bytes = checkedPngChunks(path, readWholeFile(path));
   int comps = 0;
-  unsigned char* px = stbi_load(path.c_str(), w, h, &comps, 3);
+  unsigned char* px = stbi_load_from_memory(reinterpret_cast<const stbi_uc*>(bytes.data()), int(bytes.size()), w, h,
+                                            &comps, 3);
   if (!px) fail(path, "", std::string("cannot read PNG: ") + stbi_failure_reason());
   std::vector<float> rgb(size_t(*w) * size_t(*h) * 3);
   for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = srgb8ToLinear(px[i]);

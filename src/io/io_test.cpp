@@ -474,6 +474,37 @@ TEST(Npy, WriteReadRoundTripAndHeaderAlignment) {
   expectError([&] { readNpy(d + "/shape.npy"); }, {"shape.npy:header", "shape entry 'x'"});
   withShape("3, 4 ");
   expectError([&] { readNpy(d + "/shape.npy"); }, {"shape.npy:header", "not a '(n, ...)' tuple"});
+  // Found by the long fuzz run: a (0, 4) shape, no data, handed memcpy a null pointer (UBSan).
+  withShape("(0, 4)");
+  std::string empty = hairref::test::readFile(d + "/shape.npy");
+  writeFile(d + "/empty.npy", empty.substr(0, empty.size() - 48));
+  Buffer e = readNpy(d + "/empty.npy");
+  EXPECT_EQ(e.count, 0u);
+  EXPECT_TRUE(e.data.empty());
+}
+
+TEST(Png, ATruncatedOrWrongFileIsAnError) {
+  std::string d = tempDir("png");
+  std::vector<float> rgb(8 * 6 * 3, 0.25f);
+  writePngLinear(d + "/ok.png", 8, 6, rgb);
+  int w = 0, h = 0;
+  EXPECT_EQ(readPngLinear(d + "/ok.png", &w, &h).size(), rgb.size());
+  EXPECT_EQ(w, 8);
+  EXPECT_EQ(h, 6);
+  std::string raw = hairref::test::readFile(d + "/ok.png");
+  const size_t idat = raw.find("IDAT");
+  ASSERT_NE(idat, std::string::npos);
+  writeFile(d + "/cut.png", raw.substr(0, idat + 8));
+  const std::string where = cat("cut.png:byte ", idat - 4);
+  expectError([&] { readPngLinear(d + "/cut.png", &w, &h); }, {where.c_str(), "chunk 'IDAT'", "runs past the end"});
+  // Found by the long fuzz run: an empty IDAT chunk made stb hand memcpy a null buffer
+  // (UBSan). It carries nothing, so the image reads as without it.
+  std::string withEmpty = raw;
+  withEmpty.insert(idat - 4, std::string("\0\0\0\0IDAT\x35\xAF\x06\x1E", 12));
+  writeFile(d + "/empty_idat.png", withEmpty);
+  EXPECT_EQ(readPngLinear(d + "/empty_idat.png", &w, &h), readPngLinear(d + "/ok.png", &w, &h));
+  writeFile(d + "/text.png", "P3 8 6 255\n");
+  expectError([&] { readPngLinear(d + "/text.png", &w, &h); }, {"text.png:byte 0", "not a PNG", "text starting 'P3"});
 }
 
 TEST(Png, SrgbEncodingOfKnownValues) {

@@ -154,7 +154,7 @@ Buffer readNpy(const std::string& path) {
   if (d.size() - dataStart != bytes)
     fail(path, cat("byte ", dataStart), cat("shape needs ", bytes, " data bytes, the file has ", d.size() - dataStart));
   b.data.resize(bytes);
-  std::memcpy(b.data.data(), d.data() + dataStart, bytes);
+  if (bytes > 0) std::memcpy(b.data.data(), d.data() + dataStart, bytes);  // a (0, N) shape has no data
   return b;
 }
 
