@@ -803,10 +803,13 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
     Stopwatch fw;
     FrameOutput fo = p.runFrame(f, opt.simOnly);
     double frameSeconds = fw.seconds();
-    if (fo.sim.nonFinite) log(cat("warning: frame ", f, ": ", fo.sim.nonFinite, " guide vertices are NaN or Inf after the simulation"));
+    if (fo.sim.nonFinite)
+      log(cat("warning: frame ", f, ": the simulation made ", fo.sim.nonFinite, " guide vertices NaN or Inf",
+              fo.sim.strandsReset ? cat(" (", fo.sim.strandsReset, " strands restored to their rest pose)") : std::string()));
     if (fo.sim.nonFiniteFrames)
-      log(cat("warning: frame ", f, ": ", fo.sim.nonFiniteFrames, " coordinate-frame axes are NaN: the SDK's asin(|x0 x x1|) of a sine rounded "
-              "past 1 (the SDK does the same; --set sim.fix_frame_angle=true uses atan2)"));
+      log(cat("warning: frame ", f, ": ", fo.sim.nonFiniteFrames, " coordinate-frame axes are NaN",
+              sc.sim.profile == SimProfile::kSdk11 ? ": the SDK's asin(|x0 x x1|) of a sine rounded past 1 (the SDK does the same; "
+                                 "--set sim.fix_frame_angle=true uses atan2)" : ""));
     if (opt.writeFiles) {
       char dirName[32];
       std::snprintf(dirName, sizeof dirName, "frame_%04u", f);

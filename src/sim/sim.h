@@ -86,8 +86,8 @@ struct SimDiagnostics {
   uint64_t penetratingVertices = 0;
   uint64_t collisionsResolved = 0;
   uint64_t degenerate = 0;        // zero-length segments, points at an obstacle's centre (rule N6)
-  uint64_t nonFinite = 0;         // NaN/Inf vertices after the step
-  uint64_t nonFiniteFrames = 0;   // sdk11: coordinate-frame axes with a NaN/Inf (the SDK's asin rule)
+  uint64_t nonFinite = 0;         // NaN/Inf vertices the step made (Simulator: counted before containment)
+  uint64_t nonFiniteFrames = 0;   // coordinate-frame axes with a NaN/Inf (sdk11: the SDK's asin rule)
   uint64_t strandsReset = 0;      // strands with a NaN/Inf restored to their rest pose (contained)
   double kineticEnergy = 0;       // 0.5 sum |x - x_prev|^2 / dt^2 over free vertices (unit mass)
   int iterationsUsed = 0;

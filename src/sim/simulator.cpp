@@ -92,7 +92,7 @@ Simulator<Real>::Simulator(const SimConfig& cfg, const HairAsset& asset, const s
 
 template <class Real>
 uint64_t Simulator<Real>::heldBytes(const std::string& stage) const {
-  uint64_t integ = vb(state_.pos) + vb(state_.prev) + vb(stiffness_) + vb(restWorld_) + vb(before_.pos) + vb(before_.prev);
+  uint64_t integ = vb(state_.pos) + vb(state_.prev) + vb(stiffness_) + vb(restWorld_) + vb(before_.pos) + vb(before_.prev) + vb(framesBefore_);
   if (sdk_ && sdk_->fluid() && stage == "sim.wind") return sdk_->fluid()->bytes();
   if (sdk_) {
     const sdk11::SimulateBuffers& b = sdk_->buffers();
@@ -179,19 +179,21 @@ SimDiagnostics Simulator<Real>::stepSdk11(const Mat4& head, uint64_t frame, cons
 }
 
 template <class Real>
-uint64_t Simulator<Real>::containNonFinite() {
-  std::vector<uint8_t> reset(off_.size() - 1, 0);
+void Simulator<Real>::containNonFinite(SimDiagnostics* d) {
+  // Per strand: how many of its vertices are NaN or Inf (pos or prev), counted before the
+  // strand is restored, so a solver that makes NaN shows in d->nonFinite even though the
+  // state it leaves is finite.
+  std::vector<uint32_t> bad(off_.size() - 1, 0);
   parallelFor(off_.size() - 1, [&](size_t s) {
-    bool bad = false;
-    for (uint32_t i = off_[s]; i < off_[s + 1] && !bad; ++i)
-      bad = !isFinite(state_.pos[i].xyz()) || !isFinite(state_.prev[i].xyz());
-    if (!bad) return;
+    for (uint32_t i = off_[s]; i < off_[s + 1]; ++i)
+      bad[s] += !isFinite(state_.pos[i].xyz()) || !isFinite(state_.prev[i].xyz());
+    if (bad[s] == 0) return;
     for (uint32_t i = off_[s]; i < off_[s + 1]; ++i) state_.pos[i] = state_.prev[i] = restWorld_[i];
-    reset[s] = 1;
   });
-  uint64_t n = 0;
-  for (uint8_t r : reset) n += r;
-  return n;
+  for (uint32_t b : bad) {
+    d->nonFinite += b;
+    d->strandsReset += b > 0;
+  }
 }
 
 template <class Real>
@@ -207,15 +209,19 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
     return d;
   }
   SimDiagnostics d;
+  SimDiagnostics contained;  // what containNonFinite found (measure sees only the contained state)
   const bool track = cfg_.skipStatic && !wind_;  // wind varies every frame: never static
-  if (track) before_ = state_;
+  if (track) {
+    before_ = state_;
+    if (cfg_.updateFrames) framesBefore_ = frames_;
+  }
   // ---- sim.head
   {
     Stopwatch sw;
     restWorldUnder(head);
     applyHeadTransform(head, asset_.positions, off_, state_);
     moveObstacles(head);
-    d.strandsReset += containNonFinite();
+    containNonFinite(&contained);
     time("sim.head", sw);
   }
   const Vec3d shift(head.m[3][0], head.m[3][1], head.m[3][2]);
@@ -290,13 +296,19 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
   {
     Stopwatch sw;
     if (cfg_.updateFrames) updateFrames(cfg_.shape.frameBlend, off_, state_, &frames_);
-    uint64_t reset = containNonFinite();
+    containNonFinite(&contained);
     measure(rest_, cfg_.collisions ? &set : nullptr, off_, state_, &d, &restBend_, ip.dt);
-    d.strandsReset += reset;
+    d.nonFinite += contained.nonFinite;
+    d.strandsReset += contained.strandsReset;
+    if (cfg_.updateFrames)
+      for (const Vec4<Real>& v : frames_) d.nonFiniteFrames += !isFinite(v.xyz());
     time("sim.measure", sw);
   }
   if (track) {
-    lastWasFixedPoint_ = sameBits(before_.pos, state_.pos) && sameBits(before_.prev, state_.prev);
+    // A fixed point of everything the step writes: the frames too, which keep blending
+    // toward their segments (and re-normalising) after the positions have settled.
+    lastWasFixedPoint_ = sameBits(before_.pos, state_.pos) && sameBits(before_.prev, state_.prev) &&
+                         (!cfg_.updateFrames || sameBits(framesBefore_, frames_));
     lastHead_ = head;
     havePrevious_ = true;
     lastDiag_ = d;

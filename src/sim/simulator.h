@@ -105,7 +105,7 @@ class Simulator {
   void restWorldUnder(const Mat4& head);
   void moveObstacles(const Mat4& head);
   SimDiagnostics stepSdk11(const Mat4& head, uint64_t frame, const StageTimer* timer);
-  uint64_t containNonFinite();
+  void containNonFinite(SimDiagnostics* d);  // adds to d->nonFinite and d->strandsReset
 
   SimConfig cfg_;
   const HairAsset& asset_;
@@ -128,6 +128,7 @@ class Simulator {
   bool havePrevious_ = false, lastWasFixedPoint_ = false;
   Mat4 lastHead_;
   SimState<Real> before_;
+  std::vector<Vec4<Real>> framesBefore_;
   SimDiagnostics lastDiag_;
   uint64_t skipped_ = 0;
 };

@@ -7,6 +7,7 @@
 #include <type_traits>
 
 #include "io/procedural.h"
+#include "io/sdk11.h"
 #include "sim/simulator.h"
 
 using namespace hairref;
@@ -30,6 +31,42 @@ template <class Real> bool sameBits(const SimState<Real>& a, const SimState<Real
 static_assert(!std::is_constructible_v<Simulator<float>, const SimConfig&, HairAsset&&>);
 static_assert(!std::is_constructible_v<Simulator<float>, const SimConfig&, HairAsset>);
 static_assert(std::is_constructible_v<Simulator<float>, const SimConfig&, const HairAsset&>);
+
+TEST(Simulator, StaticStepSkipUnderGravityMatchesTheUnskippedRunBitForBit) {
+  // Straight strands hanging down under gravity stretch, swing a little and settle at a
+  // state where each step's gravity and constraint corrections cancel to the bit: a fixed
+  // point that is not the rest pose (measured: from frame 34-38 on). Collisions (a sphere
+  // beside the strands), angular springs and the frames all run; the skipping run must
+  // match the one that steps every frame in positions, previous positions and frames.
+  HairAsset a;
+  for (int k = 0; k < 6; ++k) {
+    std::vector<Vec4f> s;
+    for (int i = 0; i < 10; ++i) s.push_back(Vec4f(0.7f * float(k), -0.37f * float(i), 0.2f * float(k), 0));
+    setSdkPinFlags(s);
+    a.addStrand(s);
+  }
+  Obstacle ball;
+  ball.name = "ball";
+  ball.toHair = Mat4::translation(0, -2, 3);
+  ball.toObject = ball.toHair.inverse();
+  a.obstacles.push_back(ball);
+  SimConfig c;
+  c.integrate.gravity = {0, -9.8, 0};
+  c.stiffness = 0.5;
+  c.shape.method = ShapeMethod::kAngular;
+  c.shape.stiffness = 0.2;
+  c.updateFrames = true;
+  SimConfig noskip = c;
+  noskip.skipStatic = false;
+  Simulator<float> s(c, a), r(noskip, a);
+  for (int f = 0; f < 80; ++f) {
+    s.step(Mat4::identity(), uint64_t(f));
+    r.step(Mat4::identity(), uint64_t(f));
+    ASSERT_TRUE(sameBits(s.state(), r.state())) << "frame " << f;
+    ASSERT_EQ(std::memcmp(s.frames().data(), r.frames().data(), s.frames().size() * sizeof(s.frames()[0])), 0) << "frame " << f;
+  }
+  EXPECT_GT(s.skippedSteps(), 30u);  // the case is only a test if the skip happened
+}
 
 TEST(Simulator, StaticStepSkipLeavesResultUnchanged) {
   HairAsset a = smallAsset();
@@ -67,7 +104,7 @@ TEST(Simulator, NanInOneVertexIsReportedAndContainedToItsStrand) {
   SimDiagnostics d = dirty.step(Mat4::identity(), 1);
   clean.step(Mat4::identity(), 1);
   EXPECT_EQ(d.strandsReset, 1u);
-  EXPECT_EQ(d.nonFinite, 0u);
+  EXPECT_EQ(d.nonFinite, 1u);  // counted before containment restored the strand
   for (auto& p : dirty.state().pos) ASSERT_TRUE(isFinite(p.xyz()));
   // Strands far from strand 7 are unaffected bit for bit except through the density
   // grid, which now sees strand 7 at rest: check a strand's distance stays tiny.
