@@ -259,6 +259,32 @@ TEST(Collide, CapsulePushesAlongTheNormalOfTheNearestAxisPoint) {
   EXPECT_NEAR(s.pos[3].y, 1.5, 1e-7);  // beyond the end cap: pushed along +y from (1, 1, 0)
 }
 
+TEST(Collide, CullKeepsAVertexPushedOutOfOneSphereIntoAnother) {
+  // The review's counterexample: unit spheres A at the origin and B at (1.9, 0, 0); the
+  // strand's box, x in [-2, 0.5], misses B's bounding sphere, so the strand-level cull
+  // drops B. The free vertex at 0.5 is inside A, pushed to A's surface (1, 0, 0), which is
+  // inside B; testing B after A (the order without any cull, and the SDK's) takes it to
+  // B's surface at 1.9 - 1 = 0.9. Culled without the fix it stayed at 1, inside B.
+  auto sphereAt = [](double x) {
+    Obstacle o;
+    o.kind = Obstacle::Kind::kSphere;
+    o.toHair = Mat4::translation(x, 0, 0);
+    o.toObject = o.toHair.inverse();
+    return o;
+  };
+  std::vector<Vec4f> rest{{-2, 0, 0, -1}, {-1.5f, 0, 0, -1}, {0.5f, 0, 0, 1}};
+  auto off = one(rest.size());
+  SimState<double> s = initialState<double>(rest);
+  ObstacleSet set;
+  set.implicits = {sphereAt(0), sphereAt(1.9)};
+  set.prepare();
+  uint64_t r = 0, d = 0;
+  collideObstacles(set, off, s, &r, &d);
+  EXPECT_NEAR(s.pos[2].x, 0.9, 1e-12);  // 1 - (1 - 0.9): two exact pushes in double
+  EXPECT_EQ(s.pos[2].y, 0.0);
+  EXPECT_EQ(r, 2u);
+}
+
 TEST(Collide, NoMoveSpheresPullTowardRestClampedToUnitLength) {
   Obstacle face;
   face.labels = {"no-move"};

@@ -449,7 +449,9 @@ std::vector<ObstacleT<Real>> convert(const ObstacleSet& set) {
 // Strand-level cull: the obstacles whose bounding sphere (centre, radius^2, from
 // sphere(i)) meets the box [lo, hi], in order, into near[]. Returns their count, or 65
 // when more than 64 do (then every obstacle is tested). A NaN or infinite distance counts
-// as meeting: the cull is conservative, a pure speed-up that never changes a result.
+// as meeting. Skipping the others is exact only while the vertex is still in the box: a
+// push can move it out (into an obstacle the cull skipped), so collideStrand tests every
+// later obstacle once that happens.
 template <class Real, class Sphere>
 uint32_t obstaclesNearBox(const Vec3<Real>& lo, const Vec3<Real>& hi, uint32_t count, const Sphere& sphere, uint32_t near[64]) {
   uint32_t n = 0;
@@ -506,18 +508,28 @@ void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const Obs
   uint32_t& ndeg = *ndegOut;
   {
     // Strand-level cull: obstacles whose bounding sphere misses the strand's box are
-    // skipped for every vertex of the strand (a pure speed-up: results are unchanged).
+    // skipped while the vertex stays in the box, where they cannot contain it; once a push
+    // moves it out, every later obstacle is tested, as without the cull (so the cull never
+    // changes a result; test Collide.CullKeepsAVertexPushedOutOfOneSphereIntoAnother).
     Vec3<Real> lo = s.pos[off[st]].xyz(), hi = lo;
     for (uint32_t i = off[st] + 1; i < off[st + 1]; ++i)
       for (int a = 0; a < 3; ++a) { lo[a] = std::min(lo[a], s.pos[i].xyz()[a]); hi[a] = std::max(hi[a], s.pos[i].xyz()[a]); }
     uint32_t near[64];
     const uint32_t nNear = obstaclesNearBox(lo, hi, uint32_t(obs.size()), [&](uint32_t oi) { return std::pair(obs[oi].centre, obs[oi].radius2); }, near);
+    auto inBox = [&](const Vec3<Real>& p) {
+      return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
+    };
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
       if (!isFree(float(s.pos[i].w))) continue;
       Vec3<Real> p = s.pos[i].xyz();
-      const uint32_t count = nNear > 64 ? uint32_t(obs.size()) : nNear;
-      for (uint32_t q = 0; q < count; ++q) {
-        const auto& o = obs[nNear > 64 ? q : near[q]];
+      bool culled = nNear <= 64;  // false: every obstacle is tested
+      uint32_t nextNear = 0;
+      for (uint32_t oi = 0; oi < uint32_t(obs.size()); ++oi) {
+        if (culled) {
+          if (nextNear == nNear || near[nextNear] != oi) continue;
+          ++nextNear;
+        }
+        const auto& o = obs[oi];
         Vec3<Real> dc = p - o.centre;
         if (dot(dc, dc) > o.radius2) continue;
         bool deg = false;
@@ -525,6 +537,7 @@ void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const Obs
         if (exitDisplacement(o.kind, o.halfLength, o.toObject.point(p), &move, &deg)) {
           p += o.toHair.vector(move) * Real(set.pushSign);  // mapped back without translation
           ++nres;
+          culled = culled && inBox(p);
         }
         if (deg) ++ndeg;
       }
