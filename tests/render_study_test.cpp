@@ -24,6 +24,10 @@ TEST(RenderStudy, ErrorsFallMonotonicallyWithLayersSlicesAndSamples) {
   EXPECT_LT(by["samples/samples=8"].rmsColor, by["samples/samples=1"].rmsColor);
   EXPECT_LT(by["shadows/osm slices=32"].rmsShadow, by["shadows/osm slices=4"].rmsShadow);
   EXPECT_LE(by["shadows/dom layers=4"].rmsShadow, by["shadows/dom layers=1"].rmsShadow);
-  EXPECT_EQ(by["shadows/transmittance (truth)"].rmsColor, 0.0);
+  // The truth rows carry no error (they are the truth); the variant rendered with the
+  // truth's own settings must measure exactly zero, or the render or the comparison is off.
+  EXPECT_EQ(by["samples/samples=16"].rmsColor, 0.0);
+  EXPECT_EQ(by["samples/samples=16"].maxColor, 0.0);
+  EXPECT_GT(by["samples/samples=1"].maxColor, 0.0);
   std::printf("%s", renderErrorTable(rows).c_str());
 }

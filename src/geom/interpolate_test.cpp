@@ -77,6 +77,55 @@ TEST(Bases, BSplineReproducesLinearDataAndStartsAtFiveSixths) {
   EXPECT_NEAR(length(t.pos[0].xyz() - start), 0.0, 1e-12);
 }
 
+TEST(Bases, CurvesReproduceThePolynomialsTheirBasisIsExactFor) {
+  // Independent of curvePoint (which the order test below shares with tessellate): control
+  // points sampled from f(u) = a + b u + c u^2 at u = 0..n-1. Uniform Catmull-Rom takes
+  // central differences as tangents, exact for a quadratic, so on interior segments (the
+  // ends use phantom points 2 P0 - P1, a linear extrapolation) the curve is f itself. The
+  // uniform cubic B-spline's basis reproduces 1, u and u^2 + 1/3, so its curve is f + c / 3.
+  // Both derivatives are f'. Checked at the tessellated vertices and through evaluateCurve.
+  const Vec3d a(0.3, -1.0, 2.0), b(0.5, 0.25, -0.75), c(0.125, -0.5, 0.0625);
+  auto f = [&](double u) { return a + b * u + c * (u * u); };
+  auto df = [&](double u) { return b + c * (2 * u); };
+  const int n = 8;
+  std::vector<Vec3d> ctrl;
+  std::vector<Vec4d> g;
+  for (int i = 0; i < n; ++i) {
+    ctrl.push_back(f(i));
+    g.push_back(Vec4d(f(i), 0));
+  }
+  for (CurveBasis basis : {CurveBasis::kCatmullRom, CurveBasis::kBSpline}) {
+    TessellateParams p;
+    p.basis = basis;
+    p.segments = 4;
+    const Vec3d offset = basis == CurveBasis::kBSpline ? c / 3.0 : Vec3d(0, 0, 0);
+    auto t = tess({g}, p);
+    for (int k = 1; k + 2 < n; ++k)  // interior segments: k - 1 and k + 2 are real points
+      for (int j = 0; j <= p.segments; ++j) {
+        const double u = k + double(j) / p.segments;
+        Vec3d x, dx;
+        evaluateCurve(p, ctrl, u, &x, &dx);
+        // 1e-12: a few double ulps of coordinates of size ~5 through a cubic's Horner sums.
+        EXPECT_LT(length(x - (f(u) + offset)), 1e-12) << "basis " << int(basis) << " u " << u;
+        EXPECT_LT(length(dx - df(u)), 1e-12) << "basis " << int(basis) << " u " << u;
+        if (basis == CurveBasis::kCatmullRom || (j > 0 && j < p.segments))  // B-spline knots are not overridden
+          EXPECT_LT(length(t.pos[size_t(k * p.segments + j)].xyz() - (f(u) + offset)), 1e-12) << "tessellated, u " << u;
+      }
+  }
+  // Centripetal Catmull-Rom with equal chords (points on a circle at equal angles) has
+  // uniform knots, so it is the uniform curve there: an independent check of its weights.
+  std::vector<Vec3d> circle;
+  for (int i = 0; i < n; ++i) circle.push_back(Vec3d(std::cos(0.3 * i), std::sin(0.3 * i), 0) * 2.0);
+  TessellateParams uni, cen;
+  cen.alpha = 0.5;
+  for (double u = 1; u <= n - 3; u += 0.125) {
+    Vec3d xu, xc;
+    evaluateCurve(uni, circle, u, &xu, nullptr);
+    evaluateCurve(cen, circle, u, &xc, nullptr);
+    EXPECT_LT(length(xu - xc), 1e-12) << "u " << u;
+  }
+}
+
 TEST(Bases, PolylineErrorAgainstTheExactCurveFallsAtSecondOrder) {
   std::vector<Vec3d> ctrl;
   for (auto& v : helixGuide(12)) ctrl.push_back(v.xyz());

@@ -806,6 +806,10 @@ RunResult runScene(const Scene& sc, const RunOptions& opt) {
     if (fo.sim.nonFinite)
       log(cat("warning: frame ", f, ": the simulation made ", fo.sim.nonFinite, " guide vertices NaN or Inf",
               fo.sim.strandsReset ? cat(" (", fo.sim.strandsReset, " strands restored to their rest pose)") : std::string()));
+    if (fo.sim.residualStop == ResidualStop::kStalled || fo.sim.residualStop == ResidualStop::kMaxIterations)
+      log(cat("warning: frame ", f, ": the to-residual solve ", fo.sim.residualStop == ResidualStop::kStalled ? "stalled" : "ran out",
+              " after ", fo.sim.iterationsUsed, " iterations at residual ", fo.sim.residual, " (the constraints or collisions ",
+              "conflict, or the tolerance is below rounding: raise sim.tolerance or sim.max_iterations)"));
     if (fo.sim.nonFiniteFrames)
       log(cat("warning: frame ", f, ": ", fo.sim.nonFiniteFrames, " coordinate-frame axes are NaN",
               sc.sim.profile == SimProfile::kSdk11 ? ": the SDK's asin(|x0 x x1|) of a sine rounded past 1 (the SDK does the same; "

@@ -138,7 +138,9 @@ std::vector<RenderErrorRow> renderErrorStudy(const RenderStudyOptions& o) {
   // ---- samples against 16 (opaque, no shadows)
   {
     Family f = family("samples", "16 samples", "16", {"render.transparency=\"opaque\"", "shadows.method=\"none\""}, "render.samples=16");
-    sweep(f, "samples", "render.samples", o.quick ? std::vector<int>{1, 8} : std::vector<int>{1, 2, 4, 8}, {});
+    // 16 is the truth's own setting: its row must measure exactly 0 (a deterministic render
+    // and a comparison that sees no difference where there is none).
+    sweep(f, "samples", "render.samples", o.quick ? std::vector<int>{1, 8, 16} : std::vector<int>{1, 2, 4, 8, 16}, {});
   }
   if (!o.outDir.empty()) std::ofstream(fs::path(o.outDir) / "render_errors.md") << renderErrorTable(rows);
   return rows;

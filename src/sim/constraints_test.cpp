@@ -120,6 +120,51 @@ TEST(DistanceOrders, ToResidualModeStopsBelowTheStatedTolerance) {
   EXPECT_LT(maxRelError(rl, off, s), 1e-8);
   EXPECT_GT(d.iterationsUsed, 1);
   EXPECT_LT(d.iterationsUsed, p.maxIterations);
+  EXPECT_EQ(d.residualStop, ResidualStop::kConverged);
+  EXPECT_LT(d.residual, 1e-8);
+}
+
+TEST(DistanceOrders, ToResidualModeStopsAndSaysSoWhereCollisionsFightTheLengths) {
+  // Roots pinned at x = -2 and -1.5 inside a sphere of radius 3 centred on the second; the
+  // free vertex's rest length is 2, so every point at that length lies inside the sphere:
+  // the distance constraint pulls it to radius 2, the collision pushes it back to 3, and
+  // the relative length error stays 0.5 forever. Before the stop it ran all 100,000
+  // iterations; now the second window's rate (no decrease) stops it at 128.
+  std::vector<Vec4f> rest{{-2, 0, 0, -1}, {-1.5f, 0, 0, -1}, {0.5f, 0, 0, 1}};
+  auto off = one(rest.size());
+  auto rl = restLengths<double>(rest, off);
+  SimState<double> s = initialState<double>(rest);
+  Obstacle big;
+  big.kind = Obstacle::Kind::kSphere;
+  big.toHair = Mat4::scale(3, 3, 3) * Mat4::translation(-1.5, 0, 0);  // scale, then move (row vectors)
+  big.toObject = big.toHair.inverse();
+  ObstacleSet set;
+  set.implicits = {big};
+  set.prepare();
+  ConstraintInputs<double> in;
+  in.obstacles = &set;
+  DistanceParams p;
+  p.tolerance = 1e-6;
+  SimDiagnostics d;
+  solveConstraints(p, rl, in, off, s, &d);
+  EXPECT_EQ(d.residualStop, ResidualStop::kStalled);
+  EXPECT_EQ(d.iterationsUsed, 128);
+  EXPECT_NEAR(d.residual, 0.5, 1e-12);  // |3 - 2| / 2, collisions last
+  EXPECT_NEAR(s.pos[2].x, 1.5, 1e-12);
+  // A solve that converges, but not within the iterations allowed, says it ran out
+  // (fewer than two windows: no rate yet).
+  auto bent = bentStrand(30);
+  auto off2 = one(bent.size());
+  auto rl2 = restLengths<double>(bent, off2);
+  SimState<double> s2 = initialState<double>(bent);
+  stretch(s2, 1.5);
+  p.tolerance = 1e-12;
+  p.maxIterations = 5;
+  SimDiagnostics d2;
+  solveConstraints(p, rl2, ConstraintInputs<double>{}, off2, s2, &d2);
+  EXPECT_EQ(d2.residualStop, ResidualStop::kMaxIterations);
+  EXPECT_EQ(d2.iterationsUsed, 5);
+  EXPECT_GT(d2.residual, 1e-12);
 }
 
 TEST(DistanceOrders, XpbdStretchIsIndependentOfIterationCount) {
@@ -340,6 +385,20 @@ TEST(Collide, MeshSdfPushesAPointInsideASphereMeshToItsSurface) {
   // The discretized surface sits within a voxel of radius 2 (faceted mesh, trilinear SDF).
   EXPECT_NEAR(length(s.pos[2].xyz()), 2.0, 0.05);
   EXPECT_EQ(r, 1u);
+  // At any depth: the band is 8 voxels (0.4 units) outside, but the whole interior holds
+  // distances, so a vertex 1.6 units deep and one at the very centre (a medial point, where
+  // the gradient may vanish: pushed along +y then) both end on the surface. The tolerance is
+  // the same voxel-scale one as above, doubled for the centre, where the SDF's gradient is
+  // the least accurate (finite differences across the medial point).
+  EXPECT_NEAR(f.sample(Vec3d(0, 0, 0), nullptr), -2.0, 0.05);
+  std::vector<Vec4f> deep{{0, 0, 0, -1}, {0, 0, 0, -1}, {0.3f, -0.1f, 0.2f, 1}, {0, 0, 0, 1}};
+  auto off2 = one(deep.size());
+  SimState<double> s2 = initialState<double>(deep);
+  r = 0;
+  collideObstacles(set, off2, s2, &r, &d);
+  EXPECT_NEAR(length(s2.pos[2].xyz()), 2.0, 0.05);
+  EXPECT_NEAR(length(s2.pos[3].xyz()), 2.0, 0.1);
+  EXPECT_EQ(r, 2u);
 }
 
 TEST(DistanceOrders, FusedPerStrandLoopIsBitIdenticalToBatchByBatch) {

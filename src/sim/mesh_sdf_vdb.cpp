@@ -31,8 +31,13 @@ SdfField buildMeshSdf(const TriMesh& mesh, const MeshSdfParams& p) {
   Vec3d ext = hi - lo;
   double voxel = p.voxel > 0 ? p.voxel : std::max({ext.x, ext.y, ext.z}) / 64.0;
   auto xform = openvdb::math::Transform::createLinearTransform(voxel);
-  openvdb::FloatGrid::Ptr grid =
-      openvdb::tools::meshToLevelSet<openvdb::FloatGrid>(*xform, pts, tris, float(p.bandVoxels));
+  // Outside: a band of bandVoxels (hair beyond it is not near the mesh). Inside: the whole
+  // interior (a band as wide as the mesh), so a vertex at any depth has a distance and a
+  // gradient to push it out along; a narrow interior band left deep vertices at the constant
+  // background, with no gradient, never pushed out.
+  const float interior = float(std::max({ext.x, ext.y, ext.z}) / voxel) + 2.0f;
+  openvdb::FloatGrid::Ptr grid = openvdb::tools::meshToSignedDistanceField<openvdb::FloatGrid>(
+      *xform, pts, tris, std::vector<openvdb::Vec4I>(), float(p.bandVoxels), interior);
   SdfField f;
   f.name = mesh.name;
   f.voxel = voxel;

@@ -19,6 +19,16 @@ std::string IntegrateParams::str() const {
   return os.str();
 }
 
+const char* residualStopName(ResidualStop s) {
+  switch (s) {
+    case ResidualStop::kNone: return "none";
+    case ResidualStop::kConverged: return "converged";
+    case ResidualStop::kMaxIterations: return "max_iterations";
+    case ResidualStop::kStalled: return "stalled";
+  }
+  return "?";
+}
+
 const char* distanceOrderName(DistanceOrder o) {
   switch (o) {
     case DistanceOrder::kEvenOdd: return "even_odd";
@@ -547,13 +557,17 @@ void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const Obs
         Vec3d g;
         double phi = set.sdf->sample(q, &g);
         if (phi < 0) {
-          double gl = length(g);
-          if (gl > 0) {
-            p = Vec3<Real>(Vec3d(p) + set.sdfToHair.transformVector(g * (-phi / gl)));
-            ++nres;
-          } else {
+          // Along the gradient by the depth; where the gradient vanishes (a point of the
+          // medial axis, such as a sphere's centre) along +y, as the implicits push their
+          // centre, and counted as degenerate (rule N6).
+          const double gl = length(g);
+          Vec3d dir(0, 1, 0);
+          if (gl > 0)
+            dir = g / gl;
+          else
             ++ndeg;
-          }
+          p = Vec3<Real>(Vec3d(p) + set.sdfToHair.transformVector(dir * -phi));
+          ++nres;
         }
       }
       s.pos[i].setXyz(p);
@@ -646,7 +660,26 @@ void solveConstraints(const DistanceParams& p, const std::vector<Real>& rest, co
   auto observe = [&](int it, const char* what) {
     if (observing) (*in.observe)("iter" + std::to_string(it) + "." + what, s);
   };
+  // Truth mode's stop: the combined residual, the largest relative length error or
+  // penetration depth (relative to the mean rest segment) after an iteration, below the
+  // tolerance. Where collisions fight the lengths no iteration gets there: every 64
+  // iterations the residual's rate of decrease over the last 64 predicts how many more are
+  // needed, and when that exceeds twice what max_iterations leaves (or the residual no
+  // longer falls), the solve stops and says so (d->residualStop) instead of running on.
+  double meanRest = 0;
+  size_t restCount = 0;
+  for (Real r : rest)
+    if (r > Real(0)) { meanRest += double(r); ++restCount; }
+  meanRest = restCount ? meanRest / double(restCount) : 1.0;
+  auto combinedResidual = [&] {
+    SimDiagnostics m;
+    measure(rest, in.obstacles, off, s, &m);
+    return std::max(m.maxRelLengthError, m.maxPenetration / meanRest);
+  };
+  constexpr int kWindow = 64;
+  double windowStart = 0;
   int it = 0;
+  if (toResidual) d->residualStop = ResidualStop::kMaxIterations;
   for (; it < maxIt; ++it) {
     switch (p.order) {
       case DistanceOrder::kEvenOdd:
@@ -684,9 +717,25 @@ void solveConstraints(const DistanceParams& p, const std::vector<Real>& rest, co
       observe(it, "collide");
     }
     if (toResidual) {
-      SimDiagnostics m;
-      measure(rest, static_cast<const ObstacleSet*>(nullptr), off, s, &m);
-      if (m.maxRelLengthError < p.tolerance) { ++it; break; }
+      const double r = combinedResidual();
+      d->residual = r;
+      if (r < p.tolerance) {
+        d->residualStop = ResidualStop::kConverged;
+        ++it;
+        break;
+      }
+      if ((it + 1) % kWindow == 0) {
+        if (it + 1 > kWindow) {
+          const double rate = std::pow(r / windowStart, 1.0 / kWindow);  // per iteration
+          const double needed = rate < 1 ? std::log(p.tolerance / r) / std::log(rate) : INFINITY;
+          if (!(needed <= 2.0 * double(maxIt - it - 1))) {
+            d->residualStop = ResidualStop::kStalled;
+            ++it;
+            break;
+          }
+        }
+        windowStart = r;
+      }
     }
   }
   d->iterationsUsed = it;

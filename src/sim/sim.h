@@ -61,7 +61,7 @@ const char* distanceOrderName(DistanceOrder o);
 struct DistanceParams {
   int iterations = 20;
   DistanceOrder order = DistanceOrder::kEvenOdd;
-  double tolerance = 0.0;    // > 0: truth mode, iterate until max relative length error < tolerance
+  double tolerance = 0.0;    // > 0: truth mode, iterate until the combined residual (sim.cpp) < tolerance
   int maxIterations = 100000;
   double compliance = 0.0;   // XPBD alpha (inverse stiffness, units length / force)
   double jacobiRelax = 1.0;  // Jacobi over-relaxation of the averaged corrections
@@ -78,6 +78,12 @@ struct ShapeParams {
   std::string str() const;
 };
 
+// How a to-residual (truth mode) solve ended: below the tolerance, at max_iterations, or
+// stopped early because its rate of decrease cannot reach the tolerance in time (collisions
+// fighting the lengths); kNone for a fixed iteration count.
+enum class ResidualStop { kNone, kConverged, kMaxIterations, kStalled };
+const char* residualStopName(ResidualStop s);
+
 struct SimDiagnostics {
   double maxRelLengthError = 0;   // max |len - rest| / rest over all segments
   double rmsRelLengthError = 0;
@@ -91,6 +97,8 @@ struct SimDiagnostics {
   uint64_t strandsReset = 0;      // strands with a NaN/Inf restored to their rest pose (contained)
   double kineticEnergy = 0;       // 0.5 sum |x - x_prev|^2 / dt^2 over free vertices (unit mass)
   int iterationsUsed = 0;
+  ResidualStop residualStop = ResidualStop::kNone;  // to-residual solves (the last substep's)
+  double residual = 0;            // its last combined residual (length error or penetration / mean rest)
   bool skipped = false;           // static step detected and skipped
 };
 
