@@ -29,6 +29,20 @@ TEST(CatmullRom, PassesThroughControlPointsAndIsC1) {
   auto t = tessellate(p, g, off, nullptr);
   ASSERT_EQ(t.pos.size(), size_t(11 * 5 + 1));
   for (int k = 0; k < 12; ++k) EXPECT_EQ(t.pos[size_t(k * 5)].xyz(), g[size_t(k)].xyz());
+  // The tessellator pins its knots to the control points; the basis must get there on its
+  // own: the curve (evaluateCurve, no override) at u = k is P_k (1e-15: the Horner sum at
+  // t = 0 is 2 P_k / 2 exactly; the last knot sums a whole cubic, a few ulps of ~1), and its
+  // end tangents are those of the phantom points 2 P0 - P1: P1 - P0 at the root.
+  std::vector<Vec3d> ctrl;
+  for (auto& v : g) ctrl.push_back(v.xyz());
+  for (int k = 0; k < 12; ++k) {
+    Vec3d x;
+    evaluateCurve(p, ctrl, k, &x, nullptr);
+    EXPECT_LT(length(x - ctrl[size_t(k)]), 1e-15 + (k == 11 ? 4e-15 : 0.0)) << k;
+  }
+  Vec3d root;
+  evaluateCurve(p, ctrl, 0, nullptr, &root);
+  EXPECT_LT(length(root - (ctrl[1] - ctrl[0])), 1e-15);
   // C1: derivative at the end of segment k equals the derivative at the start of k+1.
   auto cp = [&](int i) { return g[size_t(std::clamp(i, 0, 11))].xyz(); };
   for (int k = 1; k + 2 < 11; ++k) {

@@ -170,11 +170,14 @@ TEST(Tables, BarycentricWeightsAreNonNegativeAndSumToOne) {
   AttributeTables t = buildAttributeTables(p);
   ASSERT_EQ(t.barycentric.size(), 1024u);
   for (auto& b : t.barycentric) {
-    double w0 = 1.0 - b.x - b.y;
+    // The weight the interpolation uses, computed as it computes it (interpolate.cpp:
+    // float w0 = 1.0f - u - v): it must not be negative in float, or a strand leaves its
+    // triangle. The three weights then sum to 1 within one float rounding of each step.
+    const float w0 = 1.0f - b.x - b.y;
     EXPECT_GE(b.x, 0.0f);
     EXPECT_GE(b.y, 0.0f);
-    EXPECT_GE(w0, -1e-7);
-    EXPECT_NEAR(w0 + b.x + b.y, 1.0, 1e-7);
+    EXPECT_GE(w0, 0.0f) << b.x << " + " << b.y;
+    EXPECT_NEAR(double(w0) + double(b.x) + double(b.y), 1.0, 2 * 0x1p-24);
   }
   // Deviation classes: 5% sigma 1.2, 15% sigma 0.8, 20% sigma 0.12 (binomial 5-sigma bounds).
   int c12 = 0, c08 = 0, c012 = 0;

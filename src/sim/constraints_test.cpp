@@ -193,8 +193,15 @@ TEST(DistanceOrders, XpbdStretchIsIndependentOfIterationCount) {
     return -s.pos.back().y - 9.0;  // stretch of the whole chain
   };
   double x50 = tipAfter(DistanceOrder::kXpbd, 50, 1e-3), x400 = tipAfter(DistanceOrder::kXpbd, 400, 1e-3);
-  EXPECT_GT(x50, 1e-3);
-  EXPECT_NEAR(x50, x400, 0.05 * x400);
+  // At rest each segment stretches by compliance x its tension: segment i (between
+  // vertices i and i+1, i >= 1) holds the 9 - i unit masses below it, so the chain
+  // stretches alpha g (8 + 7 + ... + 1) = 36 alpha g in all. Both iteration counts get there
+  // (measured: 50 iterations 0.08% long, what they leave unconverged per step; 400 to six
+  // digits): 0.5% and 1e-4 relative.
+  const double expected = 36 * 1e-3 * length(IntegrateParams{}.gravity);
+  std::printf("xpbd stretch: 50 iterations %.6f, 400 %.6f, analytic %.6f\n", x50, x400, expected);
+  EXPECT_NEAR(x50, expected, 0.005 * expected);
+  EXPECT_NEAR(x400, expected, 1e-4 * expected);
   double p5 = tipAfter(DistanceOrder::kGaussSeidel, 5, 0), p50 = tipAfter(DistanceOrder::kGaussSeidel, 50, 0);
   EXPECT_GT(p5, 2 * p50);
 }

@@ -177,7 +177,7 @@ TEST(Measure, ReportsLengthErrorPenetrationAndNonFinite) {
 TEST(Wind, UniformWindStaysUniformUnderAdvectionAndProjection) {
   WindParams p;
   p.grid = 12;
-  p.ambient = {0.5, -0.25, 1.0};
+  p.ambient = {0.3, -0.7, 1.1};  // not powers of two, so a lerp written another way shows
   p.impulse = 0.0;
   p.hairObstacles = false;
   p.implicitObstacles = false;
@@ -187,15 +187,16 @@ TEST(Wind, UniformWindStaysUniformUnderAdvectionAndProjection) {
     EXPECT_EQ(d.maxDivergence, 0.0);
   }
   for (const Vec3f& v : f.velocity()) {
-    // Trilinear weights of a constant field sum to one up to rounding in each lerp.
-    ASSERT_NEAR(v.x, 0.5f, 1e-6f);
-    ASSERT_NEAR(v.y, -0.25f, 1e-6f);
-    ASSERT_NEAR(v.z, 1.0f, 1e-6f);
+    // Advecting a constant field interpolates equal values: each lerp a + (b - a) t of
+    // a = b is a exactly, so the field stays the ambient bit for bit.
+    ASSERT_EQ(v.x, 0.3f);
+    ASSERT_EQ(v.y, -0.7f);
+    ASSERT_EQ(v.z, 1.1f);
   }
   std::vector<Vec4f> pos{{0, 0, 0, 0}, {0.3f, 1.7f, 2.9f, 1}};
   std::vector<Vec3f> acc;
   f.sample(pos, &acc);
-  EXPECT_NEAR(acc[1].z, 1.0f, 1e-6f);
+  EXPECT_EQ(acc[1].z, 1.1f);
 }
 
 TEST(HeadTransform, PinnedVerticesFollowFreeOnesDoNot) {
