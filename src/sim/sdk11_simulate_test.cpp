@@ -354,9 +354,9 @@ TEST(Sdk11Collide, ImplicitCullNeverChangesABit) {
   const ImplicitCull cull = ImplicitCull::of(cb);
   uint64_t moved = 0, culledSome = 0;
   for (int i = 0; i < 20000; ++i) {
-    const float x = -4.0f + 8.0f * float((i * 7919) % 20000) / 20000.0f;
-    const float y = -5.0f + 9.0f * float((i * 104729) % 20000) / 20000.0f;
-    const float z = i % 97 == 0 ? -0.0f : -4.0f + 8.0f * float((i * 15485863) % 20000) / 20000.0f;
+    const float x = -4.0f + 8.0f * float((int64_t(i) * 7919) % 20000) / 20000.0f;
+    const float y = -5.0f + 9.0f * float((int64_t(i) * 104729) % 20000) / 20000.0f;
+    const float z = i % 97 == 0 ? -0.0f : -4.0f + 8.0f * float((int64_t(i) * 15485863) % 20000) / 20000.0f;
     Vec4f a(x, y, z, 0.0f), b = a;
     addObstacleCollisionResponse(a, cb, SimulateFixes{}, nullptr);
     addObstacleCollisionResponse(b, cb, SimulateFixes{}, nullptr, &cull);
