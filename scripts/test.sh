@@ -4,6 +4,8 @@
 #   bash scripts/test.sh                      the suite, then the fuzz smoke (5 s per loader)
 #   bash scripts/test.sh --sanitize address   the fast suite under ASan + UBSan (build-address/)
 #   bash scripts/test.sh --sanitize thread    the fast suite under ThreadSanitizer (build-thread/)
+# The plain run ends with the fuzz smoke and the fast suite under ASan + UBSan without its
+# three longest tests (HAIRREF_FUZZ_SMOKE=0 and HAIRREF_ASAN_SUITE=0 skip them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -24,12 +26,21 @@ if [ "${1:-}" = "--sanitize" ]; then
 fi
 bash scripts/build.sh
 LABELS="${HAIRREF_TEST_LABELS:-fast|stability}"
+EXCLUDE=(); [ -n "${HAIRREF_CTEST_EXCLUDE:-}" ] && EXCLUDE=(-E "$HAIRREF_CTEST_EXCLUDE")
 if [ "$LABELS" = "all" ]; then
-  (cd "${HAIRREF_BUILD_DIR:-build}" && ctest --output-on-failure -j 2)
+  (cd "${HAIRREF_BUILD_DIR:-build}" && ctest --output-on-failure -j 2 "${EXCLUDE[@]}")
 else
-  (cd "${HAIRREF_BUILD_DIR:-build}" && ctest --output-on-failure -j 2 -L "$LABELS")
+  (cd "${HAIRREF_BUILD_DIR:-build}" && ctest --output-on-failure -j 2 -L "$LABELS" "${EXCLUDE[@]}")
 fi
 # The fuzz smoke: every loader's libFuzzer target for a few seconds (a crash fails the run).
 if [ -z "$SAN" ] && [ "${HAIRREF_FUZZ_SMOKE:-1}" = 1 ]; then
   HAIRREF_BIN="${HAIRREF_BUILD_DIR:-build}" bash scripts/fuzz.sh "${HAIRREF_FUZZ_SECONDS:-5}"
+fi
+# The fast suite under ASan + UBSan (about 20 minutes of build and 4 of tests on 2 cores).
+# Left out: the three longest tests (6 of the suite's 11 minutes under ASan), which run
+# above uninstrumented and whose code (the sdk11 passes, the Vulkan host) the other tests
+# also run under ASan; `--sanitize address` runs them too.
+if [ -z "$SAN" ] && [ "${HAIRREF_ASAN_SUITE:-1}" = 1 ]; then
+  HAIRREF_CTEST_EXCLUDE='^(VulkanBackend.EveryInjectedShaderBugFailsNamingItsBuffer|Determinism.Sdk11ProfileBitIdenticalAcrossThreads|VulkanBackend.RunPassesTheOracleWithDefaultTolerances)$' \
+    bash scripts/test.sh --sanitize address
 fi
