@@ -6,7 +6,10 @@
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfOutputFile.h>
 
+#include <cstring>
+
 #include "core/error.h"
+#include "io/text.h"
 
 namespace hairref {
 
@@ -32,13 +35,52 @@ void writeExr(const std::string& path, int w, int h, const std::vector<float>& r
   }
 }
 
+namespace {
+
+// Walks the header's attributes (name, type, 4-byte size, value) before OpenEXR does: it
+// allocates each value at the size the file claims, so an 81-byte file claiming a 2 GB
+// attribute kept it busy for seconds (the long fuzz run). Every size must fit in the file.
+void checkExrHeader(const std::string& path) {
+  const std::string b = readWholeFile(path);
+  if (b.compare(0, 4, "\x76\x2f\x31\x01") != 0)
+    fail(path, "byte 0", "is not an OpenEXR image; it looks like " + looksLike(b));
+  size_t at = 8;  // magic and version
+  auto cstring = [&](const char* what) {
+    const size_t end = b.find('\0', at);
+    if (end == std::string::npos || end - at > 255) fail(path, cat("byte ", at), cat("the header's ", what, " is not a terminated name"));
+    std::string s = b.substr(at, end - at);
+    at = end + 1;
+    return s;
+  };
+  while (true) {
+    if (at >= b.size()) fail(path, cat("byte ", at), "the header ends before its terminating null (cut short?)");
+    if (b[at] == '\0') return;
+    const std::string name = cstring("attribute name"), type = cstring("attribute type");
+    if (b.size() - at < 4) fail(path, cat("byte ", at), cat("attribute ", quoteText(name), " has no size (cut short?)"));
+    int32_t size;
+    std::memcpy(&size, b.data() + at, 4);
+    at += 4;
+    if (size < 0 || size_t(size) > b.size() - at)
+      fail(path, cat("byte ", at - 4), cat("attribute ", quoteText(name), " (", quoteText(type), ") claims ", size, " bytes; the file has ",
+                                           b.size() - at, " left"));
+    at += size_t(size);
+  }
+}
+
+}  // namespace
+
 std::vector<float> readExrRgb(const std::string& path, int* w, int* h) {
+  checkExrHeader(path);
   try {
     Imf::InputFile file(path.c_str());
     Imath::Box2i dw = file.header().dataWindow();
     *w = dw.max.x - dw.min.x + 1;
     *h = dw.max.y - dw.min.y + 1;
-    if (*w <= 0 || *h <= 0 || *w > 65536 || *h > 65536) fail(path, "header", "image size out of range");
+    // At most 2^26 pixels (8192 x 8192): far past any frame hairref writes or reads, and a
+    // bound on what a header alone can make it allocate (the long fuzz run found an 81-byte
+    // file whose data window asked for gigabytes).
+    if (*w <= 0 || *h <= 0 || *w > 65536 || *h > 65536 || int64_t(*w) * *h > (int64_t(1) << 26))
+      fail(path, "header", cat("data window ", *w, " x ", *h, " is out of range (at most 2^26 pixels)"));
     std::vector<float> rgb(size_t(*w) * size_t(*h) * 3, 0.0f);
     Imf::FrameBuffer fb;
     const size_t px = sizeof(float) * 3, row = px * size_t(*w);

@@ -54,6 +54,8 @@ std::vector<TriMesh> loadSdkMesh(const std::string& path) {
     }
     if (posOff < 0) b.failAt(vh + 24, cat("mesh ", m, " has no float3 POSITION element"));
     if (stride < uint64_t(posOff) + 12) b.failAt(vh + 16, cat("stride ", stride, " is too small"));
+    if (nrmOff >= 0 && stride < uint64_t(nrmOff) + 12)
+      b.failAt(vh + 16, cat("stride ", stride, " cannot hold the NORMAL element at offset ", nrmOff));
     // Bounded before multiplying: a count and stride whose product wraps would pass need().
     if (nv > (uint64_t(1) << 32) || stride > 65535) b.failAt(vh, cat(nv, " vertices of stride ", stride, " cannot be in a file"));
     b.need(vdata, nv * stride, cat(nv, " vertices of stride ", stride));

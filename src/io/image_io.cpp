@@ -45,16 +45,32 @@ std::string checkedPngChunks(const std::string& path, const std::string& b) {
   if (b.size() > size_t(INT32_MAX)) fail(path, "", "is larger than 2 GiB; not read");
   std::string out = signature;
   size_t at = signature.size();
+  uint64_t idat = 0;
   while (true) {
     if (b.size() - at < 12) fail(path, cat("byte ", at), "the file ends inside a chunk header (cut short?)");
     const uint32_t length = bigEndian32(b, at);
     const std::string type = b.substr(at + 4, 4);
     if (length > b.size() - at - 12)
       fail(path, cat("byte ", at), cat("chunk ", quoteText(type), " of ", length, " bytes runs past the end of the file (cut short?)"));
+    if (at == signature.size() && (type != "IHDR" || length != 13))
+      fail(path, cat("byte ", at), cat("the first chunk is ", quoteText(type), ", not a 13-byte IHDR"));
+    if (type == "IDAT") idat += length;
     if (!(type == "IDAT" && length == 0)) out.append(b, at, 12 + length);
     at += 12 + length;
-    if (type == "IEND") return out;
+    if (type == "IEND") break;
   }
+  // The image the header describes must fit in the data: deflate compresses at most about
+  // 1032:1, so IDAT bytes x 1032 bound the filtered scanlines. Without this check an
+  // IHDR of 4,390,918 x 65 in a 159-byte file (the long fuzz run) had stb allocate 856 MB.
+  const uint64_t w = bigEndian32(b, 16), h = bigEndian32(b, 20);
+  const uint8_t depth = uint8_t(b[24]), colour = uint8_t(b[25]);
+  const uint64_t channels = colour == 2 ? 3 : colour == 4 ? 2 : colour == 6 ? 4 : 1;
+  const uint64_t raw = h * (1 + (w * channels * depth + 7) / 8);
+  if (w == 0 || h == 0 || w > 65536 || h > 65536 || w * h > (uint64_t(1) << 26))
+    fail(path, "IHDR", cat("image size ", w, " x ", h, " is out of range (at most 2^26 pixels)"));
+  if (idat * 1032 < raw)
+    fail(path, "IDAT", cat(idat, " bytes of image data cannot inflate to the ", w, " x ", h, " image the header describes (cut short?)"));
+  return out;
 }
 
 }  // namespace

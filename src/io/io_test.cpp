@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "io/exr.h"
 #include "io/formats.h"
 #include "io/image_io.h"
 #include "io/npy.h"
@@ -291,6 +292,12 @@ TEST(SdkMesh, ReadsPositionsNormalsIndicesAndChecksBounds) {
   put<uint64_t>(wraps, 104, uint64_t(1) << 59);
   writeFile(d + "/wraps.sdkmesh", wraps);
   expectError([&] { loadSdkMesh(d + "/wraps.sdkmesh"); }, {"wraps.sdkmesh:byte 104", "cannot be in a file"});
+  // Found by the long fuzz run: a NORMAL element past the stride was read beyond the
+  // vertex data (ASan heap-buffer-overflow); the offset is now checked like POSITION's.
+  std::string normalPast = makeSdkMesh();
+  put<uint16_t>(normalPast, 104 + 34, 28);  // the normal's offset: 28 + 12 > stride 32
+  writeFile(d + "/normal.sdkmesh", normalPast);
+  expectError([&] { loadSdkMesh(d + "/normal.sdkmesh"); }, {"normal.sdkmesh:byte 120", "NORMAL element at offset 28"});
   std::string badIdx = makeSdkMesh();
   put<uint16_t>(badIdx, badIdx.size() - 2, 7);
   writeFile(d + "/idx.sdkmesh", badIdx);
@@ -505,6 +512,61 @@ TEST(Png, ATruncatedOrWrongFileIsAnError) {
   EXPECT_EQ(readPngLinear(d + "/empty_idat.png", &w, &h), readPngLinear(d + "/ok.png", &w, &h));
   writeFile(d + "/text.png", "P3 8 6 255\n");
   expectError([&] { readPngLinear(d + "/text.png", &w, &h); }, {"text.png:byte 0", "not a PNG", "text starting 'P3"});
+}
+
+TEST(Png, AHeaderMuchLargerThanItsDataIsRefusedBeforeDecoding) {
+  // Found by the long fuzz run (a 10-second timeout): IHDR 4,390,918 x 65 over 0x66 bytes of
+  // IDAT had stb allocate 856 MB. Refused before stb sees the file: past 2^26 pixels, and
+  // below that wherever the IDAT bytes could not hold the scanlines (deflate inflates at
+  // most ~1032:1: this file's ~60 bytes, at most 62 KB).
+  std::string d = tempDir("png_big");
+  std::vector<float> rgb(8 * 6 * 3, 0.25f);
+  writePngLinear(d + "/ok.png", 8, 6, rgb);
+  std::string raw = hairref::test::readFile(d + "/ok.png");
+  auto put32 = [&](size_t at, uint32_t v) {
+    for (int k = 0; k < 4; ++k) raw[at + size_t(k)] = char((v >> (24 - 8 * k)) & 0xFF);
+  };
+  put32(16, 4390918);
+  put32(20, 65);
+  writeFile(d + "/huge.png", raw);
+  int w = 0, h = 0;
+  expectError([&] { readPngLinear(d + "/huge.png", &w, &h); }, {"huge.png:IHDR", "4390918 x 65 is out of range"});
+  put32(16, 8000);
+  put32(20, 8000);
+  writeFile(d + "/big.png", raw);
+  expectError([&] { readPngLinear(d + "/big.png", &w, &h); }, {"big.png:IDAT", "cannot inflate to the 8000 x 8000 image"});
+}
+
+TEST(Exr, AHeaderClaimingMoreThanTheFileHoldsIsRefused) {
+  // A 4 x 2 image written and read back, then its dataWindow attribute's maximum corner
+  // moved to (8999, 8999): 81 million pixels.
+  std::string d = tempDir("exr_big");
+  std::vector<float> rgb(4 * 2 * 3, 0.5f);
+  writeExr(d + "/ok.exr", 4, 2, rgb, {});
+  int w = 0, h = 0;
+  EXPECT_EQ(readExrRgb(d + "/ok.exr", &w, &h), rgb);
+  std::string raw = hairref::test::readFile(d + "/ok.exr");
+  const size_t at = raw.find(std::string("dataWindow\0box2i\0", 17));
+  ASSERT_NE(at, std::string::npos);
+  const size_t box = at + 17 + 4;  // name, type, then the 4-byte size; then xmin ymin xmax ymax
+  const int32_t big = 8999;
+  std::memcpy(&raw[box + 8], &big, 4);
+  std::memcpy(&raw[box + 12], &big, 4);
+  writeFile(d + "/big.exr", raw);
+  // OpenEXR itself refuses this one at its line offset table (too short for 9,000 lines);
+  // the 2^26-pixel bound in readExrRgb backs that up for files that carry the table.
+  expectError([&] { readExrRgb(d + "/big.exr", &w, &h); }, {"big.exr", "cannot read EXR"});
+  // Found by the long fuzz run (a 10-second timeout): an 81-byte file whose attribute
+  // claimed 2 GB, which OpenEXR allocated before looking further; now refused by the
+  // header walk.
+  std::string claim = hairref::test::readFile(d + "/ok.exr");
+  const int32_t twoGb = 0x7FFFFFF0;
+  std::memcpy(&claim[at + 17], &twoGb, 4);
+  writeFile(d + "/claim.exr", claim);
+  const std::string where = cat("claim.exr:byte ", at + 17);
+  expectError([&] { readExrRgb(d + "/claim.exr", &w, &h); }, {where.c_str(), "attribute 'dataWindow' ('box2i') claims 2147483632 bytes"});
+  writeFile(d + "/text.exr", "not an image\n");
+  expectError([&] { readExrRgb(d + "/text.exr", &w, &h); }, {"text.exr:byte 0", "not an OpenEXR image", "text starting 'not an image'"});
 }
 
 TEST(Png, SrgbEncodingOfKnownValues) {
