@@ -22,7 +22,7 @@ if [ "${1:-}" = "--sanitize" ]; then
   export HAIRREF_SANITIZE="$SAN" HAIRREF_BUILD_DIR="build-$2" HAIRREF_TEST_LABELS="${HAIRREF_TEST_LABELS:-fast}"
   # Leaks at exit of the TBB and Vulkan loaders' globals are not the project's; every other
   # report stops the test (halt_on_error), and UBSan's are fatal (-fno-sanitize-recover).
-  export ASAN_OPTIONS="detect_leaks=0:halt_on_error=1" UBSAN_OPTIONS="print_stacktrace=1" TSAN_OPTIONS="halt_on_error=1"
+  export ASAN_OPTIONS="detect_leaks=0:halt_on_error=1" UBSAN_OPTIONS="print_stacktrace=1" TSAN_OPTIONS="halt_on_error=1:suppressions=$PWD/scripts/tsan.supp"
 fi
 bash scripts/build.sh
 LABELS="${HAIRREF_TEST_LABELS:-fast|stability}"

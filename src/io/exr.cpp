@@ -37,6 +37,18 @@ void writeExr(const std::string& path, int w, int h, const std::vector<float>& r
 
 namespace {
 
+// Sizes of the fixed-size attribute types of the OpenEXR file format (0: variable).
+int exrFixedSize(const std::string& type) {
+  static const std::pair<const char*, int> sizes[] = {
+      {"box2i", 16}, {"box2f", 16}, {"compression", 1}, {"lineOrder", 1}, {"envmap", 1}, {"deepImageState", 1},
+      {"float", 4}, {"int", 4}, {"double", 8}, {"rational", 8}, {"timecode", 8}, {"v2i", 8}, {"v2f", 8}, {"v2d", 16},
+      {"v3i", 12}, {"v3f", 12}, {"v3d", 24}, {"m33f", 36}, {"m33d", 72}, {"m44f", 64}, {"m44d", 128},
+      {"chromaticities", 32}, {"keycode", 28}, {"tiledesc", 9}};
+  for (const auto& [name, bytes] : sizes)
+    if (type == name) return bytes;
+  return 0;
+}
+
 // Walks the header's attributes (name, type, 4-byte size, value) before OpenEXR does: it
 // allocates each value at the size the file claims, so an 81-byte file claiming a 2 GB
 // attribute kept it busy for seconds (the long fuzz run). Every size must fit in the file.
@@ -63,6 +75,32 @@ void checkExrHeader(const std::string& path) {
     if (size < 0 || size_t(size) > b.size() - at)
       fail(path, cat("byte ", at - 4), cat("attribute ", quoteText(name), " (", quoteText(type), ") claims ", size, " bytes; the file has ",
                                            b.size() - at, " left"));
+    // OpenEXR parses the types it knows from the stream, whatever the size says: a size
+    // that disagrees with the type puts it out of step with the walk (and its next
+    // "attribute" anywhere). Fixed-size types must have their size, a channel list must
+    // end exactly at it, and a preview's pixels must be what its size holds.
+    const std::string bad = cat("attribute ", quoteText(name), " of type ", quoteText(type), " has size ", size);
+    const int fixed = exrFixedSize(type);
+    if (fixed > 0 && size != fixed) fail(path, cat("byte ", at - 4), cat(bad, "; the type is ", fixed, " bytes"));
+    if (type == "chlist") {
+      size_t c = at;
+      const size_t end = at + size_t(size);
+      while (c < end && b[c] != '\0') {
+        const size_t z = b.find('\0', c);
+        if (z == std::string::npos || z + 1 + 16 > end) fail(path, cat("byte ", c), cat(bad, ", and its channels run past it"));
+        c = z + 1 + 16;  // name, then pixel type, pLinear, 3 reserved, x and y sampling
+      }
+      if (c + 1 != end) fail(path, cat("byte ", at - 4), cat(bad, ", but its channels end at byte ", c + 1));
+    }
+    if (type == "preview") {
+      uint32_t pw = 0, ph = 0;
+      if (size >= 8) {
+        std::memcpy(&pw, b.data() + at, 4);
+        std::memcpy(&ph, b.data() + at + 4, 4);
+      }
+      if (size < 8 || uint64_t(pw) * ph * 4 + 8 != uint64_t(size))
+        fail(path, cat("byte ", at - 4), cat(bad, ", not a ", pw, " x ", ph, " preview"));
+    }
     at += size_t(size);
   }
 }

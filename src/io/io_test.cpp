@@ -565,6 +565,23 @@ TEST(Exr, AHeaderClaimingMoreThanTheFileHoldsIsRefused) {
   writeFile(d + "/claim.exr", claim);
   const std::string where = cat("claim.exr:byte ", at + 17);
   expectError([&] { readExrRgb(d + "/claim.exr", &w, &h); }, {where.c_str(), "attribute 'dataWindow' ('box2i') claims 2147483632 bytes"});
+  // Found by the same run: a channel list whose entries run past its declared size put
+  // OpenEXR out of step with the header (it parses them from the stream), into a garbage
+  // attribute it allocated at megabytes. Now the list must end exactly at its size.
+  std::string chl = hairref::test::readFile(d + "/ok.exr");
+  const size_t ch = chl.find(std::string("channels\0chlist\0", 16));
+  ASSERT_NE(ch, std::string::npos);
+  int32_t chSize;
+  std::memcpy(&chSize, &chl[ch + 16], 4);
+  const int32_t shorter = chSize - 18;  // one entry (name 'B', 16 bytes) fewer than it holds
+  std::memcpy(&chl[ch + 16], &shorter, 4);
+  writeFile(d + "/chlist.exr", chl);
+  expectError([&] { readExrRgb(d + "/chlist.exr", &w, &h); }, {"chlist.exr:byte", "attribute 'channels' of type 'chlist'"});
+  std::string smallBox = hairref::test::readFile(d + "/ok.exr");
+  const int32_t three = 3;
+  std::memcpy(&smallBox[at + 17], &three, 4);
+  writeFile(d + "/box.exr", smallBox);
+  expectError([&] { readExrRgb(d + "/box.exr", &w, &h); }, {"box.exr:byte", "has size 3; the type is 16 bytes"});
   writeFile(d + "/text.exr", "not an image\n");
   expectError([&] { readExrRgb(d + "/text.exr", &w, &h); }, {"text.exr:byte 0", "not an OpenEXR image", "text starting 'not an image'"});
 }
