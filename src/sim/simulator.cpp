@@ -295,8 +295,8 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
   // ---- frames, containment, diagnostics
   {
     Stopwatch sw;
+    containNonFinite(&contained);  // first, so a restored strand's frames follow its rest pose
     if (cfg_.updateFrames) updateFrames(cfg_.shape.frameBlend, off_, state_, &frames_);
-    containNonFinite(&contained);
     measure(rest_, cfg_.collisions ? &set : nullptr, off_, state_, &d, &restBend_, ip.dt);
     d.nonFinite += contained.nonFinite;
     d.strandsReset += contained.strandsReset;
