@@ -36,7 +36,7 @@ fi
 if [ -z "$SAN" ] && [ "${HAIRREF_FUZZ_SMOKE:-1}" = 1 ]; then
   HAIRREF_BIN="${HAIRREF_BUILD_DIR:-build}" bash scripts/fuzz.sh "${HAIRREF_FUZZ_SECONDS:-5}"
 fi
-# The fast suite under ASan + UBSan (about 20 minutes of build and 4 of tests on 2 cores).
+# The fast suite under ASan + UBSan (its build and 3 minutes of tests on 2 cores).
 # Left out: the three longest tests (6 of the suite's 11 minutes under ASan), which run
 # above uninstrumented and whose code (the sdk11 passes, the Vulkan host) the other tests
 # also run under ASan; `--sanitize address` runs them too.
