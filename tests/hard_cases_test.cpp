@@ -45,12 +45,18 @@ struct Bounds {
 // can fall, and no vertex falls more than twice its strand's length below where it
 // started, so KE <= sum over free vertices of g 2 L (plus what other forces add, which
 // each case states through energyFactor). Energy beyond this was injected by the solver.
+// Rest length of strand s (the sum of its segments).
+double strandLength(const HairAsset& a, uint32_t s) {
+  double len = 0;
+  for (uint32_t i = a.strandOffsets[s]; i + 1 < a.strandOffsets[s + 1]; ++i)
+    len += length(Vec3d(a.positions[i + 1].xyz()) - Vec3d(a.positions[i].xyz()));
+  return len;
+}
+
 double gravityEnergyBound(const HairAsset& a, double g) {
   double e = 0;
   for (uint32_t s = 0; s < a.strandCount(); ++s) {
-    double len = 0;
-    for (uint32_t i = a.strandOffsets[s]; i + 1 < a.strandOffsets[s + 1]; ++i)
-      len += length(Vec3d(a.positions[i + 1].xyz()) - Vec3d(a.positions[i].xyz()));
+    const double len = strandLength(a, s);
     for (uint32_t i = a.strandOffsets[s]; i < a.strandOffsets[s + 1]; ++i)
       if (isFree(a.positions[i].w)) e += g * 2 * len;
   }
@@ -64,9 +70,7 @@ double gravityEnergyBound(const HairAsset& a, double g) {
 double freeFallReach(const HairAsset& a, const SimConfig& c, int frames) {
   double shortest = std::numeric_limits<double>::infinity();
   for (uint32_t s = 0; s < a.strandCount(); ++s) {
-    double len = 0;
-    for (uint32_t i = a.strandOffsets[s]; i + 1 < a.strandOffsets[s + 1]; ++i)
-      len += length(Vec3d(a.positions[i + 1].xyz()) - Vec3d(a.positions[i].xyz()));
+    const double len = strandLength(a, s);
     if (len > 0) shortest = std::min(shortest, len);
   }
   const double t = frames * c.integrate.dt;

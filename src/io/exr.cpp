@@ -5,6 +5,7 @@
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfStdIO.h>
 
 #include <cstring>
 
@@ -52,8 +53,7 @@ int exrFixedSize(const std::string& type) {
 // Walks the header's attributes (name, type, 4-byte size, value) before OpenEXR does: it
 // allocates each value at the size the file claims, so an 81-byte file claiming a 2 GB
 // attribute kept it busy for seconds (the long fuzz run). Every size must fit in the file.
-void checkExrHeader(const std::string& path) {
-  const std::string b = readWholeFile(path);
+void checkExrHeader(const std::string& path, const std::string& b) {
   if (b.compare(0, 4, "\x76\x2f\x31\x01") != 0)
     fail(path, "byte 0", "is not an OpenEXR image; it looks like " + looksLike(b));
   size_t at = 8;  // magic and version
@@ -108,9 +108,13 @@ void checkExrHeader(const std::string& path) {
 }  // namespace
 
 std::vector<float> readExrRgb(const std::string& path, int* w, int* h) {
-  checkExrHeader(path);
+  // Read once: the header walk and OpenEXR (from memory) see the same bytes.
+  const std::string bytes = readWholeFile(path);
+  checkExrHeader(path, bytes);
   try {
-    Imf::InputFile file(path.c_str());
+    Imf::StdISStream stream;
+    stream.str(bytes);
+    Imf::InputFile file(stream);
     Imath::Box2i dw = file.header().dataWindow();
     *w = dw.max.x - dw.min.x + 1;
     *h = dw.max.y - dw.min.y + 1;
