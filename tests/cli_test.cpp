@@ -76,4 +76,11 @@ TEST(Cli, ErrorsAreOneLineWithNonZeroExit) {
   hairref::test::writeFile(dir + "/assets.toml", "[assets]\nkind = \"sdk11\"\ndir = \"nowhere\"\n");
   EXPECT_EQ(runCli("run " + dir + "/assets.toml --out " + dir, &out), 1);
   EXPECT_NE(out.find("asset folder does not exist"), std::string::npos) << out;
+  EXPECT_EQ(runCli("converge", &out), 1);
+  EXPECT_NE(out.find("give study files"), std::string::npos) << out;
+  EXPECT_EQ(runCli("converge --report " + dir, &out), 1);
+  EXPECT_NE(out.find("no study results (*.json)"), std::string::npos) << out;
+  hairref::test::writeFile(dir + "/x.json", "{\"study\": 3}");
+  EXPECT_EQ(runCli("converge --report " + dir, &out), 1);
+  EXPECT_NE(out.find("x.json: not a study result"), std::string::npos) << out;
 }

@@ -2,8 +2,13 @@
 // the theory predicts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 
+#include "core/buffer.h"
 #include "study/converge.h"
 #include "test_util.h"
 
@@ -20,12 +25,14 @@ StudySpec small(const std::string& name, std::vector<std::string> values, std::v
   StudySpec s = fromFile(name, std::move(values));
   if (!reference.empty()) s.reference = std::move(reference);
   s.fixed.push_back("assets.procedural.guides=40");
+  s.minTimedRuns = 1;  // these tests assert errors and orders, not times
   return s;
 }
-void printOrders(const StudyResult& r) {
-  std::cout << r.spec.name << " observed orders:";
-  for (double o : r.observedOrders) std::cout << " " << o;
-  std::cout << "\n";
+void printOrder(const StudyResult& r) {
+  std::cout << r.spec.name << ": order " << r.fit.order << " [" << r.fit.lo << ", " << r.fit.hi << "] over " << r.fit.levels
+            << " levels, pairwise";
+  for (double o : r.pairOrders) std::cout << " " << o;
+  std::cout << "; " << r.check.why << "\n";
 }
 void expectDecreasing(const StudyResult& r) {
   for (size_t i = 1; i < r.points.size(); ++i)
@@ -51,31 +58,37 @@ TEST(Studies, LengthResidualReportedAlongsideFallsWithIterations) {
   for (size_t i = 1; i < r.points.size(); ++i) EXPECT_LT(r.points[i].also[0], r.points[i - 1].also[0]);
 }
 
+// The declared orders, checked as the full studies check them (orders.h: the fit over the
+// levels' differences within 0.5 of the declared order, which rejects the neighbours), at
+// CI size: the reference continues the values' ratio, so it is the fourth level.
 TEST(Studies, TimeStepAtFixedSimulatedTimeConvergesAtFirstOrder) {
-  StudyResult r = runStudy(small("sim-dt", {"0.1", "0.05", "0.025"}, {"sim.dt=0.00625"}), "");
+  StudyResult r = runStudy(small("sim-dt", {"0.1", "0.05", "0.025"}, {"sim.dt=0.0125"}), "");
   expectDecreasing(r);
   ASSERT_EQ(r.points.size(), 3u);
   EXPECT_EQ(r.points[0].frames, 4);  // 0.4 / 0.1
   EXPECT_EQ(r.points[2].frames, 16);
-  ASSERT_EQ(r.observedOrders.size(), 2u);
-  printOrders(r);
-  // Declared order 1; measured 0.94 and 1.08 here (40 guides, reference at dt / 4 of the
-  // finest run). The bounds leave room for the reference's own error at this small size.
-  for (double o : r.observedOrders) {
-    EXPECT_GT(o, 0.5);
-    EXPECT_LT(o, 1.5);
-  }
+  printOrder(r);
+  EXPECT_EQ(r.fit.levels, 3);
+  EXPECT_TRUE(r.check.pass) << r.check.why;
+  EXPECT_DOUBLE_EQ(r.referenceRatio, 2.0);
+  // What the report reads back is what was measured.
+  const std::string dir = hairref::test::tempDir("study_roundtrip");
+  writeStudyOutputs(r, dir);
+  EXPECT_EQ(studyMarkdown(readStudyJson(dir + "/sim-dt.json"), ""), studyMarkdown(r, ""));
 }
 
-TEST(Studies, GridResolutionsInWorldUnitsConverge) {
-  StudyResult rd = runStudy(small("density-grid", {"8", "16", "32"}, {"interhair.grid=64"}), "");
+TEST(Studies, GridResolutionsInWorldUnitsConvergeAtTheirDeclaredOrders) {
+  StudyResult rd = runStudy(small("density-grid", {"16", "32", "64"}, {"interhair.grid=128"}), "");
   expectDecreasing(rd);
-  ASSERT_EQ(rd.observedOrders.size(), 2u);
-  printOrders(rd);
-  EXPECT_GT(rd.observedOrders.back(), 1.5);  // declared 2; measured 1.91 here, 1.66 (16 -> 32) at full size
-  StudySpec w = small("wind-grid", {"8", "16"}, {"wind.grid=32"});
+  printOrder(rd);
+  EXPECT_EQ(rd.fit.levels, 3);
+  EXPECT_TRUE(rd.check.pass) << rd.check.why;
+  StudySpec w = small("wind-grid", {"8", "16", "32"}, {"wind.grid=64"});
   w.frames = 2;
-  expectDecreasing(runStudy(w, ""));
+  StudyResult rw = runStudy(w, "");
+  expectDecreasing(rw);
+  printOrder(rw);
+  EXPECT_TRUE(rw.check.pass) << rw.check.why;
 }
 
 TEST(Studies, Float32ErrorOfEachStageIsAtRoundingLevel) {
@@ -90,14 +103,18 @@ TEST(Studies, Float32ErrorOfEachStageIsAtRoundingLevel) {
 
 TEST(Studies, JacobiSweepsApproachTheConvergedPressureAndSamplesTheSixteenSampleImage) {
   StudySpec w = fromFile("wind-jacobi", {"2", "8", "32"});
+  w.minTimedRuns = 1;
   w.fixed.push_back("wind.grid=16");
   w.fixed.push_back("assets.procedural.guides=40");
   expectDecreasing(runStudy(w, ""));
   StudySpec px = fromFile("render-samples", {"1", "4", "8"});
   px.fixed = {"render.width=96", "render.height=72", "interpolate.strands_per_guide=8"};
+  px.minTimedRuns = 1;
   StudyResult r = runStudy(px, "");
   expectDecreasing(r);
-  EXPECT_EQ(r.observedOrders.size(), 1u);  // only 4 -> 8 doubles
+  ASSERT_EQ(r.reductions.size(), 2u);  // no order for sampling: the error's reduction per step
+  EXPECT_GT(r.reductions[0], 1.0);
+  EXPECT_TRUE(r.pairOrders.empty());
 }
 
 TEST(Studies, StudyFilesAreValidatedWithPositions) {
@@ -109,5 +126,114 @@ TEST(Studies, StudyFilesAreValidatedWithPositions) {
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("bad.toml:7:9"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("study.bogus"), std::string::npos) << e.what();
+  }
+}
+
+namespace {
+std::vector<std::string> studyFiles() {
+  std::vector<std::string> f;
+  for (auto& e : std::filesystem::directory_iterator(hairref::test::sourceDir() + "/data/studies"))
+    if (e.path().extension() == ".toml") f.push_back(e.path().string());
+  std::sort(f.begin(), f.end());
+  return f;
+}
+double number(const std::string& v) {
+  char* end = nullptr;
+  const double x = std::strtod(v.c_str(), &end);
+  return end == v.c_str() ? std::nan("") : x;
+}
+// A synthetic study over a file's own values: u(h) = 1 + c_k h^p in 8 components (float64),
+// the reference at its own value, so analyseStudy sees exactly a method of order p.
+StudyResult synthetic(const StudySpec& spec, double p) {
+  StudyResult r;
+  r.spec = spec;
+  const bool grows = number(spec.values[1]) > number(spec.values[0]);
+  auto u = [&](double x) {
+    const double h = grows ? 1 / x : x;
+    std::vector<double> v;
+    for (int k = 0; k < 8; ++k) v.push_back(1 + 0.2 * (k + 1) * std::pow(h, p));
+    return v;
+  };
+  const bool scalar = spec.metric == "tessellation" || spec.metric.rfind("diag.", 0) == 0;
+  double refX = std::nan("");
+  for (auto& o : spec.reference)
+    if (o.rfind(spec.parameter + "=", 0) == 0) refX = number(o.substr(spec.parameter.size() + 1));
+  const std::vector<double> ref = scalar ? std::vector<double>{} : u(refX);
+  std::vector<Buffer> levels;
+  for (auto& v : spec.values) {
+    StudyPoint pt;
+    pt.value = v;
+    pt.x = number(v);
+    pt.seconds = pt.x;  // any positive time
+    const std::vector<double> uv = u(pt.x);
+    if (scalar) {
+      pt.rms = pt.max = uv[0] - 1;  // the error against the exact answer
+    } else {
+      double ss = 0;
+      for (size_t k = 0; k < uv.size(); ++k) {
+        ss += (uv[k] - ref[k]) * (uv[k] - ref[k]);
+        pt.max = std::max(pt.max, std::abs(uv[k] - ref[k]));
+      }
+      pt.rms = std::sqrt(ss / double(uv.size()));
+      levels.push_back(makeFloatBuffer("u", "test", uv));
+    }
+    r.points.push_back(pt);
+  }
+  const Buffer refBuffer = makeFloatBuffer("u", "test", ref);
+  analyseStudy(r, levels, scalar ? nullptr : &refBuffer);
+  return r;
+}
+}  // namespace
+
+// Each declared-order study's check, fed a synthetic method of the declared order over the
+// study's own values and reference, passes; fed the neighbouring orders, it fails.
+TEST(Studies, EachDeclaredOrderCheckFailsASyntheticSequenceOfTheWrongOrder) {
+  int checked = 0;
+  for (const std::string& f : studyFiles()) {
+    const StudySpec s = loadStudy(f);
+    if (s.declaredOrder <= 0) continue;
+    ++checked;
+    const StudyResult right = synthetic(s, s.declaredOrder);
+    EXPECT_TRUE(right.check.pass) << s.name << ": " << right.check.why;
+    EXPECT_NEAR(right.fit.order, s.declaredOrder, 0.02) << s.name;
+    if (s.declaredOrder > 1) {
+      const StudyResult lower = synthetic(s, s.declaredOrder - 1);
+      EXPECT_FALSE(lower.check.pass) << s.name << " accepts order " << s.declaredOrder - 1 << ": " << lower.check.why;
+    }
+    const StudyResult higher = synthetic(s, s.declaredOrder + 1);
+    EXPECT_FALSE(higher.check.pass) << s.name << " accepts order " << s.declaredOrder + 1 << ": " << higher.check.why;
+  }
+  EXPECT_EQ(checked, 5);  // density-grid, sim-dt, tessellation x2, wind-grid
+}
+
+TEST(Studies, EveryNumericStudyDeclaresAnOrderOrSaysWhyNone) {
+  for (const std::string& f : studyFiles()) {
+    const StudySpec s = loadStudy(f);
+    if (std::isnan(number(s.values[0]))) continue;  // named variants (float / double, on / off)
+    EXPECT_TRUE(s.declaredOrder > 0 || !s.orderNote.empty()) << s.name << ": declare an order or say why none applies (order_note)";
+  }
+}
+
+// docs/accuracy.md is what `hairref converge --report docs/accuracy` makes of the committed
+// data: every number in it is derived again here from the JSON beside the plots.
+TEST(Studies, AccuracyPageIsDerivedFromItsCommittedData) {
+  const std::string dir = hairref::test::sourceDir() + "/docs/accuracy";
+  std::vector<StudyResult> results;
+  std::vector<std::string> jsons;
+  for (auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path().extension() == ".json") jsons.push_back(e.path().string());
+  std::sort(jsons.begin(), jsons.end());
+  for (auto& j : jsons) {
+    results.push_back(readStudyJson(j));
+    EXPECT_TRUE(std::filesystem::exists(j.substr(0, j.size() - 5) + ".csv")) << j;
+  }
+  EXPECT_EQ(results.size(), studyFiles().size()) << "every study file has its committed result";
+  const std::string page = accuracyReport(results, "accuracy/");
+  std::ifstream f(hairref::test::sourceDir() + "/docs/accuracy.md");
+  const std::string doc((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(page, doc) << "docs/accuracy.md differs from its data: regenerate it with bash scripts/run_studies.sh";
+  for (size_t at = page.find("](accuracy/"); at != std::string::npos; at = page.find("](accuracy/", at + 1)) {
+    const std::string img = page.substr(at + 2, page.find(')', at) - at - 2);
+    EXPECT_TRUE(std::filesystem::exists(hairref::test::sourceDir() + "/docs/" + img)) << img;
   }
 }

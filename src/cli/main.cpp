@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -233,10 +234,13 @@ int main(int argc, char** argv) {
 
   CLI::App* conv = app.add_subcommand("converge", "Run convergence studies (data/studies/*.toml): sweep one scene key, measure the\n"
                                                   "error of a buffer against a reference run and the time; write CSV, JSON,\n"
-                                                  "markdown and PNG plots to --out.");
+                                                  "markdown and PNG plots to --out. With --report: the accuracy page\n"
+                                                  "(docs/accuracy.md) from a folder of study JSON files, to stdout.");
   std::vector<std::string> studies;
-  std::string convOut = "studies";
-  conv->add_option("study", studies, "Study files")->required();
+  std::string convOut = "studies", convReport, convImages = "accuracy/";
+  conv->add_option("study", studies, "Study files");
+  conv->add_option("--report", convReport, "Write the accuracy page from the *.json results in this folder (no study runs)");
+  conv->add_option("--images", convImages, "With --report: the plots' path prefix in the page (default accuracy/)");
   conv->add_option("--out", convOut, "Output folder (default: studies)");
   conv->add_option("--assets", assets, "Folder with the scenes' asset files");
 
@@ -268,6 +272,19 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*conv) {
+      if (!convReport.empty()) {
+        std::vector<std::string> files;
+        if (!fs::is_directory(convReport)) throw Error(cat(convReport, ": not a folder (give the folder of study JSON files)"));
+        for (auto& e : fs::directory_iterator(convReport))
+          if (e.path().extension() == ".json") files.push_back(e.path().string());
+        std::sort(files.begin(), files.end());
+        if (files.empty()) throw Error(cat(convReport, ": no study results (*.json) in it; run hairref converge --out there first"));
+        std::vector<StudyResult> results;
+        for (auto& f : files) results.push_back(readStudyJson(f));
+        std::printf("%s", accuracyReport(results, convImages).c_str());
+        return 0;
+      }
+      if (studies.empty()) throw Error("converge: give study files (data/studies/*.toml) or --report FOLDER");
       for (auto& f : studies) {
         StudySpec spec = loadStudy(f);
         StudyResult r = runStudy(spec, assets, [](const std::string& m) { std::fprintf(stderr, "%s\n", m.c_str()); });

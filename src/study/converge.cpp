@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 #include <toml++/toml.h>
@@ -16,7 +19,9 @@
 #include <stb_easy_font.h>
 #pragma GCC diagnostic pop
 
+#include "hairref/build_info.h"
 #include "core/error.h"
+#include "core/timing.h"
 #include "io/image_io.h"
 #include "oracle/diff.h"
 #include "geom/geom.h"
@@ -68,6 +73,8 @@ StudySpec loadStudy(const std::string& path) {
   s.fixed = list("fixed");
   s.reference = list("reference");
   s.also = list("also");
+  s.timedStages = list("timed_stages");
+  s.orderNote = str("order_note", false);
   for (auto& a : s.also)
     if (a.rfind("diag.", 0) != 0) fail(path, "study.also", cat("'", a, "': only diag.* metrics can be reported alongside"));
   s.simulatedTime = (*st)["simulated_time"].value<double>().value_or(0.0);
@@ -75,6 +82,7 @@ StudySpec loadStudy(const std::string& path) {
   s.frames = int((*st)["frames"].value<int64_t>().value_or(1));
   s.simOnly = (*st)["sim_only"].value<bool>().value_or(true);
   s.declaredOrder = (*st)["declared_order"].value<double>().value_or(0.0);
+  s.fitFrom = (*st)["fit_from"].value<double>().value_or(0.0);
   const toml::node_view<const toml::node> sdk = (*st)["sdk_default"];
   if (sdk.is_integer()) s.sdkDefault = std::to_string(sdk.value<int64_t>().value());
   else if (sdk.is_floating_point()) s.sdkDefault = shortestText(sdk.value<double>().value());
@@ -91,7 +99,7 @@ StudySpec loadStudy(const std::string& path) {
     s.values.push_back(os.str());
   }
   for (auto&& [k, v] : *st) {
-    static const std::vector<std::string> known{"name", "title", "scene", "parameter", "metric", "fixed", "reference", "frames", "sim_only", "declared_order", "values", "sdk_default", "also", "simulated_time"};
+    static const std::vector<std::string> known{"name", "title", "scene", "parameter", "metric", "fixed", "reference", "frames", "sim_only", "declared_order", "values", "sdk_default", "also", "simulated_time", "timed_stages", "order_note", "fit_from"};
     if (std::find(known.begin(), known.end(), std::string(k.str())) == known.end())
       fail(path, cat(v.source().begin.line, ":", v.source().begin.column), cat("key 'study.", k.str(), "': unknown key"));
   }
@@ -102,7 +110,7 @@ namespace {
 struct Run {
   Buffer metric;
   double scalar = std::numeric_limits<double>::quiet_NaN();  // diag.* and tessellation metrics
-  double seconds = 0;
+  double seconds = 0;  // the timed stages' (spec.timedStages; all when empty)
   std::map<std::string, double> stages;
   std::vector<double> also;
   int frames = 0;
@@ -122,31 +130,75 @@ double diagnostic(const FrameOutput& f, const std::string& name, const std::stri
        "wind_rms_divergence, wind_max_divergence, wind_pressure_residual)");
 }
 
-// Max distance between each tessellated segment's midpoint and the exact curve there.
-double tessellationError(const Scene& sc, const Buffer& guides, const std::vector<uint32_t>& off) {
+// A timing that repeats until its median is stable: at least `minRuns` runs (3 when a run
+// takes a second or more), then more until the median of all runs differs from the median
+// without the last two by at most 2%, stopping at 25 runs or 20 s of runs. Runs are
+// deterministic, so only the time varies; single short runs carry cache, page-fault and
+// scheduling noise of tens of percent.
+struct Timing {
+  double median = 0, lo = 0, hi = 0;
+  int runs = 0;
+  size_t medianRun = 0;  // index of the run nearest the median (its stage times are reported)
+};
+double medianOf(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+Timing repeatUntilStable(const std::function<double()>& once, int minRuns) {
+  std::vector<double> t{once()};
+  const int least = t[0] >= 1.0 ? std::min(3, minRuns) : minRuns;
+  double total = t[0];
+  while (int(t.size()) < 25 && (int(t.size()) < least || total < 20.0)) {
+    if (int(t.size()) >= least && t.size() >= 3) {
+      const double all = medianOf(t), before = medianOf(std::vector<double>(t.begin(), t.end() - 2));
+      if (std::abs(all - before) <= 0.02 * all) break;
+    }
+    t.push_back(once());
+    total += t.back();
+  }
+  Timing r;
+  r.runs = int(t.size());
+  r.median = medianOf(t);
+  std::vector<double> sorted = t;
+  std::sort(sorted.begin(), sorted.end());
+  const size_t n = sorted.size();
+  r.lo = sorted[(n - 1) / 4];
+  r.hi = sorted[n - 1 - (n - 1) / 4];
+  for (size_t i = 1; i < n; ++i)
+    if (std::abs(t[i] - r.median) < std::abs(t[r.medianRun] - r.median)) r.medianRun = i;
+  return r;
+}
+
+// Max distance between each tessellated segment's midpoint and the exact curve there, with
+// the time of the tessellation itself (all guides in one call, as the pipeline makes it).
+double tessellationError(const Scene& sc, const Buffer& guides, const std::vector<uint32_t>& off, int minRuns, Timing* time) {
+  const std::vector<Vec4f> g(guides.as<Vec4f>(), guides.as<Vec4f>() + guides.count);
+  TessellatedGuides<float> t;
+  *time = repeatUntilStable([&] {
+    Stopwatch sw;
+    tessellate(sc.tessellate, g, off, &t, nullptr);
+    return sw.seconds();
+  }, minRuns);
   double e = 0;
+  const int S = sc.tessellate.segments;
   for (size_t s = 0; s + 1 < off.size(); ++s) {
     std::vector<Vec3d> ctrl;
-    std::vector<Vec4f> g;
-    for (uint32_t i = off[s]; i < off[s + 1]; ++i) {
-      Vec4f v = guides.as<Vec4f>()[i];
-      ctrl.push_back(Vec3d(v.xyz()));
-      g.push_back(v);
-    }
-    TessellatedGuides<float> t = tessellate(sc.tessellate, g, {0, uint32_t(g.size())}, nullptr);
-    const int S = sc.tessellate.segments;
+    for (uint32_t i = off[s]; i < off[s + 1]; ++i) ctrl.push_back(Vec3d(g[i].xyz()));
     for (size_t k = 0; k + 1 < ctrl.size(); ++k)
       for (int j = 0; j < S; ++j) {
         Vec3d exact;
         evaluateCurve(sc.tessellate, ctrl, double(k) + (j + 0.5) / S, &exact, nullptr);
-        size_t i = k * size_t(S) + size_t(j);
+        const size_t i = t.offsets[s] + k * size_t(S) + size_t(j);
         e = std::max(e, length((Vec3d(t.pos[i].xyz()) + Vec3d(t.pos[i + 1].xyz())) * 0.5 - exact));
       }
   }
   return e;
 }
 
-Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std::string>& extra) {
+// One run of the study's scene with `extra` overrides; the tessellation metric times its
+// own tessellation (repeated inside) and reports it as the run's only stage.
+Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std::string>& extra, Timing* tessTime) {
   SceneOverrides ov;
   ov.assetsDir = assets;
   ov.frames = uint32_t(s.frames);
@@ -169,10 +221,7 @@ Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std
   Run r;
   r.frames = int(sc.frames);
   for (auto& a : s.also) r.also.push_back(diagnostic(f, a.substr(5), s.path));
-  for (auto& t : p.stageTimes()) {
-    r.stages[t.stage] = t.seconds;
-    r.seconds += t.seconds;
-  }
+  for (auto& t : p.stageTimes()) r.stages[t.stage] = t.seconds;
   if (imageMetric) {
     const ImageF& im = f.image;
     if (s.metric == "image") {
@@ -193,74 +242,228 @@ Run runOnce(const StudySpec& s, const std::string& assets, const std::vector<std
     if (!pos || !off || pos->layout.fields[0].format != Format::R32G32B32A32_FLOAT)
       fail(s.path, "study.metric", "the tessellation metric needs float guide positions");
     std::vector<uint32_t> o(off->as<uint32_t>(), off->as<uint32_t>() + off->count);
-    r.scalar = tessellationError(sc, *pos, o);
+    Timing t;
+    r.scalar = tessellationError(sc, *pos, o, s.minTimedRuns, &t);
+    r.stages = {{"geom.tessellate", t.median}};
+    if (tessTime) *tessTime = t;
   } else {
     for (auto& b : f.buffers)
       if (b.name == s.metric) r.metric = b;
     if (r.metric.name.empty()) fail(s.path, "study.metric", "the scene produced no buffer '" + s.metric + "'");
   }
+  if (s.timedStages.empty() || tessMetric) {
+    for (auto& [st, sec] : r.stages) r.seconds += sec;
+  } else {
+    for (auto& st : s.timedStages) {
+      auto it = r.stages.find(st);
+      if (it == r.stages.end()) {
+        std::string ran;
+        for (auto& [k, v] : r.stages) ran += (ran.empty() ? "" : ", ") + k;
+        fail(s.path, "study.timed_stages", cat("stage '", st, "' did not run (stages: ", ran, ")"));
+      }
+      r.seconds += it->second;
+    }
+  }
   return r;
 }
 
-// Runs are deterministic, so the metric is the first run's; a run shorter than half a
-// second is timed twice more and keeps the median time (its stage times with it): single
-// short runs carry cache, page-fault and scheduling noise of tens of percent.
-Run timedRun(const StudySpec& s, const std::string& assets, const std::vector<std::string>& extra) {
-  Run first = runOnce(s, assets, extra);
-  if (first.seconds >= 0.5) return first;
-  std::vector<Run> runs;
-  runs.push_back(first);
-  for (int i = 0; i < 2; ++i) runs.push_back(runOnce(s, assets, extra));
-  std::sort(runs.begin(), runs.end(), [](const Run& a, const Run& b) { return a.seconds < b.seconds; });
-  first.seconds = runs[1].seconds;
-  first.stages = runs[1].stages;
+// A point: the metric of the first run, the time repeated until stable (timed = false: one
+// run, as for the reference, whose time is for orientation only).
+Run timedRun(const StudySpec& s, const std::string& assets, const std::vector<std::string>& extra, bool timed, Timing* timing) {
+  Timing tess;
+  Run first = runOnce(s, assets, extra, &tess);
+  Timing t;
+  t.median = t.lo = t.hi = first.seconds;
+  t.runs = 1;
+  if (s.metric == "tessellation") {
+    t = tess;  // repeated inside, on the stage alone
+  } else if (timed) {
+    std::vector<Run> runs{first};
+    bool firstCall = true;
+    t = repeatUntilStable([&] {
+      if (firstCall) { firstCall = false; return first.seconds; }
+      runs.push_back(runOnce(s, assets, extra, nullptr));
+      return runs.back().seconds;
+    }, s.minTimedRuns);
+    first.stages = runs[t.medianRun].stages;
+    first.seconds = t.median;
+  }
+  if (timing) *timing = t;
   return first;
 }
+
+// The larger RMS over the fields of b against a (both the same layout).
+double rmsDifference(const Buffer& a, const Buffer& b, const StudySpec& s, const std::string& where) {
+  BufferDiff d = diffBuffers(a, b, defaultTolerances().at("*"));
+  if (d.verdict == Verdict::kUnusable) fail(s.path, where, "the metric buffer changed size: " + d.message);
+  double rms = 0;
+  for (auto& fd : d.fields) rms = std::max(rms, fd.rms);
+  return rms;
+}
+double maxDifference(const Buffer& a, const Buffer& b) {
+  BufferDiff d = diffBuffers(a, b, defaultTolerances().at("*"));
+  double m = 0;
+  for (auto& fd : d.fields) m = std::max(m, fd.maxAbs);
+  return m;
+}
+
+// The largest finite magnitude in a buffer of float32 or float64 fields only, and that
+// format's unit roundoff (0, 0 for other layouts: no floor).
+std::pair<double, double> magnitudeAndEpsilon(const Buffer& b) {
+  auto is32 = [](Format f) { return f == Format::R32_FLOAT || f == Format::R32G32_FLOAT || f == Format::R32G32B32_FLOAT || f == Format::R32G32B32A32_FLOAT; };
+  auto is64 = [](Format f) { return f == Format::X_R64_FLOAT || f == Format::X_R64G64B64_FLOAT || f == Format::X_R64G64B64A64_FLOAT; };
+  if (b.layout.fields.empty()) return {0, 0};
+  const bool f32 = std::all_of(b.layout.fields.begin(), b.layout.fields.end(), [&](const Field& f) { return is32(f.format); });
+  const bool f64 = std::all_of(b.layout.fields.begin(), b.layout.fields.end(), [&](const Field& f) { return is64(f.format); });
+  if (!f32 && !f64) return {0, 0};
+  double m = 0;
+  const size_t n = b.bytes() / (f32 ? 4 : 8);
+  for (size_t i = 0; i < n; ++i) {
+    const double v = f32 ? double(b.as<float>()[i]) : b.as<double>()[i];
+    if (std::isfinite(v)) m = std::max(m, std::abs(v));
+  }
+  return {m, f32 ? std::ldexp(1.0, -24) : std::ldexp(1.0, -53)};
+}
+
+// The numeric value of `key=` among scene overrides (NaN when absent or not a number).
+double overrideValue(const std::vector<std::string>& set, const std::string& key) {
+  for (auto& o : set)
+    if (o.rfind(key + "=", 0) == 0) {
+      char* end = nullptr;
+      const std::string v = o.substr(key.size() + 1);
+      const double x = std::strtod(v.c_str(), &end);
+      if (end != v.c_str()) return x;
+    }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+// Whether a and b are related by the factor r (within rounding of the written values).
+bool sameRatio(double a, double b) { return std::abs(a - b) <= 1e-9 * std::abs(b); }
+
+std::map<std::string, std::string> machineInfo() {
+  std::map<std::string, std::string> m;
+  m["cores"] = std::to_string(std::thread::hardware_concurrency());
+  std::ifstream cpu("/proc/cpuinfo");
+  for (std::string line; std::getline(cpu, line);)
+    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos) {
+      m["cpu"] = line.substr(line.find(':') + 2);
+      break;
+    }
+  const std::time_t now = std::time(nullptr);
+  char d[16];
+  std::strftime(d, sizeof d, "%Y-%m-%d", std::gmtime(&now));
+  m["date"] = d;
+  m["compiler"] = build::kCompilerId;
+  return m;
+}
+
 }  // namespace
 
 StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::function<void(const std::string&)>& log) {
   StudyResult res;
   res.spec = s;
+  res.machine = machineInfo();
   const bool scalar = s.metric.rfind("diag.", 0) == 0 || s.metric == "tessellation";
-  Run ref = scalar ? Run{} : timedRun(s, assets, s.reference);
+  Run ref = scalar ? Run{} : timedRun(s, assets, s.reference, false, nullptr);
   res.referenceSeconds = ref.seconds;
   if (log) log(cat(s.name, ": reference ", ref.seconds, " s"));
+  std::vector<Buffer> levels;
   for (const std::string& v : s.values) {
-    Run r = timedRun(s, assets, {s.parameter + "=" + v});
+    Timing t;
+    Run r = timedRun(s, assets, {s.parameter + "=" + v}, true, &t);
     StudyPoint pt;
     if (scalar) {
       pt.rms = pt.max = r.scalar;
     } else {
-      BufferDiff d = diffBuffers(ref.metric, r.metric, defaultTolerances().at("*"));
-      if (d.verdict == Verdict::kUnusable) fail(s.path, v, "the metric buffer changed size: " + d.message);
-      for (auto& fd : d.fields) { pt.rms = std::max(pt.rms, fd.rms); pt.max = std::max(pt.max, fd.maxAbs); }
+      pt.rms = rmsDifference(ref.metric, r.metric, s, v);
+      pt.max = maxDifference(ref.metric, r.metric);
+      levels.push_back(std::move(r.metric));
     }
     pt.value = v;
     char* end = nullptr;
     pt.x = std::strtod(v.c_str(), &end);
     if (end == v.c_str()) pt.x = std::numeric_limits<double>::quiet_NaN();
-    pt.seconds = r.seconds;
+    pt.seconds = t.median;
+    pt.secondsLo = t.lo;
+    pt.secondsHi = t.hi;
+    pt.timedRuns = t.runs;
     pt.stageSeconds = r.stages;
     pt.also = r.also;
     pt.frames = r.frames;
     res.points.push_back(pt);
-    if (log) log(cat(s.name, ": ", s.parameter, " = ", v, "  rms ", pt.rms, "  max ", pt.max, "  ", r.seconds, " s"));
+    if (log) log(cat(s.name, ": ", s.parameter, " = ", v, "  rms ", pt.rms, "  max ", pt.max, "  ", t.median, " s (", t.runs, " runs)"));
   }
-  for (size_t i = 1; i < res.points.size(); ++i) {
-    const auto &a = res.points[i - 1], &b = res.points[i];
-    // The parameter doubles (iterations, segments) or halves (a time step) between them.
-    const bool doubles = std::abs(b.x - 2 * a.x) < 1e-9 * std::abs(b.x), halves = std::abs(a.x - 2 * b.x) < 1e-9 * std::abs(a.x);
-    if (std::isfinite(a.x) && (doubles || halves) && a.rms > 0 && b.rms > 0)
-      res.observedOrders.push_back(std::log2(a.rms / b.rms));
+  analyseStudy(res, levels, scalar ? nullptr : &ref.metric);
+  return res;
+}
+
+void analyseStudy(StudyResult& res, const std::vector<Buffer>& levels, const Buffer* reference) {
+  const StudySpec& s = res.spec;
+  auto& P = res.points;
+  if (reference) {
+    const auto [scale, eps] = magnitudeAndEpsilon(*reference);
+    res.floor = roundingFloor(scale, eps);
+  }
+  for (auto& p : P) p.belowFloor = !(p.rms > res.floor);
+  const size_t n = P.size();
+  const bool numeric = n >= 2 && std::all_of(P.begin(), P.end(), [](const StudyPoint& p) { return std::isfinite(p.x) && p.x > 0; });
+  if (numeric) {
+    // The step size h falls as the parameter refines: 1/x when the values grow (grid cells,
+    // iterations, segments), x when they shrink (a time step).
+    const bool grows = P[1].x > P[0].x;
+    auto h = [&](double x) { return grows ? 1 / x : x; };
+    const double refX = overrideValue(s.reference, s.parameter);
+    if (std::isfinite(refX) && refX > 0) res.referenceRatio = h(P.back().x) / h(refX);
+    // Consecutive levels' differences; the reference is the next level when it continues
+    // the values' ratio.
+    if (!levels.empty()) {
+      for (size_t i = 0; i + 1 < n; ++i) P[i].toNext = rmsDifference(levels[i], levels[i + 1], s, P[i + 1].value);
+      if (res.referenceRatio > 1 && sameRatio(res.referenceRatio, h(P[n - 2].x) / h(P[n - 1].x))) P[n - 1].toNext = P[n - 1].rms;
+    }
+    // What the order is fitted on: the level differences (reference-free) for buffers, the
+    // errors themselves where they are against an exact answer.
+    std::vector<double> hs, qs;
+    for (auto& p : P) {
+      const double q = levels.empty() ? p.rms : p.toNext;
+      const bool asymptotic = !(s.fitFrom > 0) || h(p.x) <= h(s.fitFrom) * (1 + 1e-12);
+      if (asymptotic && std::isfinite(q) && q > res.floor) {
+        hs.push_back(h(p.x));
+        qs.push_back(q);
+      }
+    }
+    if (s.declaredOrder > 0) {
+      res.fitSource = levels.empty() ? "exact" : "levels";
+      res.fit = fitOrder(hs, qs);
+      res.check = checkOrder(res.fit, s.declaredOrder);
+      for (size_t i = 0; i + 1 < hs.size(); ++i) res.pairOrders.push_back(std::log2(qs[i] / qs[i + 1]) / std::log2(hs[i] / hs[i + 1]));
+      if (res.referenceRatio > 1 && res.fit.levels >= 2 && res.fit.order > 0)
+        res.referenceError = richardsonError(P.back().rms, res.referenceRatio, res.fit.order);
+    } else {
+      for (size_t i = 0; i + 1 < n; ++i)
+        if (!P[i].belowFloor && !P[i + 1].belowFloor) res.reductions.push_back(P[i].rms / P[i + 1].rms);
+    }
+    std::vector<double> ts, es;
+    for (auto& p : P)
+      if (!p.belowFloor) {
+        ts.push_back(p.seconds);
+        es.push_back(p.rms);
+      }
+    // Only where time buys something measurable: three points, and the slowest point's first
+    // quartile at least 1.5x the fastest point's third (a sweep whose times overlap in
+    // their noise has no price to fit).
+    auto byTime = [](const StudyPoint& x, const StudyPoint& y) { return x.seconds < y.seconds; };
+    const StudyPoint& fast = *std::min_element(P.begin(), P.end(), byTime);
+    const StudyPoint& slow = *std::max_element(P.begin(), P.end(), byTime);
+    const bool costs = ts.size() >= 3 && slow.secondsLo >= 1.5 * fast.secondsHi;
+    res.halvingCost = costs ? halvingCost(ts, es) : std::numeric_limits<double>::quiet_NaN();
   }
   // The knee: the first point from which every further step cuts the error by less than
   // 25% (more time buys little accuracy there); none if the last step still cuts more.
-  for (size_t i = res.points.size(); i-- > 1;) {
-    const double a = res.points[i - 1].rms, b = res.points[i].rms;
+  for (size_t i = n; i-- > 1;) {
+    const double a = P[i - 1].rms, b = P[i].rms;
     if (!(a > 0) || b <= 0.75 * a) break;
     res.knee = int(i - 1);
   }
-  return res;
 }
 
 namespace {
@@ -288,7 +491,8 @@ std::string axisLabel(double v) {
 }
 }  // namespace
 
-void writeLogLogPlot(const std::string& path, const std::string& xLabel, const std::vector<double>& x, const std::vector<double>& y) {
+void writeLogLogPlot(const std::string& path, const std::string& xLabel, const std::string& yLabel, const std::vector<double>& x,
+                     const std::vector<double>& y, int sdk, int knee) {
   const int W = 480, H = 320, m = 40;
   std::vector<float> img(size_t(W) * H * 3, 1.0f);
   auto put = [&](int px, int py, float r, float g, float b) {
@@ -324,11 +528,26 @@ void writeLogLogPlot(const std::string& path, const std::string& xLabel, const s
     }
     for (int dy = -3; dy <= 3; ++dy)
       for (int dx = -3; dx <= 3; ++dx) put(px + dx, py + dy, 0.8f, 0.1f, 0.1f);
+    // Rings: the SDK 11 default green (inner), the knee orange (outer).
+    for (int k = -9; k <= 9; ++k)
+      for (int w = 0; w < 2; ++w) {
+        if (int(i) == sdk) {
+          const int r = 6 + w;
+          put(px + k * r / 9, py - r, 0.1f, 0.6f, 0.1f); put(px + k * r / 9, py + r, 0.1f, 0.6f, 0.1f);
+          put(px - r, py + k * r / 9, 0.1f, 0.6f, 0.1f); put(px + r, py + k * r / 9, 0.1f, 0.6f, 0.1f);
+        }
+        if (int(i) == knee) {
+          const int r = 9 + w;
+          put(px + k * r / 9, py - r, 1.0f, 0.55f, 0.0f); put(px + k * r / 9, py + r, 1.0f, 0.55f, 0.0f);
+          put(px - r, py + k * r / 9, 1.0f, 0.55f, 0.0f); put(px + r, py + k * r / 9, 1.0f, 0.55f, 0.0f);
+        }
+      }
     lx = px;
     ly = py;
   }
   drawText(img, W, H, float(W / 2 - 3 * int(xLabel.size())), float(H - m + 16), xLabel + " (log)");
-  drawText(img, W, H, 4, 8, "RMS error (log)");
+  drawText(img, W, H, 4, 8, yLabel + " (log)");
+  if (sdk >= 0 || knee >= 0) drawText(img, W, H, float(W / 2 - 40), 8, std::string(sdk >= 0 ? "inner ring: SDK 11 default  " : "") + (knee >= 0 ? "outer ring: knee" : ""));
   drawText(img, W, H, 2, float(H - m - 4), axisLabel(std::pow(10.0, y0)));
   drawText(img, W, H, 2, float(m - 4), axisLabel(std::pow(10.0, y1)));
   drawText(img, W, H, float(m - 10), float(H - m + 4), axisLabel(std::pow(10.0, x0)));
@@ -336,103 +555,344 @@ void writeLogLogPlot(const std::string& path, const std::string& xLabel, const s
   writePngLinear(path, W, H, img);
 }
 
+namespace {
+// Numbers in the report: 3 significant digits (the data files keep every bit).
+std::string g3(double v) {
+  if (!std::isfinite(v)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v);
+  return b;
+}
+bool isScalarMetric(const StudySpec& s) { return s.metric.rfind("diag.", 0) == 0 || s.metric == "tessellation"; }
+std::string errorName(const StudySpec& s) { return isScalarMetric(s) ? "error" : "RMS error"; }
+std::string timedWhat(const StudySpec& s) {
+  if (s.metric == "tessellation") return "`geom.tessellate` alone (the tessellation of the simulated guides, all in one call)";
+  if (s.timedStages.empty()) return "every stage that ran";
+  std::string o;
+  for (size_t i = 0; i < s.timedStages.size(); ++i) o += (i ? ", `" : "`") + s.timedStages[i] + "`";
+  return o + " (the stages the knob changes)";
+}
+}  // namespace
+
 std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
+  const StudySpec& s = r.spec;
   std::ostringstream os;
-  os << "### " << (r.spec.title.empty() ? r.spec.name : r.spec.title) << "\n\n";
-  os << "`hairref converge " << fs::path(r.spec.path).filename().string() << "`: `" << r.spec.parameter << "`";
-  if (r.spec.reference.empty() || r.spec.metric.rfind("diag.", 0) == 0 || r.spec.metric == "tessellation") {
-    os << ", metric `" << r.spec.metric << "` (the value itself; no reference run).\n\n";
+  os << "### " << (s.title.empty() ? s.name : s.title) << "\n\n";
+  os << "`hairref converge " << fs::path(s.path).filename().string() << "`: `" << s.parameter << "`";
+  if (s.reference.empty() || isScalarMetric(s)) {
+    os << ", metric `" << s.metric << "` (the value itself; no reference run).";
   } else {
     os << " against the reference (";
-    for (size_t i = 0; i < r.spec.reference.size(); ++i) os << (i ? ", " : "") << "`" << r.spec.reference[i] << "`";
-    os << "), metric `" << r.spec.metric << "` (RMS and max absolute error), reference time " << r.referenceSeconds << " s.\n\n";
+    for (size_t i = 0; i < s.reference.size(); ++i) os << (i ? ", " : "") << "`" << s.reference[i] << "`";
+    os << "), metric `" << s.metric << "` (RMS and max absolute error), reference time " << g3(r.referenceSeconds) << " s.";
   }
-  const bool stages = r.spec.simOnly;  // simulation studies list every stage's time (absent = not built)
-  if (r.spec.simulatedTime > 0) os << "Every run ends at simulated time " << r.spec.simulatedTime << " (frames = time / sim.dt).\n\n";
-  os << "| " << r.spec.parameter << " | RMS error | max error |";
-  for (auto& a : r.spec.also) os << " " << a << " |";
-  os << (r.spec.simulatedTime > 0 ? " frames |" : "") << " time s |" << (stages ? " stages (ms, all frames) |" : "") << "\n|---|---|---|";
-  for (size_t i = 0; i < r.spec.also.size(); ++i) os << "---|";
-  os << (r.spec.simulatedTime > 0 ? "---|" : "") << "---|" << (stages ? "---|" : "") << "\n";
+  os << " Time: " << timedWhat(s) << ", the median of repeated runs with its interquartile range.\n\n";
+  const bool stages = s.simOnly;  // simulation studies list every stage's time (absent = not built)
+  const bool levels = std::any_of(r.points.begin(), r.points.end(), [](const StudyPoint& p) { return std::isfinite(p.toNext); });
+  if (s.simulatedTime > 0) os << "Every run ends at simulated time " << s.simulatedTime << " (frames = time / sim.dt).\n\n";
+  os << "| " << s.parameter << " | " << errorName(s) << " | max error |" << (levels ? " to next level |" : "");
+  for (auto& a : s.also) os << " " << a << " |";
+  os << (s.simulatedTime > 0 ? " frames |" : "") << " time s | spread s | runs |" << (stages ? " stages (ms, all frames) |" : "") << "\n|---|---|---|";
+  if (levels) os << "---|";
+  for (size_t i = 0; i < s.also.size(); ++i) os << "---|";
+  os << (s.simulatedTime > 0 ? "---|" : "") << "---|---|---|" << (stages ? "---|" : "") << "\n";
   for (auto& p : r.points) {
-    os << "| " << p.value << " | " << p.rms << " | " << p.max << " |";
-    for (double a : p.also) os << " " << a << " |";
-    if (r.spec.simulatedTime > 0) os << " " << p.frames << " |";
-    os << " " << p.seconds << " |";
+    os << "| " << p.value << " | " << g3(p.rms) << (p.belowFloor && p.rms > 0 ? " (rounding)" : "") << " | " << g3(p.max) << " |";
+    if (levels) os << " " << g3(p.toNext) << " |";
+    for (double a : p.also) os << " " << g3(a) << " |";
+    if (s.simulatedTime > 0) os << " " << p.frames << " |";
+    os << " " << g3(p.seconds) << " | " << g3(p.secondsLo) << "-" << g3(p.secondsHi) << " | " << p.timedRuns << " |";
     if (stages) {
       for (auto& [st, sec] : p.stageSeconds) os << " " << st.substr(st.find('.') + 1) << " " << std::round(sec * 1e4) / 10;
       os << " |";
     }
     os << "\n";
   }
-  if (!r.observedOrders.empty()) {
-    os << "\nObserved order (log2 of the error ratio as the parameter doubles or halves):";
-    for (double o : r.observedOrders) os << " " << std::round(o * 100) / 100;
-    if (r.spec.declaredOrder > 0) os << " (declared " << r.spec.declaredOrder << ")";
-    os << "\n";
+  os << "\n";
+  if (r.floor > 0) os << "Rounding floor " << g3(r.floor) << " (16 ulps of the reference's largest magnitude): errors at or below it are rounding and stay out of the fits.\n\n";
+  if (s.declaredOrder > 0) {
+    os << "**Order** (declared " << s.declaredOrder << "), fitted on "
+       << (r.fitSource == "levels" ? "the differences between consecutive levels (no reference needed)" : "the errors against the exact answer");
+    if (s.fitFrom > 0) os << " from `" << s.parameter << " = " << s.fitFrom << "` on (coarser levels are not yet asymptotic)";
+    if (r.fit.levels >= 2) {
+      os << " over " << r.fit.levels << " levels: " << g3(r.fit.order);
+      if (r.fit.levels >= 3) os << ", 95% interval [" << g3(r.fit.lo) << ", " << g3(r.fit.hi) << "]";
+      os << "; pairwise";
+      for (double o : r.pairOrders) os << " " << g3(o);
+    }
+    os << ". Check: " << (r.check.pass ? "pass" : "FAIL") << ", " << r.check.why << ".\n\n";
+    if (r.referenceRatio > 0) {
+      os << "The reference's step is " << g3(r.referenceRatio) << "x finer than the finest level's";
+      if (std::isfinite(r.referenceError))
+        os << "; its own RMS error by Richardson extrapolation (the fitted order) is about " << g3(r.referenceError) << ", "
+           << g3(100 * r.referenceError / r.points.back().rms) << "% of the finest level's error";
+      os << ".\n\n";
+    }
+  } else if (hasCurve(r)) {
+    const std::string note = s.orderNote.empty() ? "none declared" : s.orderNote;
+    os << "**No order**: " << note << (note.back() == '.' ? "" : ".");
+    if (!r.reductions.empty()) {
+      os << " Error reduction per step:";
+      for (double f : r.reductions) os << " " << g3(f) << "x";
+    }
+    os << "\n\n";
   }
-  if (!hasCurve(r)) {  // a choice between named variants (float or double): no curve, no knee
-    os << "\n";
-    return os.str();
-  }
+  if (!hasCurve(r)) return os.str();  // a choice between named variants (float or double): no curve, no knee
+  if (std::isfinite(r.halvingCost))
+    os << "To halve the error: " << (r.halvingCost > 1000 ? std::string("over 1000") : g3(r.halvingCost))
+       << "x the time (log-log fit of error against time over the measured range, rounding-level points left out).\n\n";
+  else if (r.points.size() >= 3)
+    os << "To halve the error: no price measurable (the time does not grow across the range by more than its noise, or the error does not fall with it).\n\n";
   if (r.knee >= 0) {
     const auto& k = r.points[size_t(r.knee)];
-    os << "\nKnee: `" << r.spec.parameter << " = " << k.value << "` (RMS " << k.rms << ", " << k.seconds
+    os << "Knee: `" << s.parameter << " = " << k.value << "` (" << errorName(s) << " " << g3(k.rms) << ", " << g3(k.seconds)
        << " s): from there on each step cuts the error by less than 25%.";
   } else {
-    os << "\nNo knee in this range: the last step still cuts the error by 25% or more.";
+    os << "No knee in this range: the last step still cuts the error by 25% or more.";
   }
-  if (!r.spec.sdkDefault.empty()) {
-    for (auto& p : r.points)
-      if (p.value == r.spec.sdkDefault) {
-        os << " The SDK 11 default (`" << r.spec.sdkDefault << "`) has RMS " << p.rms << " in " << p.seconds << " s";
-        if (r.knee >= 0 && r.points[size_t(r.knee)].rms > 0)
-          os << ": " << p.rms / r.points[size_t(r.knee)].rms << "x the knee's error at " << (r.points[size_t(r.knee)].seconds > 0 ? p.seconds / r.points[size_t(r.knee)].seconds : 0.0) << "x its time";
-        os << ".";
-      }
-  }
-  os << "\n\n![error](" << prefix << r.spec.name << "_error.png) ![time](" << prefix << r.spec.name << "_time.png)\n\n";
+  for (auto& p : r.points)
+    if (!s.sdkDefault.empty() && p.value == s.sdkDefault) {
+      os << " The SDK 11 default (`" << s.sdkDefault << "`) has " << errorName(s) << " " << g3(p.rms) << " in " << g3(p.seconds) << " s";
+      if (r.knee >= 0 && r.points[size_t(r.knee)].rms > 0 && r.points[size_t(r.knee)].seconds > 0)
+        os << ": " << g3(p.rms / r.points[size_t(r.knee)].rms) << "x the knee's error at " << g3(p.seconds / r.points[size_t(r.knee)].seconds) << "x its time";
+      os << ".";
+    }
+  os << "\n\n![error](" << prefix << s.name << "_error.png) ![time](" << prefix << s.name << "_time.png)\n\n";
   return os.str();
 }
 
+namespace {
+double jnum(const nlohmann::json& j, const char* k) {
+  return j.contains(k) && j[k].is_number() ? j[k].get<double>() : std::numeric_limits<double>::quiet_NaN();
+}
+}  // namespace
+
 void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
   fs::create_directories(dir);
-  const std::string base = (fs::path(dir) / r.spec.name).string();
+  const StudySpec& s = r.spec;
+  const std::string base = (fs::path(dir) / s.name).string();
   std::ofstream csv(base + ".csv");
-  csv << "value,x,rms_error,max_error,seconds,frames";
-  for (auto& a : r.spec.also) csv << "," << a;
+  csv << "value,x,rms_error,max_error,to_next_level,seconds,seconds_q1,seconds_q3,timed_runs,frames";
+  for (auto& a : s.also) csv << "," << a;
   csv << "\n";
   nlohmann::json j;
-  j["study"] = r.spec.name;
-  j["parameter"] = r.spec.parameter;
-  j["metric"] = r.spec.metric;
-  j["reference"] = r.spec.reference;
+  j["study"] = s.name;
+  j["file"] = fs::path(s.path).filename().string();
+  j["title"] = s.title;
+  j["parameter"] = s.parameter;
+  j["metric"] = s.metric;
+  j["reference"] = s.reference;
+  j["fixed"] = s.fixed;
+  j["also"] = s.also;
+  j["timed_stages"] = s.timedStages;
+  j["order_note"] = s.orderNote;
+  j["sim_only"] = s.simOnly;
+  j["simulated_time"] = s.simulatedTime;
+  j["sdk_default"] = s.sdkDefault;
+  j["declared_order"] = s.declaredOrder;
+  j["fit_from"] = s.fitFrom;
   j["reference_seconds"] = r.referenceSeconds;
-  j["observed_orders"] = r.observedOrders;
-  j["also"] = r.spec.also;
-  j["title"] = r.spec.title.empty() ? r.spec.name : r.spec.title;
+  j["fit"] = {{"source", r.fitSource}, {"order", r.fit.order}, {"lo", r.fit.lo}, {"hi", r.fit.hi}, {"levels", r.fit.levels}};
+  j["check"] = {{"pass", r.check.pass}, {"resolved", r.check.resolved}, {"why", r.check.why}};
+  j["pair_orders"] = r.pairOrders;
+  j["reductions"] = r.reductions;
+  j["reference_ratio"] = r.referenceRatio;
+  j["reference_error"] = r.referenceError;  // NaN is written as null
+  j["rounding_floor"] = r.floor;
+  j["halving_cost"] = r.halvingCost;
   j["knee"] = r.knee;  // index into points, -1: none in the range
-  j["sdk_default"] = r.spec.sdkDefault;
-  j["declared_order"] = r.spec.declaredOrder;
-  if (r.spec.simulatedTime > 0) j["simulated_time"] = r.spec.simulatedTime;
+  j["machine"] = r.machine;
   std::vector<double> xs, es, ts;
+  int sdk = -1;
   for (auto& p : r.points) {
-    csv << p.value << "," << p.x << "," << p.rms << "," << p.max << "," << p.seconds << "," << p.frames;
+    if (p.value == s.sdkDefault) sdk = int(&p - r.points.data());
+    csv << p.value << "," << p.x << "," << p.rms << "," << p.max << "," << p.toNext << "," << p.seconds << "," << p.secondsLo << ","
+        << p.secondsHi << "," << p.timedRuns << "," << p.frames;
     for (double a : p.also) csv << "," << a;
     csv << "\n";
     nlohmann::json also;
-    for (size_t i = 0; i < p.also.size(); ++i) also[r.spec.also[i]] = p.also[i];
-    j["points"].push_back({{"value", p.value}, {"rms_error", p.rms}, {"max_error", p.max}, {"seconds", p.seconds}, {"frames", p.frames},
-                           {"also", also}, {"stages", p.stageSeconds}});
+    for (size_t i = 0; i < p.also.size(); ++i) also[s.also[i]] = p.also[i];
+    j["points"].push_back({{"value", p.value}, {"x", p.x}, {"rms_error", p.rms}, {"max_error", p.max}, {"to_next_level", p.toNext},
+                           {"below_floor", p.belowFloor}, {"seconds", p.seconds}, {"seconds_q1", p.secondsLo}, {"seconds_q3", p.secondsHi},
+                           {"timed_runs", p.timedRuns}, {"frames", p.frames}, {"also", also}, {"stages", p.stageSeconds}});
     xs.push_back(p.x);
     es.push_back(p.rms);
     ts.push_back(p.seconds);
   }
-  std::ofstream(base + ".json") << j.dump(2);
+  std::ofstream(base + ".json") << j.dump(2) << "\n";
   std::ofstream(base + ".md") << studyMarkdown(r, "");
   if (!hasCurve(r)) return;  // named variants: no plot
-  writeLogLogPlot(base + "_error.png", r.spec.parameter, xs, es);
-  writeLogLogPlot(base + "_time.png", "seconds", ts, es);
+  writeLogLogPlot(base + "_error.png", s.parameter, errorName(s), xs, es, sdk, r.knee);
+  writeLogLogPlot(base + "_time.png", "seconds", errorName(s), ts, es, sdk, r.knee);
+}
+
+StudyResult readStudyJson(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) fail(path, "", "cannot open the study result");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(f);
+  } catch (const nlohmann::json::exception& e) {
+    fail(path, "", cat("JSON: ", e.what()));
+  }
+  try {
+    StudyResult r;
+    StudySpec& s = r.spec;
+    s.name = j.at("study");
+    s.path = j.at("file");
+    s.title = j.at("title");
+    s.parameter = j.at("parameter");
+    s.metric = j.at("metric");
+    s.reference = j.at("reference").get<std::vector<std::string>>();
+    s.fixed = j.at("fixed").get<std::vector<std::string>>();
+    s.also = j.at("also").get<std::vector<std::string>>();
+    s.timedStages = j.at("timed_stages").get<std::vector<std::string>>();
+    s.orderNote = j.at("order_note");
+    s.simOnly = j.at("sim_only");
+    s.simulatedTime = j.at("simulated_time");
+    s.sdkDefault = j.at("sdk_default");
+    s.declaredOrder = j.at("declared_order");
+    s.fitFrom = j.at("fit_from");
+    r.referenceSeconds = j.at("reference_seconds");
+    const auto& fit = j.at("fit");
+    r.fitSource = fit.at("source");
+    r.fit.order = jnum(fit, "order");
+    r.fit.lo = jnum(fit, "lo");
+    r.fit.hi = jnum(fit, "hi");
+    r.fit.levels = fit.at("levels");
+    r.check.pass = j.at("check").at("pass");
+    r.check.resolved = j.at("check").at("resolved");
+    r.check.why = j.at("check").at("why");
+    r.pairOrders = j.at("pair_orders").get<std::vector<double>>();
+    r.reductions = j.at("reductions").get<std::vector<double>>();
+    r.referenceRatio = j.at("reference_ratio");
+    r.referenceError = jnum(j, "reference_error");
+    r.floor = j.at("rounding_floor");
+    r.halvingCost = jnum(j, "halving_cost");
+    r.knee = j.at("knee");
+    r.machine = j.at("machine").get<std::map<std::string, std::string>>();
+    for (auto& q : j.at("points")) {
+      StudyPoint p;
+      p.value = q.at("value");
+      p.x = jnum(q, "x");
+      p.rms = jnum(q, "rms_error");
+      p.max = jnum(q, "max_error");
+      p.toNext = jnum(q, "to_next_level");
+      p.belowFloor = q.at("below_floor");
+      p.seconds = q.at("seconds");
+      p.secondsLo = q.at("seconds_q1");
+      p.secondsHi = q.at("seconds_q3");
+      p.timedRuns = q.at("timed_runs");
+      p.frames = q.at("frames");
+      for (auto& a : s.also) p.also.push_back(jnum(q.at("also"), a.c_str()));
+      p.stageSeconds = q.at("stages").get<std::map<std::string, double>>();
+      r.points.push_back(p);
+    }
+    return r;
+  } catch (const nlohmann::json::exception& e) {
+    fail(path, "", cat("not a study result: ", e.what()));
+  }
+}
+
+namespace {
+// The report's stage of a study, from its name.
+std::string stageOf(const std::string& n) {
+  auto starts = [&](const char* p) { return n.rfind(p, 0) == 0; };
+  if (starts("effect-")) return "5 Effects on demand";
+  if (starts("sim-") || starts("density-") || starts("wind-") || n == "precision-sim" || n == "precision-density" || n == "precision-wind") return "1 Simulation";
+  if (starts("tessellation-") || n == "strand-count" || n == "lod" || n == "precision-tessellate" || n == "precision-interpolate") return "2 Geometry";
+  if (starts("render-") || starts("shadows-") || starts("transparency-") || n == "precision-render") return "3 Rendering";
+  return "4 Other";
+}
+// Where the SDK default sits on a curve: its point, or a log-log interpolation between the
+// two measured values around it ("" when outside the range or not a number).
+bool sdkDefaultPoint(const StudyResult& r, double* e, double* t, bool* interpolated) {
+  char* end = nullptr;
+  const double x = std::strtod(r.spec.sdkDefault.c_str(), &end);
+  if (r.spec.sdkDefault.empty() || end == r.spec.sdkDefault.c_str()) return false;
+  const StudyPoint *lo = nullptr, *hi = nullptr;
+  for (auto& p : r.points) {
+    if (p.x == x) { *e = p.rms; *t = p.seconds; *interpolated = false; return true; }
+    if (p.x < x && (!lo || p.x > lo->x)) lo = &p;
+    if (p.x > x && (!hi || p.x < hi->x)) hi = &p;
+  }
+  if (!lo || !hi || !(lo->rms > 0 && hi->rms > 0 && lo->seconds > 0 && hi->seconds > 0)) return false;
+  const double w = std::log(x / lo->x) / std::log(hi->x / lo->x);
+  *e = std::exp((1 - w) * std::log(lo->rms) + w * std::log(hi->rms));
+  *t = std::exp((1 - w) * std::log(lo->seconds) + w * std::log(hi->seconds));
+  *interpolated = true;
+  return true;
+}
+}  // namespace
+
+std::string accuracyReport(const std::vector<StudyResult>& results, const std::string& prefix) {
+  std::vector<const StudyResult*> order;
+  for (auto& r : results) order.push_back(&r);
+  std::stable_sort(order.begin(), order.end(), [](const StudyResult* a, const StudyResult* b) { return stageOf(a->spec.name) < stageOf(b->spec.name); });
+  std::ostringstream os;
+  const auto m = results.empty() ? std::map<std::string, std::string>{} : results.front().machine;
+  auto get = [&](const char* k) { auto it = m.find(k); return it == m.end() ? std::string("?") : it->second; };
+  os << "# Accuracy: what each knob's error costs in time\n\n"
+     << "Made by `bash scripts/run_studies.sh` on " << get("cores") << " cores (" << get("cpu") << "), " << get("compiler") << ", "
+     << get("date") << ": `hairref converge data/studies/*.toml` writes each study's CSV and JSON into `docs/accuracy/`, and "
+     << "`hairref converge --report docs/accuracy` writes this page from them alone (a test derives it again and compares). "
+     << "The times are hairref's CPU times; the GPU build's time per point is not here yet: it needs the H100 run of issue 13.\n\n"
+     << "Each study sweeps one scene key and measures the error of one buffer against a reference run (a converged solve, a "
+        "truth mode, a finer grid, more samples), or a value against its exact answer, and the time of the stages the knob "
+        "changes. Rules:\n\n"
+     << "- **Orders** are fitted by least squares over every level above the rounding floor, with a 95% interval (Student t); "
+        "for buffers on the differences between consecutive levels, which need no reference, so a reference only a few times "
+        "finer cannot bias them. A declared order passes its check when the fit lies within 0.5 of it, which rejects the "
+        "neighbouring orders. Where a reference is a few times finer than the finest level, its own error is estimated by "
+        "Richardson extrapolation with the fitted order. Studies without an order (iteration counts converge geometrically, "
+        "samples statistically) say why and give the error's reduction per step instead.\n"
+     << "- **Rounding floor**: errors within 16 ulps of the reference's largest magnitude are rounding, marked and left out.\n"
+     << "- **Time**: the median of repeated runs (at least 5, or 3 when a run takes a second, then until the median moves by "
+        "less than 2%, at most 25 runs or 20 s), the interquartile range as the spread; \"to halve the error\" is 2^(-1/q) "
+        "for the log-log slope q of error against time.\n"
+     << "- **Knee**: the first point from which every further step cuts the error by less than 25%.\n\n"
+     << "Grid-resolution studies use world units (`interhair.units`, `wind.units`) so that every resolution means the same "
+        "field. float32-against-double studies isolate one stage where its inputs can be made the same numbers in both runs. "
+        "The effect-* studies give each effect's cost: with an effect off its stage is absent (never constructed, zero time).\n\n"
+     << "## Summary: orders, the price of accuracy, knees and the SDK 11 defaults\n\n"
+     << "| stage | study | order (declared) | to halve the error | knee | SDK 11 default | default's error / knee's | default's time / knee's |\n"
+     << "|---|---|---|---|---|---|---|---|\n";
+  for (const StudyResult* r : order) {
+    if (!hasCurve(*r) || r->points.size() < 2) continue;  // float / double, effect on / off: no curve
+    std::string ord = "-";
+    if (r->spec.declaredOrder > 0)
+      ord = r->fit.levels >= 2 ? cat(g3(r->fit.order), r->fit.levels >= 3 ? cat(" [", g3(r->fit.lo), ", ", g3(r->fit.hi), "]") : std::string(), " (",
+                                     r->spec.declaredOrder, r->check.pass ? (r->check.resolved ? ", pass)" : ", pass, interval wide)") : ", FAIL)")
+                               : cat("- (", r->spec.declaredOrder, ")");
+    const std::string halve = !std::isfinite(r->halvingCost) ? "-" : r->halvingCost > 1000 ? "over 1000x time" : g3(r->halvingCost) + "x time";
+    const std::string knee = r->knee >= 0 ? cat("`", r->points[size_t(r->knee)].value, "` (", g3(r->points[size_t(r->knee)].rms), ")") : "none in range";
+    std::string c0 = "-", c1, c2;
+    double e, t;
+    bool interp;
+    if (sdkDefaultPoint(*r, &e, &t, &interp)) {
+      c0 = cat("`", r->spec.sdkDefault, "`", interp ? " (interpolated)" : "");
+      if (r->knee >= 0 && r->points[size_t(r->knee)].rms > 0 && r->points[size_t(r->knee)].seconds > 0) {
+        c1 = g3(e / r->points[size_t(r->knee)].rms) + "x";
+        c2 = g3(t / r->points[size_t(r->knee)].seconds) + "x";
+      } else {
+        c1 = g3(e);
+        c2 = g3(t) + " s";
+      }
+    }
+    os << "| " << stageOf(r->spec.name).substr(2) << " | " << (r->spec.title.empty() ? r->spec.name : r->spec.title) << " | " << ord << " | " << halve
+       << " | " << knee << " | " << c0 << " | " << c1 << " | " << c2 << " |\n";
+  }
+  os << "\n";
+  std::string current;
+  for (const StudyResult* r : order) {
+    const std::string st = stageOf(r->spec.name);
+    if (st != current) {
+      os << "## " << st.substr(2) << "\n\n";
+      current = st;
+    }
+    os << studyMarkdown(*r, prefix);
+  }
+  return os.str();
 }
 
 }  // namespace hairref

@@ -5,29 +5,40 @@
 // time). Studies are TOML files under data/studies/ (docs/accuracy.md lists them):
 //   [study] name, scene (relative to the study file), parameter, values, metric, reference
 //   (overrides of the reference run), fixed (overrides of every run), frames, sim_only,
-//   declared_order (0: none), sdk_default, also (further diag.* metrics of the same runs,
-//   reported as extra columns), simulated_time (> 0: each run's frame count is
-//   round(simulated_time / sim.dt) of that run, so a time-step sweep ends at one time)
+//   declared_order (0: none), fit_from (the parameter value from which the order is fitted:
+//   coarser levels are shown but not yet asymptotic), order_note (why no order applies, when none is declared),
+//   sdk_default, also (further diag.* metrics of the same runs, reported as extra columns),
+//   simulated_time (> 0: each run's frame count is round(simulated_time / sim.dt) of that
+//   run, so a time-step sweep ends at one time), timed_stages (the stages the knob changes:
+//   a point's time is theirs alone; absent: every stage that ran)
 // Metrics: a buffer name (RMS/max difference against the reference run), "image",
 // "shadow", "coverage" (the frame's float images), "diag.<field>" (a diagnostic of the
 // last frame itself, e.g. diag.max_rel_length_error or diag.wind_rms_divergence), or "tessellation" (the tessellated
 // polyline's midpoint distance to the exact curve of the simulated guides).
+#include <cmath>
 #include <functional>
 #include <map>
 #include <string>
 #include <vector>
+
+#include "study/orders.h"
 
 namespace hairref {
 
 struct StudySpec {
   std::string path, name, title, scene, parameter, metric;
   std::vector<std::string> values;  // TOML values as written, e.g. "8" or "\"bspline\""
-  std::vector<std::string> fixed, reference, also;
+  std::vector<std::string> fixed, reference, also, timedStages;
+  std::string orderNote;  // why no order applies (declared_order 0)
   int frames = 1;
   double simulatedTime = 0;
   bool simOnly = true;
   double declaredOrder = 0;
+  double fitFrom = 0;  // 0: every level
   std::string sdkDefault;  // the SDK 11 value of the parameter, placed on the curve in the report
+  // Timing: each point runs at least this often (3 when a run takes a second or more), then
+  // until its median time is stable (docs/accuracy.md says the rule). Tests set 1.
+  int minTimedRuns = 5;
 };
 
 StudySpec loadStudy(const std::string& path);
@@ -36,8 +47,14 @@ struct StudyPoint {
   std::string value;
   double x = 0;           // numeric value (NaN when not a number)
   double rms = 0, max = 0;
-  double seconds = 0;     // wall time of the measured stages over all frames
-  std::map<std::string, double> stageSeconds;
+  double seconds = 0;     // median wall time of the timed stages over all frames
+  double secondsLo = 0, secondsHi = 0;  // the quartiles of the timed runs (the spread)
+  int timedRuns = 0;
+  std::map<std::string, double> stageSeconds;  // every stage, of the median run
+  // RMS difference to the next finer level (the reference when it continues the sequence),
+  // which needs no reference: orders of declared-order buffer studies are fitted on it.
+  double toNext = std::nan("");
+  bool belowFloor = false;  // the error is rounding (roundingFloor), left out of fits
   std::vector<double> also;  // the values of spec.also, in order
   int frames = 0;
 };
@@ -46,16 +63,42 @@ struct StudyResult {
   StudySpec spec;
   double referenceSeconds = 0;
   std::vector<StudyPoint> points;
-  std::vector<double> observedOrders;  // log2(e(a) / e(b)) between consecutive values where b = 2a or a = 2b
-  int knee = -1;                       // index of the knee: past it, doubling the time buys < 25% error
+  // Declared-order studies: the order fitted over the levels ("levels": on the differences
+  // between consecutive levels, reference-free; "exact": on the errors against an exact
+  // answer), the pairwise orders between consecutive levels, and the check of the
+  // declared order. Other numeric studies: the error's reduction factor per step.
+  OrderFit fit;
+  std::string fitSource;
+  std::vector<double> pairOrders, reductions;
+  OrderCheck check;
+  double referenceRatio = 0;  // how many times finer the reference's step is than the finest level's (0: not a level)
+  double referenceError = std::nan("");  // Richardson's estimate of the reference's own RMS error
+  double floor = 0;           // the rounding floor of the metric (0: none applies)
+  double halvingCost = std::nan("");  // time factor to halve the error (orders.h)
+  int knee = -1;  // index of the knee: from it on, every further step cuts the error by < 25%
+  std::map<std::string, std::string> machine;  // cores, cpu, date, compiler of the run
 };
 
 StudyResult runStudy(const StudySpec& s, const std::string& assetsDir, const std::function<void(const std::string&)>& log = {});
+// The analysis runStudy ends with, over r.points (value, x, rms, max, seconds set): the
+// rounding floor from the reference's magnitude (buffer metrics; null: none), the levels'
+// differences (levels: each point's metric buffer, empty for scalar metrics), the order fit
+// and its check or the reductions, the reference's Richardson error, the halving cost and
+// the knee. Public so that tests can feed it sequences of a known order.
+struct Buffer;
+void analyseStudy(StudyResult& r, const std::vector<Buffer>& levels, const Buffer* reference);
 // CSV, JSON, <name>.md and <name>_error.png / <name>_time.png into dir.
 void writeStudyOutputs(const StudyResult& r, const std::string& dir);
+// A result as writeStudyOutputs wrote it (its JSON): everything the report prints.
+StudyResult readStudyJson(const std::string& path);
 std::string studyMarkdown(const StudyResult& r, const std::string& imagePrefix);
+// docs/accuracy.md from the results (scripts/run_studies.sh): the summary (knees, SDK
+// defaults, the price of halving the error, orders) and each stage's sections.
+std::string accuracyReport(const std::vector<StudyResult>& results, const std::string& imagePrefix);
 
-// A log-log line plot with markers (x > 0, y > 0), written as PNG.
-void writeLogLogPlot(const std::string& path, const std::string& xLabel, const std::vector<double>& x, const std::vector<double>& y);
+// A log-log line plot with markers (x > 0, y > 0), written as PNG; the points at indices
+// `sdk` (the SDK 11 default) and `knee` get rings (-1: none).
+void writeLogLogPlot(const std::string& path, const std::string& xLabel, const std::string& yLabel, const std::vector<double>& x,
+                     const std::vector<double>& y, int sdk = -1, int knee = -1);
 
 }  // namespace hairref
