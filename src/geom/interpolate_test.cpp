@@ -1,6 +1,8 @@
 // Interpolation and the extra bases: analytic answers and statistical checks.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <cmath>
 
 #include "geom/geom.h"
@@ -232,6 +234,25 @@ TEST(Multi, CollisionFixBlendsTowardTheClumpStrandAndReducesPenetration) {
     EXPECT_LT(d1.penetratingAfter, d1.penetratingBefore / 4);
   }
   EXPECT_EQ(d0.penetratingBefore, d0.penetratingAfter);  // off: nothing changes
+  // The fix itself is local: with blend B, each strand's vertices before firstHit - B + 1
+  // (where the blend weight (v - firstHit + B) / B reaches 0) keep the unfixed bits; from
+  // the first collision on (weight 1) they have left the barycentric position; tangents
+  // stay unit. `on` holds the last run (blend 3).
+  uint32_t blended = 0;
+  for (uint32_t k = 0; k < 300; ++k) {
+    const uint32_t c = off.firstCollision[k], o = off.offsets[k], M = off.offsets[k + 1] - o;
+    ASSERT_EQ(on.firstCollision[k], c);
+    for (uint32_t v = 0; v < M; ++v) {
+      const bool before = c == 0xFFFFFFFFu || int64_t(v) <= int64_t(c) - 3;
+      if (before) {
+        EXPECT_EQ(std::memcmp(&on.pos[o + v], &off.pos[o + v], sizeof(on.pos[o + v])), 0) << "strand " << k << " vertex " << v;
+      } else if (v >= c && length(on.pos[o + v].xyz() - off.pos[o + v].xyz()) > 0) {
+        ++blended;
+      }
+      EXPECT_NEAR(length(on.tangent[o + v].xyz()), 1.0, 1e-12);
+    }
+  }
+  EXPECT_GT(blended, 0u);
   // The first-collision buffer names the first vertex inside.
   for (uint32_t k = 0; k < 300; ++k) {
     uint32_t c = off.firstCollision[k];

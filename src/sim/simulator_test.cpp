@@ -95,26 +95,25 @@ TEST(Simulator, NanInOneVertexIsReportedAndContainedToItsStrand) {
   c.density->threshold = 0.5;
   c.density->strength = 0.5;
   c.density->grid = 16;
-  Simulator<float> clean(c, a), dirty(c, a);
-  clean.step(Mat4::identity(), 0);
+  // dirty: a NaN in strand 7; restored: the same strand put back at its rest pose by hand,
+  // which is what containment does. The density grid couples the strands, so only this
+  // comparison is exact: the NaN must leave no trace but the restored strand, bit for bit.
+  Simulator<float> dirty(c, a), restored(c, a);
   dirty.step(Mat4::identity(), 0);
-  // Inject NaN into strand 7, vertex 5.
+  restored.step(Mat4::identity(), 0);
   const uint32_t bad = a.strandOffsets[7] + 5;
   dirty.state().pos[bad].x = std::numeric_limits<float>::quiet_NaN();
+  for (uint32_t i = a.strandOffsets[7]; i < a.strandOffsets[8]; ++i) {
+    const Vec4f& r = a.positions[i];  // the rest pose under the identity head
+    restored.state().pos[i] = restored.state().prev[i] = Vec4f(Mat4::identity().transformPoint(Vec3f(r.xyz())), r.w);
+  }
   SimDiagnostics d = dirty.step(Mat4::identity(), 1);
-  clean.step(Mat4::identity(), 1);
+  SimDiagnostics dr = restored.step(Mat4::identity(), 1);
   EXPECT_EQ(d.strandsReset, 1u);
   EXPECT_EQ(d.nonFinite, 1u);  // counted before containment restored the strand
+  EXPECT_EQ(dr.strandsReset, 0u);
   for (auto& p : dirty.state().pos) ASSERT_TRUE(isFinite(p.xyz()));
-  // Strands far from strand 7 are unaffected bit for bit except through the density
-  // grid, which now sees strand 7 at rest: check a strand's distance stays tiny.
-  double maxDiff = 0;
-  for (uint32_t s = 0; s < a.strandCount(); ++s) {
-    if (s == 7) continue;
-    for (uint32_t i = a.strandOffsets[s]; i < a.strandOffsets[s + 1]; ++i)
-      maxDiff = std::max(maxDiff, double(length(dirty.state().pos[i].xyz() - clean.state().pos[i].xyz())));
-  }
-  EXPECT_LT(maxDiff, 0.05);
+  EXPECT_TRUE(sameBits(dirty.state(), restored.state()));
 }
 
 TEST(Simulator, EffectsNotNamedAreNotConstructed) {
@@ -133,7 +132,7 @@ TEST(Simulator, EffectsNotNamedAreNotConstructed) {
   EXPECT_GE(w.heldBytes("sim.density"), 32u * 32 * 32 * 8);
 }
 
-TEST(Simulator, StiffnessBlendsRootToTipAndSdkRulesApply) {
+TEST(Simulator, StiffnessBlendsRootToTipAndTheGenericSpeedRulesApply) {
   HairAsset a = smallAsset(2);
   SimConfig c;
   c.stiffness = 0.8;
@@ -159,7 +158,10 @@ TEST(Simulator, StiffnessBlendsRootToTipAndSdkRulesApply) {
   applyVerlet(ip, off, st, in);
   double kEff = 0.5;  // 0.1 x 5
   EXPECT_NEAR(st.pos[2].y, -10 * (0.07 + 1.13 * (1 - kEff)) * 0.01, 1e-15);
-  // Fast vertices get half the force.
+  // Fast vertices get half the force, gravity included: the generic solver's rule. The SDK
+  // halves only force.w, before gravity is added; the sdk11 profile does that
+  // (Sdk11Integrate.FastVertexHalvesForceWBeforeGravity), and docs/simulation.md lists the
+  // difference.
   SimState<double> fast = initialState<double>(rest);
   fast.prev[2].x = -1.0;  // speed 1 > 0.5
   ip.fastSpeed = 0.5;
