@@ -117,6 +117,25 @@ LoadedAssets loadSceneAssets(const Scene& sc) {
   } else {
     a.triangulationSource = "none: the asset has no root uv; give assets.triangulation for multi-strand interpolation";
   }
+  if (as.replicate > 1) {
+    // Copies after the triangulation, so that a triangulation file keeps matching the
+    // asset as shipped; each copy's triangles index its own guides.
+    const uint32_t S = a.strandCount(), V = a.vertexCount();
+    const size_t T = a.guideTriangles.size(), U = a.rootUv.size(), P = a.sourcePositions.size();
+    a.positions.reserve(size_t(V) * as.replicate);
+    for (uint32_t c = 1; c < as.replicate; ++c) {
+      const Vec3f d(as.replicateOffset * double(c));
+      for (uint32_t i = 0; i < V; ++i) a.positions.push_back(Vec4f(a.positions[i].xyz() + d, a.positions[i].w));
+      for (uint32_t k = 1; k <= S; ++k) a.strandOffsets.push_back(a.strandOffsets[k] + c * V);
+      for (size_t u = 0; u < U; ++u) a.rootUv.push_back(a.rootUv[u]);
+      for (size_t i = 0; i < P; ++i) a.sourcePositions.push_back(a.sourcePositions[i] + as.replicateOffset * double(c));
+      for (size_t t = 0; t < T; ++t)
+        a.guideTriangles.push_back({a.guideTriangles[t][0] + c * S, a.guideTriangles[t][1] + c * S, a.guideTriangles[t][2] + c * S});
+    }
+    a.notes.push_back(cat("strands replicated ", as.replicate, "x (", a.strandCount(), " guides, ", a.vertexCount(), " vertices), copy c moved by c x (",
+                          as.replicateOffset.x, ", ", as.replicateOffset.y, ", ", as.replicateOffset.z, ")"));
+    a.validate(sc.path);
+  }
   if (sc.animation.kind == "recorded") la.animation = loadRecordedTransforms(inDir(sc, sc.animation.file), sc.animation.accumulate);
   if (sc.animation.kind == "scripted") la.animation = scripted(sc.animation);
   auto loadMap = [&](const std::string& f) {

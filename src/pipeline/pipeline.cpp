@@ -10,6 +10,7 @@
 #include <map>
 #include <tuple>
 #include <type_traits>
+#include <utility>
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -251,7 +252,7 @@ struct EngineT : Engine {
       };
     StageTimer timer = [&](const char* st, double sec) { P.timeOf(st) += sec; };
     out.sim = sim.step(head, frame, snapshots ? &observe : nullptr, &timer);
-    const SimState<Real>& state = sim.state();
+    const SimState<Real>& state = std::as_const(sim).state();  // read-only: keeps the head stage skippable
     const std::string ix = "g_StrandOffsets";
     if (dump(ix)) out.buffers.push_back(buf(ix, "sim", Format::R32_UINT, off, "first vertex of each guide, plus the total"));
     if constexpr (std::is_same_v<Real, float>)

@@ -208,6 +208,8 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     a.meshes = s.strings("meshes");
     a.triangulation = s.string("triangulation", "");
     a.scale = s.number("scale", 1.0, 0.0, 1e6, true);
+    a.replicate = uint32_t(s.integer("replicate", 1, 1, 1000));
+    a.replicateOffset = s.vec3("replicate_offset", {0, 0, 0});
     Section p = s.sub("procedural");
     if (p.present() && a.kind != "procedural") p.failAt(nullptr, "", "an [assets.procedural] table needs assets.kind = \"procedural\"");
     a.procedural.guides = uint32_t(p.integer("guides", 166, 1, 100000));
@@ -345,6 +347,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     sc.stiffnessMap = s.string("stiffness_map", "");
     sim.noMovePull = s.number("no_move_pull", 0.525, 0.0, 1.0);
     sim.skipStatic = s.boolean("skip_static", true);
+    sim.diagnostics = s.boolean("diagnostics", true);
     sim.initialProjection = int(s.integer("initial_projection", 0, 0, 1000000));
     sim.updateFrames = s.boolean("frames", false);
     sim.seed = sc.seed;

@@ -25,6 +25,10 @@ struct AssetSpec {
   std::vector<std::string> meshes;  // render meshes (.obj / .sdkmesh), relative to dir
   std::string triangulation;        // optional multi-strand triangulation file
   double scale = 1.0;               // uniform scale applied to strands and meshes on load
+  // Copies of every strand (a large-asset benchmark from a shipped one): copy c is moved by
+  // c * replicateOffset, its uv, triangles and pins copied. 1: the asset as loaded.
+  uint32_t replicate = 1;
+  Vec3d replicateOffset{0, 0, 0};
   ProceduralParams procedural;
   // sdk11
   std::string hairFile = "hair_vertices.txt";

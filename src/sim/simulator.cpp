@@ -167,13 +167,15 @@ SimDiagnostics Simulator<Real>::stepSdk11(const Mat4& head, uint64_t frame, cons
     // (nearly perpendicular segments); counted so the run says so (docs/sdk11.md).
     for (const Vec4<Real>& v : frames_) d.nonFiniteFrames += !isFinite(v.xyz());
     if (timer && *timer) (*timer)("sim.update_particles", sw.seconds());
-    Stopwatch sm;
-    ObstacleSet set;
-    set.implicits = obstacles_;
-    set.prepare();
-    measure(rest_, cfg_.collisions ? &set : nullptr, off_, state_, &d, &restBend_, double(cfg_.sdk11.g_timeStep));
     d.iterationsUsed = cfg_.sdk11.g_NumTotalConstraintIterations;
-    if (timer && *timer) (*timer)("sim.measure", sm.seconds());
+    if (cfg_.diagnostics) {
+      Stopwatch sm;
+      ObstacleSet set;
+      set.implicits = obstacles_;
+      set.prepare();
+      measure(rest_, cfg_.collisions ? &set : nullptr, off_, state_, &d, &restBend_, double(cfg_.sdk11.g_timeStep));
+      if (timer && *timer) (*timer)("sim.measure", sm.seconds());
+    }
   }
   return d;
 }
@@ -218,10 +220,18 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
   // ---- sim.head
   {
     Stopwatch sw;
-    restWorldUnder(head);
-    applyHeadTransform(head, asset_.positions, off_, state_);
+    // Nothing per vertex when the head has not moved since the last step's head stage and
+    // nobody has written the state since: the pinned vertices sit where that stage put them
+    // (no solver moves a pinned vertex), the rest targets are that head's, and the last
+    // step ended with containment.
+    if (cfg_.skipStatic && headCurrent_ && head == headApplied_) {
+      ++skippedHead_;
+    } else {
+      restWorldUnder(head);
+      applyHeadTransform(head, asset_.positions, off_, state_);
+      containNonFinite(&contained);
+    }
     moveObstacles(head);
-    containNonFinite(&contained);
     time("sim.head", sw);
   }
   const Vec3d shift(head.m[3][0], head.m[3][1], head.m[3][2]);
@@ -297,13 +307,15 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
     Stopwatch sw;
     containNonFinite(&contained);  // first, so a restored strand's frames follow its rest pose
     if (cfg_.updateFrames) updateFrames(cfg_.shape.frameBlend, off_, state_, &frames_);
-    measure(rest_, cfg_.collisions ? &set : nullptr, off_, state_, &d, &restBend_, ip.dt);
+    if (cfg_.diagnostics) measure(rest_, cfg_.collisions ? &set : nullptr, off_, state_, &d, &restBend_, ip.dt);
     d.nonFinite += contained.nonFinite;
     d.strandsReset += contained.strandsReset;
     if (cfg_.updateFrames)
       for (const Vec4<Real>& v : frames_) d.nonFiniteFrames += !isFinite(v.xyz());
     time("sim.measure", sw);
   }
+  headApplied_ = head;
+  headCurrent_ = true;
   if (track) {
     // A fixed point of everything the step writes: the frames too, which keep blending
     // toward their segments (and re-normalising) after the positions have settled.

@@ -43,7 +43,10 @@ struct SimConfig {
   std::optional<DensityParams> density;
   std::optional<WindParams> wind;
   std::optional<MeshSdfParams> meshSdf;  // collide with the asset's first mesh through an SDF
-  bool skipStatic = true;
+  bool skipStatic = true;  // skip work that cannot change a bit: a static step, an unmoved head
+  // The per-step diagnostics (lengths, angles, penetration, energy: sim.measure). Off, a
+  // step reports zeros there; containment of NaN/Inf and its counts stay.
+  bool diagnostics = true;
   // Before the first step, project the rest pose out of the obstacles with this many
   // constraint iterations and zero the velocity (assets whose rest pose intersects their
   // obstacles, like the SDK 11 long hair, otherwise start with a collision "pop").
@@ -71,10 +74,11 @@ class Simulator {
                       const StageTimer* timer = nullptr);
 
   const SimState<Real>& state() const { return state_; }
-  SimState<Real>& state() { return state_; }
+  // Writable access: the next step redoes its head stage in full (it cannot know what changed).
+  SimState<Real>& state() { headCurrent_ = false; return state_; }
   // The state was replaced from outside (a one-step seed): the next step may not be skipped
   // as static, since the last fixed point was another state's.
-  void stateReplaced() { havePrevious_ = false; lastWasFixedPoint_ = false; }
+  void stateReplaced() { havePrevious_ = false; lastWasFixedPoint_ = false; headCurrent_ = false; }
   const std::vector<Real>& rest() const { return rest_; }
   const std::vector<Real>& stiffness() const { return stiffness_; }
   const std::vector<Vec4<Real>>& frames() const { return frames_; }
@@ -98,6 +102,7 @@ class Simulator {
     sdk_->setFluidPasses(std::move(fluid));
   }
   uint64_t skippedSteps() const { return skipped_; }
+  uint64_t skippedHeadStages() const { return skippedHead_; }
   // Bytes held per sub-stage ("sim.density", "sim.wind", ...) or all ("").
   uint64_t heldBytes(const std::string& stage = "") const;
 
@@ -121,6 +126,11 @@ class Simulator {
   std::optional<SdfField> sdf_;
   std::unique_ptr<sdk11::Simulation> sdk_;
   const HeadAnimation* animation_ = nullptr;
+  // The last step's head stage ran under headApplied_ and the state has not been handed out
+  // writable since: pinned vertices, rest targets and finiteness are still that stage's.
+  bool headCurrent_ = false;
+  Mat4 headApplied_;
+  uint64_t skippedHead_ = 0;
   uint64_t sdkNextFrame_ = 0;  // the frame the sdk11 host expects next
   std::vector<Vec3<Real>> hairAccel_, windAccel_;
   WindDiagnostics windDiag_;

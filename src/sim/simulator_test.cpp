@@ -1,6 +1,9 @@
 // The Simulator: stiffness rules, static-step skip, NaN containment, effects on demand.
 #include <gtest/gtest.h>
 
+#include <map>
+#include <utility>
+
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -86,6 +89,53 @@ TEST(Simulator, StaticStepSkipLeavesResultUnchanged) {
   // Moving the head ends the static run.
   SimDiagnostics moved = s.step(Mat4::translation(0.1, 0, 0), 5);
   EXPECT_FALSE(moved.skipped);
+}
+
+// The head stage does nothing per vertex while the head rests, and that changes no bit:
+// against the full stage every step, through a head that rests, moves, rests again, and a
+// state written from outside (which must bring the full stage back, containment included).
+TEST(Simulator, HeadStageSkipsWhileTheHeadRestsAndChangesNoBit) {
+  HairAsset a = smallAsset();
+  SimConfig c;
+  SimConfig full = c;
+  full.skipStatic = false;
+  Simulator<float> s(c, a), r(full, a);
+  const Mat4 moved = Mat4::translation(0.3, 0, 0);
+  for (int f = 0; f < 12; ++f) {
+    const Mat4 head = f < 4 ? Mat4::identity() : f < 6 ? Mat4::translation(0.1 * f, 0, 0) : moved;
+    if (f == 9) {  // a NaN written from outside, in both
+      s.state().pos[a.strandOffsets[3] + 4].y = std::numeric_limits<float>::quiet_NaN();
+      r.state().pos[a.strandOffsets[3] + 4].y = std::numeric_limits<float>::quiet_NaN();
+    }
+    const SimDiagnostics ds = s.step(head, uint64_t(f)), dr = r.step(head, uint64_t(f));
+    ASSERT_TRUE(sameBits(std::as_const(s).state(), std::as_const(r).state())) << "frame " << f;
+    EXPECT_EQ(ds.strandsReset, dr.strandsReset) << "frame " << f;
+  }
+  // Skipped: frames 1-3 (identity again), 7-8 (moved again) and 10-11 (after the write);
+  // full: 0 (first), 4-6 (the head moves), 9 (the state was written).
+  EXPECT_EQ(s.skippedHeadStages(), 7u);
+  EXPECT_EQ(r.skippedHeadStages(), 0u);
+}
+
+TEST(Simulator, DiagnosticsOffSkipMeasuringAndChangeNoBit) {
+  HairAsset a = smallAsset();
+  SimConfig c;
+  SimConfig off = c;
+  off.diagnostics = false;
+  Simulator<float> on(c, a), quiet(off, a);
+  std::map<std::string, int> stagesOn, stagesOff;
+  StageTimer tOn = [&](const char* st, double) { ++stagesOn[st]; }, tOff = [&](const char* st, double) { ++stagesOff[st]; };
+  SimDiagnostics dOn, dOff;
+  for (int f = 0; f < 3; ++f) {
+    dOn = on.step(Mat4::identity(), uint64_t(f), nullptr, &tOn);
+    dOff = quiet.step(Mat4::identity(), uint64_t(f), nullptr, &tOff);
+  }
+  EXPECT_TRUE(sameBits(std::as_const(on).state(), std::as_const(quiet).state()));
+  EXPECT_GT(dOn.maxRelLengthError, 0.0);
+  EXPECT_EQ(dOff.maxRelLengthError, 0.0);
+  EXPECT_EQ(dOff.kineticEnergy, 0.0);
+  EXPECT_EQ(stagesOn.count("sim.measure"), 1u);  // timed
+  EXPECT_EQ(stagesOff.count("sim.measure"), 1u);  // the stage still contains and counts NaN
 }
 
 TEST(Simulator, NanInOneVertexIsReportedAndContainedToItsStrand) {
