@@ -348,6 +348,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     sim.noMovePull = s.number("no_move_pull", 0.525, 0.0, 1.0);
     sim.skipStatic = s.boolean("skip_static", true);
     sim.diagnostics = s.boolean("diagnostics", true);
+    sim.skipUnmovedHead = sim.skipStatic;  // one key: skip what cannot change a bit
     sim.initialProjection = int(s.integer("initial_projection", 0, 0, 1000000));
     sim.updateFrames = s.boolean("frames", false);
     sim.seed = sc.seed;

@@ -406,6 +406,32 @@ TEST(Collide, MeshSdfPushesAPointInsideASphereMeshToItsSurface) {
   EXPECT_NEAR(length(s2.pos[2].xyz()), 2.0, 0.05);
   EXPECT_NEAR(length(s2.pos[3].xyz()), 2.0, 0.1);
   EXPECT_EQ(r, 2u);
+  // The interior-box cull never changes a bit: points on a lattice through the grid and
+  // past it, pushed with the cull and without (an unindexed copy of the field), agree; and
+  // the cull does cull (the ball's interior box is within 2 units, the lattice reaches 3).
+  ASSERT_TRUE(f.interiorIndexed);
+  SdfField unindexed = f;
+  unindexed.interiorIndexed = false;
+  std::vector<Vec4f> lattice;
+  size_t culled = 0;
+  for (int i = -6; i <= 6; ++i)
+    for (int j = -6; j <= 6; ++j)
+      for (int k = -6; k <= 6; ++k) {
+        const Vec3f q(0.5f * i + 0.013f * j, 0.5f * j + 0.007f * k, 0.5f * k);
+        lattice.push_back(Vec4f(q, 1));
+        culled += !f.mayBeInside(Vec3d(q));
+      }
+  EXPECT_GT(culled, lattice.size() / 3);
+  auto offL = one(lattice.size());
+  SimState<float> withCull = initialState<float>(lattice), without = withCull;
+  ObstacleSet other = set;
+  other.sdf = &unindexed;
+  uint64_t r1 = 0, r2 = 0, d1 = 0, d2 = 0;
+  collideObstacles(set, offL, withCull, &r1, &d1);
+  collideObstacles(other, offL, without, &r2, &d2);
+  EXPECT_GT(r1, 0u);
+  EXPECT_EQ(r1, r2);
+  EXPECT_EQ(std::memcmp(withCull.pos.data(), without.pos.data(), withCull.pos.size() * sizeof(Vec4f)), 0);
 }
 
 TEST(DistanceOrders, FusedPerStrandLoopIsBitIdenticalToBatchByBatch) {

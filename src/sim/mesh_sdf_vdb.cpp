@@ -55,6 +55,7 @@ SdfField buildMeshSdf(const TriMesh& mesh, const MeshSdfParams& p) {
     for (int j = 0; j < f.ny; ++j)
       for (int i = 0; i < f.nx; ++i)
         f.phi[(size_t(k) * f.ny + j) * f.nx + i] = acc.getValue(cmin + openvdb::Coord(i, j, k));
+  f.indexInterior();
   return f;
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "core/parallel.h"
@@ -378,6 +379,30 @@ void updateFrames(double blend, const std::vector<uint32_t>& off, const SimState
   });
 }
 
+void SdfField::indexInterior() {
+  for (int a = 0; a < 3; ++a) { negLo[a] = std::numeric_limits<int>::max(); negHi[a] = -1; }
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        if (phi[(size_t(k) * ny + j) * nx + i] < 0) {
+          const int c[3] = {i, j, k};
+          for (int a = 0; a < 3; ++a) { negLo[a] = std::min(negLo[a], c[a]); negHi[a] = std::max(negHi[a], c[a]); }
+        }
+  interiorIndexed = true;
+}
+
+bool SdfField::mayBeInside(const Vec3d& p) const {
+  if (!interiorIndexed) return true;
+  const int dims[3] = {nx, ny, nz};
+  for (int a = 0; a < 3; ++a) {
+    // The same corner index as sample(); its corners are i and i + 1 (clamped there).
+    const double x = std::clamp((p[a] - origin[a]) / voxel, 0.0, double(dims[a] - 1));
+    const int i = std::min(int(std::floor(x)), std::max(0, dims[a] - 2));
+    if (i + 1 < negLo[a] || i > negHi[a]) return false;
+  }
+  return true;
+}
+
 double SdfField::sample(const Vec3d& p, Vec3d* grad) const {
   double g[3];
   int i0[3];
@@ -553,10 +578,11 @@ void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const Obs
       }
       if (set.sdf) {
         // The SDF is sampled in double (a dense reference field, not a GPU buffer).
+        // Outside the interior's box nothing can collide; the gradient only where it will.
         Vec3d q = set.hairToSdf.transformPoint(Vec3d(p));
         Vec3d g;
-        double phi = set.sdf->sample(q, &g);
-        if (phi < 0) {
+        if (set.sdf->mayBeInside(q) && set.sdf->sample(q, nullptr) < 0) {
+          const double phi = set.sdf->sample(q, &g);
           // Along the gradient by the depth; where the gradient vanishes (a point of the
           // medial axis, such as a sphere's centre) along +y, as the implicits push their
           // centre, and counted as degenerate (rule N6).
@@ -811,7 +837,8 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
           }
         }
         if (obs->sdf) {
-          double phi = obs->sdf->sample(obs->hairToSdf.transformPoint(p), nullptr);
+          const Vec3d q = obs->hairToSdf.transformPoint(p);
+          const double phi = obs->sdf->mayBeInside(q) ? obs->sdf->sample(q, nullptr) : 0.0;
           if (phi < -1e-6) { ++pt.pen; pt.maxPen = std::max(pt.maxPen, -phi); }
         }
       }

@@ -197,6 +197,14 @@ struct SdfField {
   bool empty() const { return phi.empty(); }
   // Trilinear distance and its gradient (finite differences of the trilinear field).
   double sample(const Vec3d& p, Vec3d* grad) const;
+  // The index box of the samples with phi < 0 (indexInterior; until then every point may be
+  // inside). A point whose 8 trilinear corners all lie outside it samples phi >= 0 exactly
+  // (a lerp of non-negative values rounds to a non-negative value), so it cannot collide:
+  // mayBeInside is a cull that never changes a result.
+  void indexInterior();
+  bool mayBeInside(const Vec3d& p) const;
+  bool interiorIndexed = false;
+  int negLo[3] = {0, 0, 0}, negHi[3] = {-1, -1, -1};
 };
 
 struct ObstacleSet {

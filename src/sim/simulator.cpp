@@ -224,7 +224,7 @@ SimDiagnostics Simulator<Real>::step(const Mat4& head, uint64_t frame, const Sim
     // nobody has written the state since: the pinned vertices sit where that stage put them
     // (no solver moves a pinned vertex), the rest targets are that head's, and the last
     // step ended with containment.
-    if (cfg_.skipStatic && headCurrent_ && head == headApplied_) {
+    if (cfg_.skipUnmovedHead && headCurrent_ && head == headApplied_) {
       ++skippedHead_;
     } else {
       restWorldUnder(head);

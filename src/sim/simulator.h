@@ -43,7 +43,8 @@ struct SimConfig {
   std::optional<DensityParams> density;
   std::optional<WindParams> wind;
   std::optional<MeshSdfParams> meshSdf;  // collide with the asset's first mesh through an SDF
-  bool skipStatic = true;  // skip work that cannot change a bit: a static step, an unmoved head
+  bool skipStatic = true;       // skip a step that cannot change a bit (a fixed point, head at rest)
+  bool skipUnmovedHead = true;  // the head stage does nothing per vertex while the head rests
   // The per-step diagnostics (lengths, angles, penetration, energy: sim.measure). Off, a
   // step reports zeros there; containment of NaN/Inf and its counts stay.
   bool diagnostics = true;

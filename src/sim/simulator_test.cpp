@@ -98,7 +98,7 @@ TEST(Simulator, HeadStageSkipsWhileTheHeadRestsAndChangesNoBit) {
   HairAsset a = smallAsset();
   SimConfig c;
   SimConfig full = c;
-  full.skipStatic = false;
+  full.skipUnmovedHead = false;
   Simulator<float> s(c, a), r(full, a);
   const Mat4 moved = Mat4::translation(0.3, 0, 0);
   for (int f = 0; f < 12; ++f) {

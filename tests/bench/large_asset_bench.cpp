@@ -46,15 +46,20 @@ bool skipWithoutData(benchmark::State& st) {
   return true;
 }
 
-// A full simulation step (the scene's 20 iterations, spheres): range(1) = 1 with the mesh
-// SDF, 0 without. Counters: each stage's ms per step, ns per vertex-iteration of the whole
-// step.
+// A full simulation step (the scene's 20 iterations): range(1) = 0 the spheres, 1 spheres
+// and the mesh SDF, 2 no collisions and no diagnostics (the distance constraints with the
+// step's fixed costs). Counters: each stage's ms per step, ns per vertex-iteration of the
+// whole step. The static-step skip is off (the same state would be skipped).
 void BM_LargeSimStep(benchmark::State& st) {
   if (skipWithoutData(st)) return;
   ThreadLimit tl(int(st.range(0)));
   const Large& L = *large();
   SimConfig c = L.scene.sim;
-  if (st.range(1) == 0) c.meshSdf.reset();
+  if (st.range(1) != 1) c.meshSdf.reset();
+  if (st.range(1) == 2) {
+    c.collisions = false;
+    c.diagnostics = false;
+  }
   c.skipStatic = false;
   Simulator<float> sim(c, L.assets.hair, L.assets.rootStiffness);
   std::map<std::string, double> stageSeconds;
@@ -67,10 +72,11 @@ void BM_LargeSimStep(benchmark::State& st) {
   const double vi = double(L.assets.hair.vertexCount()) * c.distance.iterations;
   st.counters["ns_per_vertex_iter"] = benchmark::Counter(vi, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
   for (auto& [name, sec] : stageSeconds) st.counters[name.substr(4) + "_ms"] = sec * 1000.0 / double(st.iterations());
-  st.SetLabel(std::to_string(L.assets.hair.vertexCount()) + " vertices" + (st.range(1) ? ", mesh SDF" : ", spheres only") +
+  st.SetLabel(std::to_string(L.assets.hair.vertexCount()) + " vertices" +
+              (st.range(1) == 0 ? ", spheres" : st.range(1) == 1 ? ", spheres + mesh SDF" : ", no collisions or diagnostics") +
               ", threads=" + std::to_string(tl.threads()));
 }
-BENCHMARK(BM_LargeSimStep)->Args({1, 0})->Args({2, 0})->Args({1, 1})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_LargeSimStep)->ArgsProduct({{1, 2}, {0, 1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The distance constraints alone: 20 even/odd iterations on the stretched rest pose.
 void BM_LargeDistance(benchmark::State& st) {
