@@ -10,6 +10,7 @@
 #include <limits>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 #include <toml++/toml.h>
@@ -292,19 +293,16 @@ Run timedRun(const StudySpec& s, const std::string& assets, const std::vector<st
   return first;
 }
 
-// The larger RMS over the fields of b against a (both the same layout).
-double rmsDifference(const Buffer& a, const Buffer& b, const StudySpec& s, const std::string& where) {
+// The larger RMS and max absolute difference over the fields of b against a (one diff).
+std::pair<double, double> difference(const Buffer& a, const Buffer& b, const StudySpec& s, const std::string& where) {
   BufferDiff d = diffBuffers(a, b, defaultTolerances().at("*"));
   if (d.verdict == Verdict::kUnusable) fail(s.path, where, "the metric buffer changed size: " + d.message);
-  double rms = 0;
-  for (auto& fd : d.fields) rms = std::max(rms, fd.rms);
-  return rms;
-}
-double maxDifference(const Buffer& a, const Buffer& b) {
-  BufferDiff d = diffBuffers(a, b, defaultTolerances().at("*"));
-  double m = 0;
-  for (auto& fd : d.fields) m = std::max(m, fd.maxAbs);
-  return m;
+  double rms = 0, max = 0;
+  for (auto& fd : d.fields) {
+    rms = std::max(rms, fd.rms);
+    max = std::max(max, fd.maxAbs);
+  }
+  return {rms, max};
 }
 
 // The largest finite magnitude in a buffer of float32 or float64 fields only, and that
@@ -337,7 +335,7 @@ double overrideValue(const std::vector<std::string>& set, const std::string& key
   return std::numeric_limits<double>::quiet_NaN();
 }
 
-// Whether a and b are related by the factor r (within rounding of the written values).
+// Whether two ratios are the same (within rounding of the values they come from).
 bool sameRatio(double a, double b) { return std::abs(a - b) <= 1e-9 * std::abs(b); }
 
 std::map<std::string, std::string> machineInfo() {
@@ -375,8 +373,7 @@ StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::f
     if (scalar) {
       pt.rms = pt.max = r.scalar;
     } else {
-      pt.rms = rmsDifference(ref.metric, r.metric, s, v);
-      pt.max = maxDifference(ref.metric, r.metric);
+      std::tie(pt.rms, pt.max) = difference(ref.metric, r.metric, s, v);
       levels.push_back(std::move(r.metric));
     }
     pt.value = v;
@@ -417,7 +414,7 @@ void analyseStudy(StudyResult& res, const std::vector<Buffer>& levels, const Buf
     // Consecutive levels' differences; the reference is the next level when it continues
     // the values' ratio.
     if (!levels.empty()) {
-      for (size_t i = 0; i + 1 < n; ++i) P[i].toNext = rmsDifference(levels[i], levels[i + 1], s, P[i + 1].value);
+      for (size_t i = 0; i + 1 < n; ++i) P[i].toNext = difference(levels[i], levels[i + 1], s, P[i + 1].value).first;
       if (res.referenceRatio > 1 && sameRatio(res.referenceRatio, h(P[n - 2].x) / h(P[n - 1].x))) P[n - 1].toNext = P[n - 1].rms;
     }
     // What the order is fitted on: the level differences (reference-free) for buffers, the
