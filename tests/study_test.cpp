@@ -231,7 +231,8 @@ TEST(Studies, AccuracyPageIsDerivedFromItsCommittedData) {
   const std::string page = accuracyReport(results, "accuracy/");
   std::ifstream f(hairref::test::sourceDir() + "/docs/accuracy.md");
   const std::string doc((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  EXPECT_EQ(page, doc) << "docs/accuracy.md differs from its data: regenerate it with bash scripts/run_studies.sh";
+  EXPECT_EQ(page, doc) << "docs/accuracy.md differs from its data: rewrite it with build/hairref converge --report docs/accuracy "
+                          "> docs/accuracy.md (the report changed), or rerun bash scripts/run_studies.sh (a study changed)";
   for (size_t at = page.find("](accuracy/"); at != std::string::npos; at = page.find("](accuracy/", at + 1)) {
     const std::string img = page.substr(at + 2, page.find(')', at) - at - 2);
     EXPECT_TRUE(std::filesystem::exists(hairref::test::sourceDir() + "/docs/" + img)) << img;
