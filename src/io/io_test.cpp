@@ -545,43 +545,39 @@ TEST(Exr, AHeaderClaimingMoreThanTheFileHoldsIsRefused) {
   writeExr(d + "/ok.exr", 4, 2, rgb, {});
   int w = 0, h = 0;
   EXPECT_EQ(readExrRgb(d + "/ok.exr", &w, &h), rgb);
-  std::string raw = hairref::test::readFile(d + "/ok.exr");
-  const size_t at = raw.find(std::string("dataWindow\0box2i\0", 17));
+  const std::string ok = hairref::test::readFile(d + "/ok.exr");
+  // A copy of ok.exr with int32 values written at byte offsets, as `name` in d.
+  auto patched = [&](const std::string& name, std::vector<std::pair<size_t, int32_t>> edits) {
+    std::string bytes = ok;
+    for (auto [offset, value] : edits) std::memcpy(&bytes[offset], &value, 4);
+    writeFile(d + "/" + name, bytes);
+    return d + "/" + name;
+  };
+  const size_t at = ok.find(std::string("dataWindow\0box2i\0", 17));
   ASSERT_NE(at, std::string::npos);
   const size_t box = at + 17 + 4;  // name, type, then the 4-byte size; then xmin ymin xmax ymax
-  const int32_t big = 8999;
-  std::memcpy(&raw[box + 8], &big, 4);
-  std::memcpy(&raw[box + 12], &big, 4);
-  writeFile(d + "/big.exr", raw);
+  const std::string big = patched("big.exr", {{box + 8, 8999}, {box + 12, 8999}});
   // OpenEXR itself refuses this one at its line offset table (too short for 9,000 lines);
   // the 2^26-pixel bound in readExrRgb backs that up for files that carry the table.
-  expectError([&] { readExrRgb(d + "/big.exr", &w, &h); }, {"big.exr", "cannot read EXR"});
+  expectError([&] { readExrRgb(big, &w, &h); }, {"big.exr", "cannot read EXR"});
   // Found by the long fuzz run (a 10-second timeout): an 81-byte file whose attribute
   // claimed 2 GB, which OpenEXR allocated before looking further; now refused by the
   // header walk.
-  std::string claim = hairref::test::readFile(d + "/ok.exr");
-  const int32_t twoGb = 0x7FFFFFF0;
-  std::memcpy(&claim[at + 17], &twoGb, 4);
-  writeFile(d + "/claim.exr", claim);
+  const std::string claim = patched("claim.exr", {{at + 17, 0x7FFFFFF0}});
   const std::string where = cat("claim.exr:byte ", at + 17);
-  expectError([&] { readExrRgb(d + "/claim.exr", &w, &h); }, {where.c_str(), "attribute 'dataWindow' ('box2i') claims 2147483632 bytes"});
+  expectError([&] { readExrRgb(claim, &w, &h); }, {where.c_str(), "attribute 'dataWindow' ('box2i') claims 2147483632 bytes"});
   // Found by the same run: a channel list whose entries run past its declared size put
   // OpenEXR out of step with the header (it parses them from the stream), into a garbage
   // attribute it allocated at megabytes. Now the list must end exactly at its size.
-  std::string chl = hairref::test::readFile(d + "/ok.exr");
-  const size_t ch = chl.find(std::string("channels\0chlist\0", 16));
+  const size_t ch = ok.find(std::string("channels\0chlist\0", 16));
   ASSERT_NE(ch, std::string::npos);
   int32_t chSize;
-  std::memcpy(&chSize, &chl[ch + 16], 4);
-  const int32_t shorter = chSize - 18;  // one entry (name 'B', 16 bytes) fewer than it holds
-  std::memcpy(&chl[ch + 16], &shorter, 4);
-  writeFile(d + "/chlist.exr", chl);
-  expectError([&] { readExrRgb(d + "/chlist.exr", &w, &h); }, {"chlist.exr:byte", "attribute 'channels' of type 'chlist'"});
-  std::string smallBox = hairref::test::readFile(d + "/ok.exr");
-  const int32_t three = 3;
-  std::memcpy(&smallBox[at + 17], &three, 4);
-  writeFile(d + "/box.exr", smallBox);
-  expectError([&] { readExrRgb(d + "/box.exr", &w, &h); }, {"box.exr:byte", "has size 3; the type is 16 bytes"});
+  std::memcpy(&chSize, &ok[ch + 16], 4);
+  // One entry (name 'B', 16 bytes) fewer than it holds.
+  const std::string chl = patched("chlist.exr", {{ch + 16, chSize - 18}});
+  expectError([&] { readExrRgb(chl, &w, &h); }, {"chlist.exr:byte", "attribute 'channels' of type 'chlist'"});
+  const std::string smallBox = patched("box.exr", {{at + 17, 3}});
+  expectError([&] { readExrRgb(smallBox, &w, &h); }, {"box.exr:byte", "has size 3; the type is 16 bytes"});
   writeFile(d + "/text.exr", "not an image\n");
   expectError([&] { readExrRgb(d + "/text.exr", &w, &h); }, {"text.exr:byte 0", "not an OpenEXR image", "text starting 'not an image'"});
 }

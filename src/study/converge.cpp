@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <tuple>
@@ -146,8 +147,9 @@ double medianOf(std::vector<double> v) {
   const size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
-Timing repeatUntilStable(const std::function<double()>& once, int minRuns) {
-  std::vector<double> t{once()};
+// `first`: the time of a run already made (it counts as the first).
+Timing repeatUntilStable(const std::function<double()>& once, int minRuns, std::optional<double> first = std::nullopt) {
+  std::vector<double> t{first ? *first : once()};
   const int least = t[0] >= 1.0 ? std::min(3, minRuns) : minRuns;
   double total = t[0];
   while (int(t.size()) < 25 && (int(t.size()) < least || total < 20.0)) {
@@ -280,12 +282,10 @@ Run timedRun(const StudySpec& s, const std::string& assets, const std::vector<st
     t = tess;  // repeated inside, on the stage alone
   } else if (timed) {
     std::vector<Run> runs{first};
-    bool firstCall = true;
     t = repeatUntilStable([&] {
-      if (firstCall) { firstCall = false; return first.seconds; }
       runs.push_back(runOnce(s, assets, extra, nullptr));
       return runs.back().seconds;
-    }, s.minTimedRuns);
+    }, s.minTimedRuns, first.seconds);
     first.stages = runs[t.medianRun].stages;
     first.seconds = t.median;
   }

@@ -23,6 +23,9 @@ struct Large {
   Scene scene;
   LoadedAssets assets;
   std::vector<float> rest;
+  // The geometry stages' inputs at rest, made once: tessellated guides, their clump strands.
+  TessellatedGuides<float> tess;
+  InterpolatedStrands<float> strands;
 };
 
 // Null when the shared data is absent.
@@ -36,6 +39,8 @@ const Large* large() {
     p->scene = loadScene(std::string(HAIRREF_SOURCE_DIR) + "/data/scenes/tressfx-ponytail-x3.toml", ov);
     p->assets = loadSceneAssets(p->scene);
     p->rest = restLengths<float>(p->assets.hair.positions, p->assets.hair.strandOffsets);
+    p->tess = tessellate(p->scene.tessellate, p->assets.hair.positions, p->assets.hair.strandOffsets, nullptr);
+    p->strands = interpolateClump(p->scene.interpolate, p->tess);
     return p;
   }();
   return l.get();
@@ -117,10 +122,9 @@ void BM_LargeInterpolate(benchmark::State& st) {
   if (skipWithoutData(st)) return;
   ThreadLimit tl(int(st.range(0)));
   const Large& L = *large();
-  TessellatedGuides<float> t = tessellate(L.scene.tessellate, L.assets.hair.positions, L.assets.hair.strandOffsets, nullptr);
   InterpolatedStrands<float> out;
   for (auto _ : st) {
-    interpolateClump(L.scene.interpolate, t, &out);
+    interpolateClump(L.scene.interpolate, L.tess, &out);
     benchmark::DoNotOptimize(out.pos.data());
   }
   st.counters["strands"] = double(out.offsets.size() - 1);
@@ -131,8 +135,7 @@ void BM_LargeRibbons(benchmark::State& st) {
   if (skipWithoutData(st)) return;
   ThreadLimit tl(int(st.range(0)));
   const Large& L = *large();
-  TessellatedGuides<float> t = tessellate(L.scene.tessellate, L.assets.hair.positions, L.assets.hair.strandOffsets, nullptr);
-  InterpolatedStrands<float> s = interpolateClump(L.scene.interpolate, t);
+  const InterpolatedStrands<float>& s = L.strands;
   Ribbons r;
   for (auto _ : st) {
     expandRibbons(s.pos, s.tangent, s.offsets, L.scene.render.camera.eye, &r);
@@ -147,8 +150,7 @@ void BM_LargeRender(benchmark::State& st) {
   if (skipWithoutData(st)) return;
   ThreadLimit tl(int(st.range(0)));
   const Large& L = *large();
-  TessellatedGuides<float> t = tessellate(L.scene.tessellate, L.assets.hair.positions, L.assets.hair.strandOffsets, nullptr);
-  InterpolatedStrands<float> s = interpolateClump(L.scene.interpolate, t);
+  const InterpolatedStrands<float>& s = L.strands;
   Ribbons r = expandRibbons(s.pos, s.tangent, s.offsets, L.scene.render.camera.eye);
   RenderDiagnostics d;
   for (auto _ : st) {
