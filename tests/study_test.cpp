@@ -195,7 +195,7 @@ TEST(Studies, EachDeclaredOrderCheckFailsASyntheticSequenceOfTheWrongOrder) {
     ++checked;
     const StudyResult right = synthetic(s, s.declaredOrder);
     EXPECT_TRUE(right.check.pass) << s.name << ": " << right.check.why;
-    EXPECT_NEAR(right.fit.order, s.declaredOrder, 0.02) << s.name;
+    EXPECT_NEAR(right.fit.order, s.declaredOrder, 1e-9) << s.name;  // an exact power law: rounding only
     if (s.declaredOrder > 1) {
       const StudyResult lower = synthetic(s, s.declaredOrder - 1);
       EXPECT_FALSE(lower.check.pass) << s.name << " accepts order " << s.declaredOrder - 1 << ": " << lower.check.why;
