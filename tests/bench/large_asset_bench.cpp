@@ -28,21 +28,23 @@ struct Large {
   InterpolatedStrands<float> strands;
 };
 
-// Null when the shared data is absent.
-const Large* large() {
-  static std::unique_ptr<Large> l = []() -> std::unique_ptr<Large> {
-    const auto dir = std::filesystem::path(HAIRREF_SOURCE_DIR).parent_path() / "shared" / "data" / "tressfx-ponytail";
-    if (!std::filesystem::is_directory(dir)) return nullptr;
-    auto p = std::make_unique<Large>();
-    SceneOverrides ov;
-    ov.assetsDir = dir.string();
-    p->scene = loadScene(std::string(HAIRREF_SOURCE_DIR) + "/data/scenes/tressfx-ponytail-x3.toml", ov);
-    p->assets = loadSceneAssets(p->scene);
-    p->rest = restLengths<float>(p->assets.hair.positions, p->assets.hair.strandOffsets);
-    p->tess = tessellate(p->scene.tessellate, p->assets.hair.positions, p->assets.hair.strandOffsets, nullptr);
-    p->strands = interpolateClump(p->scene.interpolate, p->tess);
-    return p;
-  }();
+// The scene with `copies` copies of the ponytail (the file's own 3 unless given); null when
+// the shared data is absent. Each size is loaded once and kept.
+const Large* large(int copies = 0) {
+  static std::map<int, std::unique_ptr<Large>> loaded;
+  auto& l = loaded[copies];
+  if (l) return l.get();
+  const auto dir = std::filesystem::path(HAIRREF_SOURCE_DIR).parent_path() / "shared" / "data" / "tressfx-ponytail";
+  if (!std::filesystem::is_directory(dir)) return nullptr;
+  l = std::make_unique<Large>();
+  SceneOverrides ov;
+  ov.assetsDir = dir.string();
+  if (copies > 0) ov.set.push_back("assets.replicate=" + std::to_string(copies));
+  l->scene = loadScene(std::string(HAIRREF_SOURCE_DIR) + "/data/scenes/tressfx-ponytail-x3.toml", ov);
+  l->assets = loadSceneAssets(l->scene);
+  l->rest = restLengths<float>(l->assets.hair.positions, l->assets.hair.strandOffsets);
+  l->tess = tessellate(l->scene.tessellate, l->assets.hair.positions, l->assets.hair.strandOffsets, nullptr);
+  l->strands = interpolateClump(l->scene.interpolate, l->tess);
   return l.get();
 }
 bool skipWithoutData(benchmark::State& st) {
@@ -160,5 +162,67 @@ void BM_LargeRender(benchmark::State& st) {
   st.counters["triangles"] = double(r.triangles.size());
 }
 BENCHMARK(BM_LargeRender)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
+// Scaling curves: each stage at 1 to 10 copies of the ponytail (4,933 to 49,330 guides),
+// two threads. range(0) = stage (0 simulation step with spheres and the mesh SDF,
+// 1 tessellation, 2 clump interpolation, 3 ribbons, 4 the 640x640 frame with its BVH build),
+// range(1) = copies. Each is called once before the timed loop, so that the output buffers
+// are allocated and touched (steady state: a sequence reuses them). Counters: guides, and bytes = the stage's output buffers (the image's
+// four planes for the frame, the ribbons for ribbons). scripts/scaling.sh fits the exponent.
+void BM_Scaling(benchmark::State& st) {
+  if (skipWithoutData(st)) return;
+  const Large& L = *large(int(st.range(1)));
+  const int stage = int(st.range(0));
+  auto bytes = [](const auto& v) { return double(v.size() * sizeof(v[0])); };
+  double held = 0;
+  if (stage == 0) {
+    SimConfig c = L.scene.sim;
+    c.skipStatic = false;
+    Simulator<float> sim(c, L.assets.hair, L.assets.rootStiffness);
+    uint64_t f = 0;
+    sim.step(Mat4::identity(), f++, nullptr, nullptr);
+    for (auto _ : st) benchmark::DoNotOptimize(sim.step(Mat4::identity(), f++, nullptr, nullptr));
+    held = double(sim.heldBytes());
+  } else if (stage == 1) {
+    TessellatedGuides<float> out;
+    tessellate(L.scene.tessellate, L.assets.hair.positions, L.assets.hair.strandOffsets, &out, nullptr);
+    for (auto _ : st) {
+      tessellate(L.scene.tessellate, L.assets.hair.positions, L.assets.hair.strandOffsets, &out, nullptr);
+      benchmark::DoNotOptimize(out.pos.data());
+    }
+    held = bytes(out.offsets) + bytes(out.pos) + bytes(out.tangent) + bytes(out.frameY) + bytes(out.frameZ) + bytes(out.lengthToRoot);
+  } else if (stage == 2) {
+    InterpolatedStrands<float> out;
+    interpolateClump(L.scene.interpolate, L.tess, &out);
+    for (auto _ : st) {
+      interpolateClump(L.scene.interpolate, L.tess, &out);
+      benchmark::DoNotOptimize(out.pos.data());
+    }
+    held = bytes(out.offsets) + bytes(out.pos) + bytes(out.tangent) + bytes(out.attr) + bytes(out.info) + bytes(out.weights) +
+           bytes(out.firstCollision);
+  } else {
+    const InterpolatedStrands<float>& s = L.strands;
+    Ribbons r = expandRibbons(s.pos, s.tangent, s.offsets, L.scene.render.camera.eye);
+    if (stage == 3) {
+      for (auto _ : st) {
+        expandRibbons(s.pos, s.tangent, s.offsets, L.scene.render.camera.eye, &r);
+        benchmark::DoNotOptimize(r.vertices.data());
+      }
+      held = bytes(r.vertices) + bytes(r.triangles) + bytes(r.segmentVertex);
+    } else {
+      ImageF img;
+      for (auto _ : st) {
+        img = renderFrame(L.scene.render, r, s.tangent, s.attr, L.assets.hair.meshes, nullptr);
+        benchmark::DoNotOptimize(img.rgb.data());
+      }
+      held = bytes(img.rgb) + bytes(img.depth) + bytes(img.coverage) + bytes(img.shadow);
+    }
+  }
+  static const char* names[] = {"sim_step", "tessellate", "interpolate", "ribbons", "render"};
+  st.counters["guides"] = double(L.assets.hair.strandCount());
+  st.counters["bytes"] = held;
+  st.SetLabel(names[stage]);
+}
+BENCHMARK(BM_Scaling)->ArgsProduct({{0, 1, 2, 3, 4}, {1, 2, 4, 7, 10}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
