@@ -100,6 +100,43 @@ void collectFilter(const RTCFilterFunctionNArguments* args) {
     args->valid[i] = 0;
   }
 }
+
+// Alpha-to-coverage: the nearest fragment that covers the sample, under the order (t,
+// geometry, primitive) of the sorted hit list it replaces. Covering hits (a mesh; a strand
+// whose dither passes) are accepted, so Embree shrinks the ray and looks no further behind
+// them; the rest are rejected. Embree offers a hit at t <= tfar (ties included), so keeping
+// the least (t, geom, prim) among the offered covering hits is that order's minimum.
+struct CoverContext {
+  RTCIntersectContext ctx;
+  const std::vector<Vec4f>* attr = nullptr;
+  const uint32_t* segVertex = nullptr;  // per hair primitive / primDivisor: its first strand vertex
+  unsigned primDivisor = 1;
+  double alpha = 1.0;
+  uint32_t sampleIndex = 0;
+  bool found = false;
+  HitRecord best{};
+};
+bool coversSample(uint32_t strand, uint32_t sampleIndex, double alpha) {
+  return double(uniform01(RngKey{0xa2c, strand, sampleIndex, Purpose::kPixelNoise}, 0)) < alpha;
+}
+void coverFilter(const RTCFilterFunctionNArguments* args) {
+  auto* cc = reinterpret_cast<CoverContext*>(args->context);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] != -1) continue;
+    RTCHit h = rtcGetHitFromHitN(args->hit, args->N, i);
+    RTCRay r = rtcGetRayFromRayN(args->ray, args->N, i);
+    bool keep = h.geomID == 1 ||
+                coversSample(uint32_t((*cc->attr)[cc->segVertex[h.primID / cc->primDivisor]].x), cc->sampleIndex, cc->alpha);
+    const HitRecord c{r.tfar, h.geomID, h.primID, h.u, h.v, h.Ng_x, h.Ng_y, h.Ng_z};
+    if (keep && cc->found) {
+      const HitRecord& b = cc->best;
+      keep = c.t != b.t ? c.t < b.t : (c.geom != b.geom ? c.geom < b.geom : c.prim < b.prim);
+    }
+    if (!keep) { args->valid[i] = 0; continue; }
+    cc->best = c;
+    cc->found = true;
+  }
+}
 }  // namespace
 
 ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<Vec4f>& tan,
@@ -267,7 +304,19 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
         Vec3d dir = normalize(f + r * ((2 * sx - 1) * th * aspect) + u * ((1 - 2 * sy) * th));
         // Fragments along this sample's ray: the nearest (opaque) or all of them.
         std::vector<HitRecord> hits;
-        if (p.transparency == Transparency::kOpaque) {
+        if (p.transparency == Transparency::kAlphaToCoverage) {
+          CoverContext cc;
+          rtcInitIntersectContext(&cc.ctx);
+          cc.ctx.filter = coverFilter;
+          cc.attr = &attr;
+          cc.segVertex = curves ? curveSegVertex.data() : rb.segmentVertex.data();
+          cc.primDivisor = curves ? 1 : 2;
+          cc.alpha = p.hairAlpha;
+          cc.sampleIndex = uint32_t(sampleIndex);
+          RTCRayHit rh = makeRay(c.eye, dir);
+          rtcIntersect1(d.scene, &cc.ctx, &rh);
+          if (cc.found) hits.push_back(cc.best);
+        } else if (p.transparency == Transparency::kOpaque) {
           RTCIntersectContext ctx;
           rtcInitIntersectContext(&ctx);
           RTCRayHit rh = makeRay(c.eye, dir);
@@ -304,12 +353,8 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
         Vec3d col = sh.background;
         if (p.transparency == Transparency::kOpaque || p.transparency == Transparency::kAlphaToCoverage) {
           // The nearest fragment that covers this sample (A2C: a strand covers sample k
-          // with probability alpha, from a counter-based dither).
+          // with probability alpha, from a counter-based dither; coverFilter chose it).
           for (const HitRecord& h : hits) {
-            if (p.transparency == Transparency::kAlphaToCoverage && h.geom == 0) {
-              uint32_t strand = uint32_t(attr[segVertex(h.prim)].x);
-              if (!(double(uniform01(RngKey{0xa2c, strand, uint32_t(sampleIndex), Purpose::kPixelNoise}, 0)) < p.hairAlpha)) continue;
-            }
             double vis = 1;
             bool hair = false, mesh = false;
             col = shade(h, dir, int(x), int(y), &vis, &hair, &mesh);

@@ -6,6 +6,7 @@
 #include <limits>
 #include <set>
 
+#include "core/rng.h"
 #include "render/render.h"
 
 using namespace hairref;
@@ -257,6 +258,92 @@ TEST(Trace, ExactTransparencyShowsTheBackgroundThroughAlphaLayers) {
   p.transparency = Transparency::kOpaque;
   img = renderFrame(p, r, tan, attr, {}, &d);
   EXPECT_EQ(img.coverage[8 * 16 + 8], 1.0f);
+}
+
+TEST(Trace, AlphaToCoverageShowsTheNearestStrandThatCoversEachSample) {
+  // Ribbons stacked at z = 0, 1, 2, ... over the centre pixel (every sample ray crosses all
+  // of them). Strand s covers sample k when its dither, the renderer's counter-based draw
+  // u(0xa2c, s, k), is below alpha: each sample shows the nearest covering strand, and a
+  // sample that no strand covers shows the background.
+  auto covers = [](uint32_t strand, uint32_t sample, double alpha) {
+    return double(uniform01(RngKey{0xa2c, strand, sample, Purpose::kPixelNoise}, 0)) < alpha;
+  };
+  // Layer k is strand base + k; each block searches the first base for which its question
+  // is not trivial (the dither is a fixed function, so the search is too).
+  auto stack = [](uint32_t base, int layers, std::vector<Vec4f>* pw, std::vector<Vec4f>* tan, std::vector<Vec4f>* attr,
+                  std::vector<uint32_t>* off) {
+    off->assign(1, 0);
+    for (int k = 0; k < layers; ++k) {
+      for (float y : {-5.0f, 5.0f}) {
+        pw->push_back(Vec4f(0, y, float(k), 2.0f));
+        tan->push_back(Vec4f(0, 1, 0, 0));
+        attr->push_back(Vec4f(float(base + uint32_t(k)), 1, 0.5f, 0));
+      }
+      off->push_back(uint32_t(pw->size()));
+    }
+  };
+  const size_t centre = 8 * 16 + 8;
+  {  // One sample: the depth is that of the first layer whose strand covers sample 0.
+    RenderParams p = frontView(16, 16, 1);
+    p.transparency = Transparency::kAlphaToCoverage;
+    p.hairAlpha = 0.3;
+    std::vector<Vec4f> pw, tan, attr;
+    std::vector<uint32_t> off;
+    uint32_t base = 0;
+    int first = 0;
+    for (;; ++base) {
+      for (first = 0; first < 8 && !covers(base + uint32_t(first), 0, p.hairAlpha);) ++first;
+      if (first > 0 && first < 8) break;
+    }
+    stack(base, 8, &pw, &tan, &attr, &off);
+    ASSERT_GT(first, 0) << "the test needs a front strand that does not cover sample 0";
+    ASSERT_LT(first, 8);
+    Ribbons r = expandRibbons(pw, tan, off, p.camera.eye);
+    ImageF img = renderFrame(p, r, tan, attr, {}, nullptr);
+    EXPECT_EQ(img.coverage[centre], 1.0f);
+    // Pixel (8, 8)'s ray reaches the plane z = k at (10 + k) sqrt(1 + x^2 + y^2), x and y its
+    // slopes (as in EmptySceneIsBackgroundAndARibbonCoversItsPixels); float t to 2e-6.
+    const double th = std::tan(p.camera.fovYDeg * 3.14159265358979323846 / 360), slope = (2 * 8.5 / 16 - 1) * th;
+    const double scale = std::sqrt(1 + 2 * slope * slope);
+    EXPECT_NEAR(img.depth[centre], (10.0 + first) * scale, 2e-6 * 20);
+    p.transparency = Transparency::kOpaque;
+    EXPECT_NEAR(renderFrame(p, r, tan, attr, {}, nullptr).depth[centre], 10.0 * scale, 2e-6 * 20);
+  }
+  {  // Eight samples, two layers: coverage = the fraction of samples either strand covers.
+    RenderParams p = frontView(16, 16, 8);
+    p.transparency = Transparency::kAlphaToCoverage;
+    p.hairAlpha = 0.3;
+    std::vector<Vec4f> pw, tan, attr;
+    std::vector<uint32_t> off;
+    uint32_t base = 0;
+    int covered = 0, front = 0;
+    for (;; ++base) {
+      covered = front = 0;
+      for (uint32_t k = 0; k < 8; ++k) {
+        covered += covers(base, k, p.hairAlpha) || covers(base + 1, k, p.hairAlpha);
+        front += covers(base, k, p.hairAlpha);
+      }
+      if (covered > front && covered < 8) break;
+    }
+    stack(base, 2, &pw, &tan, &attr, &off);
+    ASSERT_GT(covered, front) << "the test needs a sample that only the back strand covers";
+    ASSERT_LT(covered, 8) << "the test needs a sample that no strand covers";
+    Ribbons r = expandRibbons(pw, tan, off, p.camera.eye);
+    ImageF img = renderFrame(p, r, tan, attr, {}, nullptr);
+    EXPECT_EQ(img.coverage[centre], float(covered / 8.0));
+    // The nearest of the eight samples' depths: the layer's distance 10 + z times at most the
+    // pixel's far corner's sqrt(1 + 2 s^2), s = (2 x 9 / 16 - 1) tan(fov / 2) (1.002 here).
+    const double sMax = (2 * 9.0 / 16 - 1) * std::tan(p.camera.fovYDeg * 3.14159265358979323846 / 360);
+    const double z = front > 0 ? 10.0 : 11.0;
+    EXPECT_GE(img.depth[centre], z * (1 - 1e-6));
+    EXPECT_LE(img.depth[centre], z * std::sqrt(1 + 2 * sMax * sMax) * (1 + 1e-6));
+    p.hairAlpha = 1.0;  // every strand covers every sample: the opaque frame's coverage and depth
+    ImageF all = renderFrame(p, r, tan, attr, {}, nullptr);
+    p.transparency = Transparency::kOpaque;
+    ImageF opaque = renderFrame(p, r, tan, attr, {}, nullptr);
+    EXPECT_EQ(all.coverage, opaque.coverage);
+    EXPECT_EQ(all.depth, opaque.depth);
+  }
 }
 
 TEST(Shadows, OpacityMapsCountTheStrandsAboveAPoint) {
