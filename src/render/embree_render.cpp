@@ -5,6 +5,9 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <mutex>
+#include <string>
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -14,12 +17,35 @@
 namespace hairref {
 
 namespace {
+// One Embree device per configuration for the whole run (a device starts its own thread
+// pool; frames and their light views share it). Released at exit.
+RTCDevice sharedDevice(const std::string& cfg) {
+  struct Devices {
+    std::mutex m;
+    std::map<std::string, RTCDevice> byConfig;
+    ~Devices() {
+      for (auto& [c, d] : byConfig) rtcReleaseDevice(d);
+    }
+  };
+  static Devices all;
+  std::lock_guard<std::mutex> lock(all.m);
+  RTCDevice& d = all.byConfig[cfg];
+  if (!d) d = rtcNewDevice(cfg.c_str());
+  if (!d) {
+    all.byConfig.erase(cfg);
+    throw Error("embree: cannot create a device with config '" + cfg + "'");
+  }
+  return d;
+}
+std::string deviceConfig(const std::string& isa) {
+  return "verbose=0" + (isa.empty() || isa == "native" ? std::string() : ",isa=" + isa);
+}
+// A frame's (or light view's) scene on the shared device.
 struct Device {
   RTCDevice dev = nullptr;
   RTCScene scene = nullptr;
   ~Device() {
     if (scene) rtcReleaseScene(scene);
-    if (dev) rtcReleaseDevice(dev);
   }
 };
 void check(RTCDevice d, const char* what) {
@@ -77,7 +103,7 @@ struct CollectContext {
   const Ribbons* ribbons = nullptr;
   const std::vector<Vec4f>* attr = nullptr;
   uint32_t selfStrand = 0xFFFFFFFFu;
-  std::vector<uint32_t> distinct;
+  std::vector<uint32_t>* distinct = nullptr;  // with stopAfter: the distinct strands crossed so far
   bool stopped = false;
 };
 void collectFilter(const RTCFilterFunctionNArguments* args) {
@@ -91,9 +117,9 @@ void collectFilter(const RTCFilterFunctionNArguments* args) {
       bool stop = h.geomID == 1;
       if (!stop) {
         uint32_t strand = uint32_t((*cc->attr)[cc->ribbons->segmentVertex[h.primID / 2]].x);
-        if (strand != cc->selfStrand && std::find(cc->distinct.begin(), cc->distinct.end(), strand) == cc->distinct.end())
-          cc->distinct.push_back(strand);
-        stop = int(cc->distinct.size()) >= cc->stopAfter;
+        auto& seen = *cc->distinct;
+        if (strand != cc->selfStrand && std::find(seen.begin(), seen.end(), strand) == seen.end()) seen.push_back(strand);
+        stop = int(seen.size()) >= cc->stopAfter;
       }
       if (stop) { cc->stopped = true; continue; }  // accept: the occlusion ray ends here
     }
@@ -145,9 +171,8 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
   const auto& pattern = standardSamplePattern(p.samples);
   if (pattern.empty()) throw Error(cat("render: ", p.samples, " samples per pixel is not a D3D11 standard pattern (1, 2, 4, 8, 16)"));
   Device d;
-  std::string cfg = "verbose=0" + (p.embreeIsa.empty() || p.embreeIsa == "native" ? std::string() : ",isa=" + p.embreeIsa);
-  d.dev = rtcNewDevice(cfg.c_str());
-  if (!d.dev) throw Error("embree: cannot create a device with config '" + cfg + "'");
+  const std::string cfg = deviceConfig(p.embreeIsa);
+  d.dev = sharedDevice(cfg);
   if (diag) diag->embreeConfig = cfg;
   d.scene = rtcNewScene(d.dev);
   rtcSetSceneFlags(d.scene, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
@@ -290,6 +315,10 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
   };
 
   parallelFor(size_t(p.height), [&](size_t y) {
+    // Scratch for one row's samples, cleared per sample: no allocation per sample once
+    // the first samples have sized them.
+    std::vector<HitRecord> hits, merged;
+    std::vector<ShadedFragment> frags;
     for (int x = 0; x < p.width; ++x) {
       Vec3d acc(0, 0, 0);
       int hairSamples = 0, hairFragments = 0, sampleIndex = 0;
@@ -303,7 +332,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
         double sx = (double(x) + 0.5 + ox + s[0] / (16.0 * ss)) / p.width, sy = (double(y) + 0.5 + oy + s[1] / (16.0 * ss)) / p.height;
         Vec3d dir = normalize(f + r * ((2 * sx - 1) * th * aspect) + u * ((1 - 2 * sy) * th));
         // Fragments along this sample's ray: the nearest (opaque) or all of them.
-        std::vector<HitRecord> hits;
+        hits.clear();
         if (p.transparency == Transparency::kAlphaToCoverage) {
           CoverContext cc;
           rtcInitIntersectContext(&cc.ctx);
@@ -334,7 +363,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
             return a.t != b.t ? a.t < b.t : (a.geom != b.geom ? a.geom < b.geom : a.prim < b.prim);
           });
           // One fragment per strand crossing: hits on one strand within twice its width merge.
-          std::vector<HitRecord> merged;
+          merged.clear();
           for (const HitRecord& h : hits) {
             if (h.geom == 0) {
               uint32_t v = segVertex(h.prim);
@@ -364,7 +393,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
             break;
           }
         } else {
-          std::vector<ShadedFragment> frags;
+          frags.clear();
           double Aacc = 0;  // fragments behind 1 - 1e-6 accumulated alpha change the colour by < 1e-6
           for (const HitRecord& h : hits) {
             if (Aacc > 1.0 - 1e-6 || (p.transparency == Transparency::kPeel && int(frags.size()) >= p.peelLayers)) break;
@@ -428,9 +457,7 @@ LightView::LightView(const ShadowParams& sp, const Vec3d& towardLight, const std
     : impl_(std::make_unique<Impl>(sp, towardLight, attr)) {
   Impl& I = *impl_;
   const Vec3d& Ld = I.Ld;
-  std::string cfg = "verbose=0" + (isa.empty() || isa == "native" ? std::string() : ",isa=" + isa);
-  I.d.dev = rtcNewDevice(cfg.c_str());
-  if (!I.d.dev) throw Error("embree: cannot create a device with config '" + cfg + "'");
+  I.d.dev = sharedDevice(deviceConfig(isa));
   I.meshes = mergeMeshes(meshes);
   Bounds3d box;
   box.grow(posWidth);
@@ -541,11 +568,19 @@ double LightView::visibility(const Vec3d& p, uint32_t selfStrand, double selfWid
 
 double LightView::transmittance(const Vec3d& pt, uint32_t selfStrand, double selfWidth) const {
   const Impl& I = *impl_;
-  std::vector<HitRecord> hits;
+  // Per-thread scratch, cleared per ray (no allocation per shading point).
+  struct Crossing { uint32_t strand; float t; float width; };
+  thread_local std::vector<HitRecord> hits;
+  thread_local std::vector<uint32_t> distinct;
+  thread_local std::vector<Crossing> crossings;
+  hits.clear();
+  distinct.clear();
+  crossings.clear();
   CollectContext cc;
   rtcInitIntersectContext(&cc.ctx);
   cc.ctx.filter = collectFilter;
   cc.hits = &hits;
+  cc.distinct = &distinct;
   // Stop once the transmittance is certainly below 1e-6: distinct strands are at most the
   // crossings, so (1 - a)^distinct bounds it from above.
   const double a = std::clamp(I.sp.opacity, 0.0, 1.0);
@@ -558,8 +593,6 @@ double LightView::transmittance(const Vec3d& pt, uint32_t selfStrand, double sel
   if (cc.stopped) return 0.0;  // below 1e-6 (documented cutoff of the truth)
     // Strand crossings: hits on one strand closer than twice its width are one crossing
     // (shared ribbon edges and split triangles report the same crossing more than once).
-    struct Crossing { uint32_t strand; float t; float width; };
-    std::vector<Crossing> crossings;
     for (auto& h : hits) {
       if (h.geom == 1) return 0.0;  // a mesh is opaque
       uint32_t v = I.ribbons.segmentVertex[h.prim / 2];

@@ -129,8 +129,9 @@ struct ShadedFragment {
   double alpha;
 };
 // Front-to-back "over" compositing of the first maxLayers fragments in (t, key) order;
-// the same result for any input order. Returns the colour; *coverage = accumulated alpha.
-Vec3d compositeFragments(std::vector<ShadedFragment> frags, int maxLayers, const Vec3d& background, double* coverage);
+// the same result for any input order (frags is sorted in place: the renderer reuses it).
+// Returns the colour; *coverage = accumulated alpha.
+Vec3d compositeFragments(std::vector<ShadedFragment>& frags, int maxLayers, const Vec3d& background, double* coverage);
 KajiyaKay kajiyaKay(const Vec3d& T, const Vec3d& L, const Vec3d& E, double specPower);
 
 struct ImageF {

@@ -215,11 +215,13 @@ TEST(Compositing, SameColourForAnyInputOrderAndTheAnalyticLayerSum) {
   std::vector<ShadedFragment> g;
   for (int k = 0; k < 5; ++k) g.push_back({float(5 - k) * 0.5f, uint32_t(k), Vec3d(0.1 * k, 0.3, 1 - 0.2 * k), 0.2 + 0.15 * k});
   g.push_back({1.5f, 99, Vec3d(1, 1, 1), 0.4});  // a tie in depth, ordered by key
-  Vec3d ref = compositeFragments(g, 1000, Vec3d(0.2, 0.2, 0.2), nullptr);
+  std::vector<ShadedFragment> first = g;
+  Vec3d ref = compositeFragments(first, 1000, Vec3d(0.2, 0.2, 0.2), nullptr);
   std::sort(g.begin(), g.end(), [](const ShadedFragment& a, const ShadedFragment& b) { return a.key < b.key; });
   int perms = 0;
   do {
-    Vec3d c = compositeFragments(g, 1000, Vec3d(0.2, 0.2, 0.2), nullptr);
+    std::vector<ShadedFragment> permuted = g;  // compositing sorts its argument
+    Vec3d c = compositeFragments(permuted, 1000, Vec3d(0.2, 0.2, 0.2), nullptr);
     ASSERT_EQ(c, ref);
     ++perms;
   } while (std::next_permutation(g.begin(), g.end(), [](const ShadedFragment& a, const ShadedFragment& b) { return a.key < b.key; }));

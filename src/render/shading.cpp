@@ -111,7 +111,7 @@ const std::vector<std::array<int, 2>>& standardSamplePattern(int count) {
   }
 }
 
-Vec3d compositeFragments(std::vector<ShadedFragment> f, int maxLayers, const Vec3d& background, double* coverage) {
+Vec3d compositeFragments(std::vector<ShadedFragment>& f, int maxLayers, const Vec3d& background, double* coverage) {
   std::sort(f.begin(), f.end(), [](const ShadedFragment& a, const ShadedFragment& b) { return a.t != b.t ? a.t < b.t : a.key < b.key; });
   Vec3d c(0, 0, 0);
   double A = 0;
