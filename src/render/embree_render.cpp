@@ -105,6 +105,10 @@ struct CollectContext {
   uint32_t selfStrand = 0xFFFFFFFFu;
   std::vector<uint32_t>* distinct = nullptr;  // with stopAfter: the distinct strands crossed so far
   bool stopped = false;
+  // Camera rays: a mesh hit is recorded and accepted, so Embree shrinks the ray to it and
+  // gathers nothing behind it (the sorted list ends at its first mesh; a hit at t <= tfar
+  // is still offered, so everything in front of the nearest mesh is gathered).
+  bool acceptMeshes = false;
 };
 void collectFilter(const RTCFilterFunctionNArguments* args) {
   auto* cc = reinterpret_cast<CollectContext*>(args->context);
@@ -123,6 +127,7 @@ void collectFilter(const RTCFilterFunctionNArguments* args) {
       }
       if (stop) { cc->stopped = true; continue; }  // accept: the occlusion ray ends here
     }
+    if (cc->acceptMeshes && h.geomID == 1) continue;
     args->valid[i] = 0;
   }
 }
@@ -357,6 +362,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
           rtcInitIntersectContext(&cc.ctx);
           cc.ctx.filter = collectFilter;
           cc.hits = &hits;
+          cc.acceptMeshes = true;
           RTCRayHit rh = makeRay(c.eye, dir);
           rtcIntersect1(d.scene, &cc.ctx, &rh);
           std::sort(hits.begin(), hits.end(), [](const HitRecord& a, const HitRecord& b) {
