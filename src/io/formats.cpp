@@ -1,6 +1,7 @@
 #include "io/formats.h"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 
 #include "core/error.h"
@@ -296,6 +297,21 @@ TriMesh loadObj(const std::string& path) {
   }
   if (m.triangles.empty()) fail(path, "", "no faces found");
   return m;
+}
+
+void writeObj(const std::string& path, const std::vector<TriMesh>& meshes) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) fail(path, "", "cannot open for writing");
+  std::fprintf(f, "# written by hairref\n");
+  size_t base = 1;  // OBJ indices count from 1 across the whole file
+  for (const TriMesh& m : meshes) {
+    std::fprintf(f, "o %s\n", m.name.empty() ? "mesh" : m.name.c_str());
+    for (const Vec3f& v : m.positions) std::fprintf(f, "v %.9g %.9g %.9g\n", double(v.x), double(v.y), double(v.z));
+    for (const auto& t : m.triangles) std::fprintf(f, "f %zu %zu %zu\n", base + t[0], base + t[1], base + t[2]);
+    base += m.positions.size();
+  }
+  const bool ok = !std::ferror(f);
+  if (std::fclose(f) != 0 || !ok) fail(path, "", "write failed (disk full?)");
 }
 
 }  // namespace hairref

@@ -33,5 +33,9 @@ void loadTfx(const std::string& path, HairAsset* asset);
 
 // OBJ triangle mesh (v, vn, f; polygons fanned into triangles; negative indices).
 TriMesh loadObj(const std::string& path);
+// Writes the meshes as one OBJ ('o NAME', 'v x y z' with 9 significant digits, so that
+// loadObj reads the same floats back, 'f a b c'), for other tools (Embree's viewer and
+// buildbench, Blender).
+void writeObj(const std::string& path, const std::vector<TriMesh>& meshes);
 
 }  // namespace hairref

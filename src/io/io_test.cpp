@@ -440,6 +440,27 @@ TEST(Obj, TrianglesPolygonsAndNegativeIndices) {
   expectError([&] { loadObj(d + "/nan.obj"); }, {"nan.obj:line 1", "not finite"});
 }
 
+TEST(Obj, WrittenMeshesReadBackBitForBit) {
+  // Two meshes, one OBJ: the second's indices are offset by the first's vertex count, and
+  // awkward floats (a subnormal, 1/3, a large value) survive the 9-digit text.
+  std::string d = tempDir("objw");
+  TriMesh a, b;
+  a.name = "first";
+  a.positions = {{0, 0, 0}, {1.0f / 3.0f, 1e-40f, -2}, {3.4e38f, 0.1f, 7}};
+  a.triangles = {{0, 1, 2}};
+  b.positions = {{1, 1, 1}, {2, 1, 1}, {1, 2, 1}, {2, 2, 1}};
+  b.triangles = {{0, 1, 2}, {1, 3, 2}};
+  writeObj(d + "/w.obj", {a, b});
+  TriMesh m = loadObj(d + "/w.obj");
+  ASSERT_EQ(m.positions.size(), 7u);
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(m.positions[i], a.positions[i]);
+  for (size_t i = 0; i < 4; ++i) EXPECT_EQ(m.positions[3 + i], b.positions[i]);
+  ASSERT_EQ(m.triangles.size(), 3u);
+  EXPECT_EQ(m.triangles[0], (std::array<uint32_t, 3>{0, 1, 2}));
+  EXPECT_EQ(m.triangles[2], (std::array<uint32_t, 3>{4, 6, 5}));
+  expectError([&] { writeObj(d + "/no/such/dir/w.obj", {a}); }, {"w.obj", "cannot open for writing"});
+}
+
 TEST(Triangulation, FileIsValidated) {
   std::string d = tempDir("tri");
   writeFile(d + "/t.txt", "# guides\n0 1 2\n2 1 3\n");

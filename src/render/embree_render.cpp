@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/parallel.h"
 #include "core/rng.h"
+#include "core/timing.h"
 #include "render/render.h"
 
 namespace hairref {
@@ -225,7 +226,9 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
   // Geometry 1: every mesh.
   const MergedMesh merged = mergeMeshes(meshes);
   attachTriangles(d.dev, d.scene, 1, merged.vertices, merged.triangles);
+  Stopwatch bvhTime;
   rtcCommitScene(d.scene);
+  if (diag) diag->bvhSeconds += bvhTime.seconds();
   check(d.dev, "scene build");
 
   // ---- shadows (LightView): light-facing ribbons, depth map or transmittance rays.
@@ -319,6 +322,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
     return col;
   };
 
+  Stopwatch pixelTime;
   parallelFor(size_t(p.height), [&](size_t y) {
     // Scratch for one row's samples, cleared per sample: no allocation per sample once
     // the first samples have sized them.
@@ -440,6 +444,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
     img.opacityCounts = light->shadowMap().counts;
   }
   if (diag) {
+    diag->pixelSeconds += pixelTime.seconds();
     diag->rays += uint64_t(p.width) * p.height * pattern.size() * uint64_t(std::max(1, p.ssaa) * std::max(1, p.ssaa));
     for (int y = 0; y < p.height; ++y) { diag->hairHits += rowHair[y]; diag->meshHits += rowMesh[y]; }
   }

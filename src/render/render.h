@@ -149,6 +149,9 @@ struct ImageF {
 struct RenderDiagnostics {
   uint64_t rays = 0, hairHits = 0, meshHits = 0;
   std::string embreeConfig;
+  // Wall time of the camera scene's BVH build and of the pixel loop (primary rays, their
+  // shading and shadows), for the benchmarks; not part of any output.
+  double bvhSeconds = 0, pixelSeconds = 0;
 };
 
 // Triangle meshes for obstacles (unit sphere / cylinder under their transforms).

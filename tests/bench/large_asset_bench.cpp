@@ -4,6 +4,7 @@
 // range(0) = threads where a benchmark takes it.
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -11,6 +12,7 @@
 #include "core/parallel.h"
 #include "geom/geom.h"
 #include "geom/interpolate.h"
+#include "io/formats.h"
 #include "pipeline/pipeline.h"
 #include "render/render.h"
 #include "sim/sim.h"
@@ -148,18 +150,36 @@ void BM_LargeRibbons(benchmark::State& st) {
 BENCHMARK(BM_LargeRibbons)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The scene's frame: 640x640, 1 sample, its head mesh; the BVH is built inside, every frame.
+// Counters: the BVH build (ms) and primary rays per second of the pixel loop (shading
+// included), the numbers scripts/embree_side_by_side.sh sets against Embree's own tools.
+// With HAIRREF_BENCH_OBJ=PATH the frame's geometry (ribbons, then the meshes) is written
+// there as OBJ first, for those tools.
 void BM_LargeRender(benchmark::State& st) {
   if (skipWithoutData(st)) return;
   ThreadLimit tl(int(st.range(0)));
   const Large& L = *large();
   const InterpolatedStrands<float>& s = L.strands;
   Ribbons r = expandRibbons(s.pos, s.tangent, s.offsets, L.scene.render.camera.eye);
+  if (const char* obj = std::getenv("HAIRREF_BENCH_OBJ")) {
+    std::vector<TriMesh> all(1);
+    all[0].name = "ribbons";
+    for (const Vec4f& v : r.vertices) all[0].positions.push_back(v.xyz());
+    all[0].triangles = r.triangles;
+    all.insert(all.end(), L.assets.hair.meshes.begin(), L.assets.hair.meshes.end());
+    writeObj(obj, all);
+  }
   RenderDiagnostics d;
   for (auto _ : st) {
     ImageF img = renderFrame(L.scene.render, r, s.tangent, s.attr, L.assets.hair.meshes, &d);
     benchmark::DoNotOptimize(img.rgb.data());
   }
-  st.counters["triangles"] = double(r.triangles.size());
+  size_t meshTriangles = 0;
+  for (auto& m : L.assets.hair.meshes) meshTriangles += m.triangles.size();
+  const double n = double(st.iterations());
+  st.counters["triangles"] = double(r.triangles.size() + meshTriangles);
+  st.counters["bvh_ms"] = d.bvhSeconds * 1000.0 / n;
+  st.counters["bvh_Mprims_per_s"] = double(r.triangles.size() + meshTriangles) * n / d.bvhSeconds / 1e6;
+  st.counters["primary_Mrays_per_s"] = double(d.rays) / d.pixelSeconds / 1e6;
 }
 BENCHMARK(BM_LargeRender)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
