@@ -53,7 +53,7 @@ string(STRIP "${HAIRREF_COMPILE_FLAGS}" HAIRREF_COMPILE_FLAGS)
 configure_file(src/core/build_info.h.in ${CMAKE_BINARY_DIR}/generated/hairref/build_info.h @ONLY)
 
 file(GLOB HAIRREF_LIB_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cpp src/model/*.cpp src/io/*.cpp src/sim/*.cpp src/geom/*.cpp src/render/*.cpp src/pipeline/*.cpp src/oracle/*.cpp src/study/*.cpp)
+  src/core/*.cpp src/model/*.cpp src/io/*.cpp src/sim/*.cpp src/geom/*.cpp src/render/*.cpp src/pipeline/*.cpp src/oracle/*.cpp src/study/*.cpp src/cluster/*.cpp)
 list(FILTER HAIRREF_LIB_SOURCES EXCLUDE REGEX "_(test|bench)\\.cpp$")
 
 add_library(hairref_lib STATIC ${HAIRREF_LIB_SOURCES})

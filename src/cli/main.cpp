@@ -13,6 +13,7 @@
 #include "core/parallel.h"
 #include "io/text.h"
 #include "hairref/build_info.h"
+#include "cluster/sequence.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/render_study.h"
 #include "oracle/calibrate.h"
@@ -123,6 +124,99 @@ int cmdRun(const std::string& scenePath, const std::string& assets, int frames, 
   std::printf("  peak memory %s\n", mib(r.peakRssBytes).c_str());
   std::printf("frames and buffers written to %s/ (image.png, *.npy, manifest.json per frame)\n", r.outDir.c_str());
   if (!r.frameDirs.empty()) std::printf("last frame: %s/%s\n", r.frameDirs.back().c_str(), simOnly ? "manifest.json" : "image.png");
+  return 0;
+}
+
+// This executable's path: the executors start it again for each task.
+std::string selfExe() { return fs::read_symlink("/proc/self/exe").string(); }
+
+int cmdSequence(const std::string& scenePath, const std::string& frames, const std::string& out, uint32_t chunk,
+                const std::string& executor, int jobs, bool dryRun, SlurmOptions slurm, int threads,
+                const std::string& assets, bool quiet) {
+  const size_t colon = frames.find(':');
+  uint32_t a = 0, b = 0;
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument("no colon");
+    a = uint32_t(std::stoul(frames.substr(0, colon)));
+    b = uint32_t(std::stoul(frames.substr(colon + 1)));
+  } catch (const std::exception&) {
+    throw Error(cat("sequence: --frames '", frames, "' is not A:B (frames A to B - 1, e.g. 0:24)"));
+  }
+  const SequencePlan plan = planSequence(out, scenePath, assets, gSet, a, b, chunk, threads);
+  std::fprintf(stderr, "sequence: %s, frames %u-%u in %zu chunk(s), folder %s\n", plan.sceneName.c_str(), a, b - 1,
+               plan.chunks.size(), plan.dir.c_str());
+  if (executor == "local") {
+    Stopwatch sw;
+    const std::vector<size_t> failed = runSequenceLocal(plan, selfExe(), jobs, quiet);
+    if (!failed.empty()) {
+      std::string list;
+      for (size_t i : failed) list += cat(list.empty() ? "" : ", ", i);
+      throw Error(cat("sequence: chunk(s) ", list, " failed (errors above); rerun the same command to redo only them"));
+    }
+    std::printf("sequence: %zu frame(s) in %.3f s; %s/%s/ and %s/sequence_manifest.json\n", size_t(b - a), sw.seconds(),
+                plan.dir.c_str(), plan.sceneName.c_str(), plan.dir.c_str());
+    return 0;
+  }
+  if (slurm.time.empty() || slurm.mem.empty()) {
+    // Defaults from the measured cost of one frame (simulated from rest, rendered), here.
+    SceneOverrides ov;
+    ov.assetsDir = assets;
+    ov.set = gSet;
+    ov.frames = 1;
+    RunOptions opt;
+    opt.writeFiles = false;
+    opt.quiet = true;
+    opt.threads = threads;
+    opt.startFrame = a;
+    const RunResult r = runScene(loadScene(scenePath, ov), opt);
+    const double minutes = std::max(5.0, std::ceil(3.0 * r.seconds * double(chunk) / 60.0));
+    if (slurm.time.empty()) slurm.time = cat(int(minutes) / 60 < 10 ? "0" : "", int(minutes) / 60, ":", int(minutes) % 60 < 10 ? "0" : "",
+                                             int(minutes) % 60, ":00");
+    if (slurm.mem.empty()) slurm.mem = cat(std::max<uint64_t>(1024, 2 * r.peakRssBytes / (1024 * 1024)), "M");
+    std::fprintf(stderr, "sequence: one frame took %.2f s and %s here: --time %s --mem %s per task\n", r.seconds,
+                 mib(r.peakRssBytes).c_str(), slurm.time.c_str(), slurm.mem.c_str());
+  }
+  if (dryRun) {
+    const SlurmScripts s = slurmScripts(plan, selfExe(), slurm);
+    std::printf("# %s/slurm/sim.sh\n%s\n# %s/slurm/chunks.sh\n%s\n# %s/slurm/merge.sh\n%s\n# submit:\n", plan.dir.c_str(),
+                s.sim.c_str(), plan.dir.c_str(), s.chunks.c_str(), plan.dir.c_str(), s.merge.c_str());
+    for (auto& c : s.commands) std::printf("%s\n", c.c_str());
+    return 0;
+  }
+  const std::string merge = submitSequenceSlurm(plan, selfExe(), slurm);
+  std::printf("sequence: submitted; the merge is job %s ('squeue', then 'hairref sequence-task %s --task status')\n",
+              merge.c_str(), plan.dir.c_str());
+  return 0;
+}
+
+int cmdSequenceTask(const std::string& dir, const std::string& task, bool quiet) {
+  const SequencePlan plan = readSequencePlan(dir);
+  if (task == "sim") {
+    runSequenceSim(plan, quiet);
+  } else if (task.rfind("chunk:", 0) == 0) {
+    size_t i = 0;
+    try {
+      i = std::stoul(task.substr(6));
+    } catch (const std::exception&) {
+      throw Error(cat("sequence-task: '", task, "' is not chunk:I"));
+    }
+    runSequenceChunk(plan, i, quiet);
+  } else if (task == "merge") {
+    mergeSequence(plan);
+    std::printf("merged %zu chunk(s) into %s/%s/\n", plan.chunks.size(), plan.dir.c_str(), plan.sceneName.c_str());
+  } else if (task == "status") {
+    int missing = 0;
+    for (size_t i = 0; i < plan.chunks.size(); ++i) {
+      const bool done = sequenceChunkDone(plan, i);
+      missing += !done;
+      std::printf("chunk %zu  frames %u-%u  %s\n", i, plan.chunks[i].first, plan.chunks[i].second - 1, done ? "done" : "NOT DONE");
+    }
+    if (missing) std::printf("rerun one: hairref sequence-task %s --task chunk:I (or sbatch --array=I %s/slurm/chunks.sh)\n",
+                             plan.dir.c_str(), plan.dir.c_str());
+    return missing ? 1 : 0;
+  } else {
+    throw Error(cat("sequence-task: unknown task '", task, "' (sim, chunk:I, merge, status)"));
+  }
   return 0;
 }
 
@@ -244,6 +338,40 @@ int main(int argc, char** argv) {
   conv->add_option("--out", convOut, "Output folder (default: studies)");
   conv->add_option("--assets", assets, "Folder with the scenes' asset files");
 
+  CLI::App* seqCmd = app.add_subcommand(
+      "sequence", "A reference sequence in chunks (docs/cluster.md): simulate frames 0..B-1 once, storing each frame's\n"
+                  "state, render frames A..B-1 from those states in chunks, then merge them into OUT/<scene>/ with\n"
+                  "OUT/sequence_manifest.json. Bit-identical to one 'hairref run'. A rerun of the same command\n"
+                  "skips the chunks whose outputs still match their hashes.");
+  std::string seqFrames, seqExecutor = "local";
+  uint32_t seqChunk = 6;
+  int seqJobs = 1;
+  bool seqDry = false;
+  SlurmOptions slurm;
+  seqCmd->add_option("scene", scene, "Scene file (TOML)")->required();
+  seqCmd->add_option("--frames", seqFrames, "Frames A:B (A, A+1, ..., B-1)")->required();
+  seqCmd->add_option("--out", out, "Sequence folder (default: out)");
+  seqCmd->add_option("--chunk-frames", seqChunk, "Frames per chunk (one local job or Slurm array task each; default 6)")
+      ->check(CLI::Range(1, 1000000));
+  seqCmd->add_option("--executor", seqExecutor, "local (child processes here) or slurm (sbatch job arrays)")
+      ->check(CLI::IsMember({"local", "slurm"}));
+  seqCmd->add_option("--jobs", seqJobs, "local: chunks at a time (default 1)")->check(CLI::Range(1, 1024));
+  seqCmd->add_flag("--dry-run", seqDry, "slurm: print the batch scripts and sbatch commands, submit nothing");
+  seqCmd->add_option("--partition", slurm.partition, "slurm: sbatch --partition (default: the cluster's)");
+  seqCmd->add_option("--time", slurm.time, "slurm: sbatch --time per task (default: 3x a timed frame times the chunk, at least 5 min)");
+  seqCmd->add_option("--mem", slurm.mem, "slurm: sbatch --mem per task (default: twice a timed frame's peak memory, at least 1G)");
+  seqCmd->add_option("--cpus-per-task", slurm.cpusPerTask, "slurm: sbatch --cpus-per-task (default 2)")->check(CLI::Range(1, 1024));
+  seqCmd->add_option("--threads", threads, "Worker threads per task (default: all the task's cores)")->check(CLI::Range(0, 1024));
+  seqCmd->add_option("--assets", assets, "Folder with the scene's asset files");
+  seqCmd->add_option("--set", gSet, "Override a scene key (as for run)");
+  seqCmd->add_flag("--quiet", quiet, "No progress output");
+  CLI::App* seqTask = app.add_subcommand("sequence-task", "One task of a planned sequence, as the executors run it: sim, chunk:I,\n"
+                                                          "merge, or status (which chunks are done, how to rerun the rest).");
+  std::string seqDir, seqTaskName;
+  seqTask->add_option("dir", seqDir, "Sequence folder (with sequence.json)")->required();
+  seqTask->add_option("--task", seqTaskName, "sim | chunk:I | merge | status")->required();
+  seqTask->add_flag("--quiet", quiet, "No progress output");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -252,6 +380,8 @@ int main(int argc, char** argv) {
   try {
     if (*run) return cmdRun(scene, assets, frames, out, threads, dump, quiet, simOnly);
     if (*info) return cmdInfo(scene, assets);
+    if (*seqCmd) return cmdSequence(scene, seqFrames, out, seqChunk, seqExecutor, seqJobs, seqDry, slurm, threads, assets, quiet);
+    if (*seqTask) return cmdSequenceTask(seqDir, seqTaskName, quiet);
     if (*calib) {
       std::vector<CalibrationPair> pairs;
       for (const std::string& p : cpairs) {
