@@ -187,6 +187,11 @@ if(HAIRREF_BUILD_TESTS)
     TEST_FILTER "*Stability*" PROPERTIES LABELS stability DISCOVERY_TIMEOUT 60)
   gtest_discover_tests(hairref_tests
     TEST_FILTER "*Slow*" PROPERTIES LABELS slow DISCOVERY_TIMEOUT 60)
+  # A one-node Slurm cluster started by the test: a 24-frame sequence as 4 array tasks
+  # against the same sequence run locally (docs/cluster.md). Skipped without slurm-wlm/munge.
+  add_test(NAME Cluster.SlurmSequenceEqualsTheLocalOne
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/cluster/slurm_sequence.sh $<TARGET_FILE:hairref>)
+  set_tests_properties(Cluster.SlurmSequenceEqualsTheLocalOne PROPERTIES LABELS cluster SKIP_RETURN_CODE 77 TIMEOUT 600)
 
   find_package(benchmark CONFIG)
   if(benchmark_FOUND)

@@ -5,7 +5,8 @@ PACKAGES=(cmake g++ make python3 libeigen3-dev libembree-dev libopenvdb-dev libb
           libtbb-dev libstb-dev libgtest-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
           libbenchmark-dev libopenexr-dev
           libvulkan-dev glslang-tools spirv-tools mesa-vulkan-drivers
-          clang libclang-rt-14-dev)  # the fuzz targets (scripts/fuzz.sh): libFuzzer, ASan, UBSan
+          clang libclang-rt-14-dev   # the fuzz targets (scripts/fuzz.sh): libFuzzer, ASan, UBSan
+          slurm-wlm munge)           # the cluster test (tests/cluster/slurm_sequence.sh); no service is started
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

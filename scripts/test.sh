@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One command from a fresh Debian 12 machine: install what is missing, build, and run the
-# test suite (labels 'fast' and 'stability'; 'slow' runs with HAIRREF_TEST_LABELS=slow or all).
+# test suite (labels 'fast', 'stability' and 'cluster', a one-node Slurm the test starts and
+# stops; 'slow' runs with HAIRREF_TEST_LABELS=slow or all).
 #   bash scripts/test.sh                      the suite, then the fuzz smoke (5 s per loader)
 #   bash scripts/test.sh --sanitize address   the fast suite under ASan + UBSan (build-address/)
 #   bash scripts/test.sh --sanitize thread    the fast suite under ThreadSanitizer (build-thread/)
@@ -25,7 +26,7 @@ if [ "${1:-}" = "--sanitize" ]; then
   export ASAN_OPTIONS="detect_leaks=0:halt_on_error=1" UBSAN_OPTIONS="print_stacktrace=1" TSAN_OPTIONS="halt_on_error=1:suppressions=$PWD/scripts/tsan.supp"
 fi
 bash scripts/build.sh
-LABELS="${HAIRREF_TEST_LABELS:-fast|stability}"
+LABELS="${HAIRREF_TEST_LABELS:-fast|stability|cluster}"
 EXCLUDE=(); [ -n "${HAIRREF_CTEST_EXCLUDE:-}" ] && EXCLUDE=(-E "$HAIRREF_CTEST_EXCLUDE")
 if [ "$LABELS" = "all" ]; then
   (cd "${HAIRREF_BUILD_DIR:-build}" && ctest --output-on-failure -j 2 "${EXCLUDE[@]}")

@@ -130,6 +130,30 @@ int cmdRun(const std::string& scenePath, const std::string& assets, int frames, 
 // This executable's path: the executors start it again for each task.
 std::string selfExe() { return fs::read_symlink("/proc/self/exe").string(); }
 
+// Runs a task set here (--jobs at a time) or on Slurm (--dry-run: prints the scripts).
+// Returns the exit status; failed local tasks are named with how to redo them.
+int executeTasks(const TaskSet& t, const std::string& executor, int jobs, bool dryRun, const SlurmOptions& slurm,
+                 const std::string& what) {
+  if (executor == "local") {
+    const std::vector<size_t> failed = runTasksLocal(t, selfExe(), jobs);
+    if (failed.empty()) return 0;
+    std::string list;
+    for (size_t i : failed) list += cat(list.empty() ? "" : ", ", i);
+    throw Error(cat(what, " ", list, " failed (errors above); rerun the same command to redo only them"));
+  }
+  if (dryRun) {
+    const SlurmScripts s = slurmScripts(t, selfExe(), slurm);
+    const std::string d = t.dir + "/slurm/";
+    if (!s.first.empty()) std::printf("# %sfirst.sh\n%s\n", d.c_str(), s.first.c_str());
+    std::printf("# %stasks.sh\n%s\n# %smerge.sh\n%s\n# submit:\n", d.c_str(), s.array.c_str(), d.c_str(), s.merge.c_str());
+    for (auto& c : s.commands) std::printf("%s\n", c.c_str());
+    return 0;
+  }
+  const std::string merge = submitTasksSlurm(t, selfExe(), slurm);
+  std::printf("submitted to Slurm; the merge is job %s (logs in %s/slurm/; 'squeue' shows the queue)\n", merge.c_str(), t.dir.c_str());
+  return 0;
+}
+
 int cmdSequence(const std::string& scenePath, const std::string& frames, const std::string& out, uint32_t chunk,
                 const std::string& executor, int jobs, bool dryRun, SlurmOptions slurm, int threads,
                 const std::string& assets, bool quiet) {
@@ -145,19 +169,7 @@ int cmdSequence(const std::string& scenePath, const std::string& frames, const s
   const SequencePlan plan = planSequence(out, scenePath, assets, gSet, a, b, chunk, threads);
   std::fprintf(stderr, "sequence: %s, frames %u-%u in %zu chunk(s), folder %s\n", plan.sceneName.c_str(), a, b - 1,
                plan.chunks.size(), plan.dir.c_str());
-  if (executor == "local") {
-    Stopwatch sw;
-    const std::vector<size_t> failed = runSequenceLocal(plan, selfExe(), jobs, quiet);
-    if (!failed.empty()) {
-      std::string list;
-      for (size_t i : failed) list += cat(list.empty() ? "" : ", ", i);
-      throw Error(cat("sequence: chunk(s) ", list, " failed (errors above); rerun the same command to redo only them"));
-    }
-    std::printf("sequence: %zu frame(s) in %.3f s; %s/%s/ and %s/sequence_manifest.json\n", size_t(b - a), sw.seconds(),
-                plan.dir.c_str(), plan.sceneName.c_str(), plan.dir.c_str());
-    return 0;
-  }
-  if (slurm.time.empty() || slurm.mem.empty()) {
+  if (executor == "slurm" && (slurm.time.empty() || slurm.mem.empty())) {
     // Defaults from the measured cost of one frame (simulated from rest, rendered), here.
     SceneOverrides ov;
     ov.assetsDir = assets;
@@ -169,24 +181,16 @@ int cmdSequence(const std::string& scenePath, const std::string& frames, const s
     opt.threads = threads;
     opt.startFrame = a;
     const RunResult r = runScene(loadScene(scenePath, ov), opt);
-    const double minutes = std::max(5.0, std::ceil(3.0 * r.seconds * double(chunk) / 60.0));
-    if (slurm.time.empty()) slurm.time = cat(int(minutes) / 60 < 10 ? "0" : "", int(minutes) / 60, ":", int(minutes) % 60 < 10 ? "0" : "",
-                                             int(minutes) % 60, ":00");
-    if (slurm.mem.empty()) slurm.mem = cat(std::max<uint64_t>(1024, 2 * r.peakRssBytes / (1024 * 1024)), "M");
+    slurmDefaults(r.seconds, double(chunk), r.peakRssBytes, &slurm);
     std::fprintf(stderr, "sequence: one frame took %.2f s and %s here: --time %s --mem %s per task\n", r.seconds,
                  mib(r.peakRssBytes).c_str(), slurm.time.c_str(), slurm.mem.c_str());
   }
-  if (dryRun) {
-    const SlurmScripts s = slurmScripts(plan, selfExe(), slurm);
-    std::printf("# %s/slurm/sim.sh\n%s\n# %s/slurm/chunks.sh\n%s\n# %s/slurm/merge.sh\n%s\n# submit:\n", plan.dir.c_str(),
-                s.sim.c_str(), plan.dir.c_str(), s.chunks.c_str(), plan.dir.c_str(), s.merge.c_str());
-    for (auto& c : s.commands) std::printf("%s\n", c.c_str());
-    return 0;
-  }
-  const std::string merge = submitSequenceSlurm(plan, selfExe(), slurm);
-  std::printf("sequence: submitted; the merge is job %s ('squeue', then 'hairref sequence-task %s --task status')\n",
-              merge.c_str(), plan.dir.c_str());
-  return 0;
+  Stopwatch sw;
+  const int rc = executeTasks(sequenceTasks(plan, quiet), executor, jobs, dryRun, slurm, "sequence: chunk(s)");
+  if (executor == "local")
+    std::printf("sequence: %zu frame(s) in %.3f s; %s/%s/ and %s/sequence_manifest.json\n", size_t(b - a), sw.seconds(),
+                plan.dir.c_str(), plan.sceneName.c_str(), plan.dir.c_str());
+  return rc;
 }
 
 int cmdSequenceTask(const std::string& dir, const std::string& task, bool quiet) {
@@ -211,7 +215,7 @@ int cmdSequenceTask(const std::string& dir, const std::string& task, bool quiet)
       missing += !done;
       std::printf("chunk %zu  frames %u-%u  %s\n", i, plan.chunks[i].first, plan.chunks[i].second - 1, done ? "done" : "NOT DONE");
     }
-    if (missing) std::printf("rerun one: hairref sequence-task %s --task chunk:I (or sbatch --array=I %s/slurm/chunks.sh)\n",
+    if (missing) std::printf("rerun one: hairref sequence-task %s --task chunk:I (or sbatch --array=I %s/slurm/tasks.sh)\n",
                              plan.dir.c_str(), plan.dir.c_str());
     return missing ? 1 : 0;
   } else {

@@ -1,21 +1,15 @@
 #include "cluster/sequence.h"
 
-#include <spawn.h>
-#include <sys/wait.h>
-
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "core/error.h"
 #include "core/sha256.h"
 #include "pipeline/pipeline.h"
-
-extern char** environ;
 
 namespace hairref {
 
@@ -219,7 +213,7 @@ void mergeSequence(const SequencePlan& p) {
   if (!missing.empty())
     throw Error(cat(p.dir, ": chunks missing or not matching their hashes:", missing,
                     "\nrerun them alone: hairref sequence-task ", p.dir, " --task chunk:I (or sbatch --array=I ", p.dir,
-                    "/slurm/chunks.sh), then merge again"));
+                    "/slurm/tasks.sh), then merge again"));
   const fs::path out = fs::path(p.dir) / p.sceneName;
   json frames = json::array();
   std::map<std::string, double> stageSeconds;
@@ -265,107 +259,21 @@ void mergeSequence(const SequencePlan& p) {
   writeJson(fs::path(p.dir) / "sequence_manifest.json", j);
 }
 
-// ---- executors -------------------------------------------------------------------------
-
-namespace {
-pid_t spawnTask(const std::string& exe, const SequencePlan& p, const std::string& task, bool quiet) {
-  std::vector<std::string> args{exe, "sequence-task", p.dir, "--task", task};
-  if (quiet) args.push_back("--quiet");
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), environ) != 0)
-    throw Error(cat("sequence: cannot start ", exe, " for task ", task));
-  return pid;
-}
-bool waitOk(pid_t pid) {
-  int status = 0;
-  return waitpid(pid, &status, 0) == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0;
-}
-}  // namespace
-
-std::vector<size_t> runSequenceLocal(const SequencePlan& p, const std::string& exe, int jobs, bool quiet) {
-  if (!waitOk(spawnTask(exe, p, "sim", quiet))) throw Error(cat(p.dir, ": the simulation task failed (its error is above)"));
-  std::vector<size_t> failed;
-  std::map<pid_t, size_t> running;
-  auto reap = [&] {
-    int status = 0;
-    pid_t pid = waitpid(-1, &status, 0);
-    auto it = running.find(pid);
-    if (it == running.end()) return;
-    if (!(WIFEXITED(status) && WEXITSTATUS(status) == 0)) failed.push_back(it->second);
-    running.erase(it);
+TaskSet sequenceTasks(const SequencePlan& p, bool quiet) {
+  TaskSet t;
+  t.name = "sequence";
+  t.dir = p.dir;
+  auto task = [&](const std::string& name) {
+    std::vector<std::string> a{"sequence-task", p.dir, "--task", name};
+    if (quiet) a.push_back("--quiet");
+    return a;
   };
-  for (size_t i = 0; i < p.chunks.size(); ++i) {
-    if (sequenceChunkDone(p, i)) continue;
-    while (int(running.size()) >= std::max(1, jobs)) reap();
-    running[spawnTask(exe, p, cat("chunk:", i), quiet)] = i;
-  }
-  while (!running.empty()) reap();
-  std::sort(failed.begin(), failed.end());
-  if (failed.empty()) mergeSequence(p);
-  return failed;
-}
-
-SlurmScripts slurmScripts(const SequencePlan& p, const std::string& exe, const SlurmOptions& o) {
-  auto header = [&](const std::string& name, const std::string& log) {
-    std::ostringstream s;
-    s << "#!/bin/bash\n# Written by hairref sequence (docs/cluster.md); the plan is " << p.dir << "/sequence.json.\n"
-      << "#SBATCH --job-name=hairref-" << name << "\n#SBATCH --output=" << p.dir << "/slurm/" << log << "\n"
-      << "#SBATCH --cpus-per-task=" << (o.cpusPerTask > 0 ? o.cpusPerTask : 2) << "\n";
-    if (!o.time.empty()) s << "#SBATCH --time=" << o.time << "\n";
-    if (!o.mem.empty()) s << "#SBATCH --mem=" << o.mem << "\n";
-    if (!o.partition.empty()) s << "#SBATCH --partition=" << o.partition << "\n";
-    return s.str();
-  };
-  SlurmScripts s;
-  const std::string task = "exec " + exe + " sequence-task " + p.dir + " --task ";
-  s.sim = header("sim", "sim-%j.log") + task + "sim\n";
-  s.chunks = header("chunk", "chunk-%a-%A.log") + "# One array task per chunk: sbatch --array=I resubmits chunk I alone.\n" + task +
-             "chunk:$SLURM_ARRAY_TASK_ID\n";
-  s.merge = header("merge", "merge-%j.log") + task + "merge\n";
-  const std::string d = p.dir + "/slurm/";
-  s.commands = {"SIM=$(sbatch --parsable " + d + "sim.sh)",
-                cat("CHUNKS=$(sbatch --parsable --dependency=afterok:$SIM --array=0-", p.chunks.size() - 1, " ", d, "chunks.sh)"),
-                "sbatch --parsable --dependency=afterok:$CHUNKS " + d + "merge.sh"};
-  return s;
-}
-
-namespace {
-// Runs a command, returns its stdout's first field (sbatch --parsable: "id[;cluster]").
-std::string sbatch(const std::string& cmd) {
-  std::FILE* f = popen(cmd.c_str(), "r");
-  if (!f) throw Error(cat("sequence: cannot run '", cmd, "'"));
-  std::string out;
-  char buf[256];
-  while (std::fgets(buf, sizeof buf, f)) out += buf;
-  const int rc = pclose(f);
-  const std::string id = out.substr(0, out.find_first_of(";\n"));
-  if (rc != 0 || id.empty() || id.find_first_not_of("0123456789_") != std::string::npos)
-    throw Error(cat("sequence: '", cmd, "' failed (exit ", rc, "): ", out.empty() ? "no output" : out,
-                    " (is Slurm's sbatch on PATH and the controller up? 'sinfo' says)"));
-  return id;
-}
-}  // namespace
-
-std::string submitSequenceSlurm(const SequencePlan& p, const std::string& exe, const SlurmOptions& o) {
-  const SlurmScripts s = slurmScripts(p, exe, o);
-  const fs::path d = fs::path(p.dir) / "slurm";
-  fs::create_directories(d);
-  for (auto& [name, text] : {std::pair{"sim.sh", &s.sim}, {"chunks.sh", &s.chunks}, {"merge.sh", &s.merge}}) {
-    std::ofstream f(d / name);
-    f << *text;
-    if (!f) fail((d / name).string(), "", "cannot write");
-  }
-  std::string pending;  // the chunks not done yet, as an --array list
-  for (size_t i = 0; i < p.chunks.size(); ++i)
-    if (!sequenceChunkDone(p, i)) pending += cat(pending.empty() ? "" : ",", i);
-  if (pending.empty()) return sbatch("sbatch --parsable " + (d / "merge.sh").string());
-  const std::string sim = sbatch("sbatch --parsable " + (d / "sim.sh").string());
-  const std::string chunks =
-      sbatch("sbatch --parsable --dependency=afterok:" + sim + " --array=" + pending + " " + (d / "chunks.sh").string());
-  return sbatch("sbatch --parsable --dependency=afterok:" + chunks + " " + (d / "merge.sh").string());
+  t.first = task("sim");
+  t.array = task("chunk:{i}");
+  t.count = p.chunks.size();
+  t.merge = task("merge");
+  t.done = [p](size_t i) { return sequenceChunkDone(p, i); };
+  return t;
 }
 
 }  // namespace hairref

@@ -14,6 +14,8 @@
 #include <utility>
 #include <vector>
 
+#include "cluster/executor.h"
+
 namespace hairref {
 
 struct SequencePlan {
@@ -45,26 +47,8 @@ void runSequenceChunk(const SequencePlan& plan, size_t i, bool quiet);
 // Throws naming each chunk that is missing or does not match its hashes.
 void mergeSequence(const SequencePlan& plan);
 
-// ---- executors: the same tasks, run here or on a Slurm cluster ----------------------
-// Local: the sim task, then up to `jobs` chunk tasks at a time (each a child process of
-// `exe`, the hairref binary), then the merge. Returns the indices of failed chunks (the
-// merge is skipped when any failed). Chunks already done are skipped.
-std::vector<size_t> runSequenceLocal(const SequencePlan& plan, const std::string& exe, int jobs, bool quiet);
-
-struct SlurmOptions {
-  std::string partition;  // empty: the cluster's default
-  std::string time;       // sbatch --time per task, e.g. "00:30:00"
-  std::string mem;        // sbatch --mem per task, e.g. "2G"
-  int cpusPerTask = 0;    // sbatch --cpus-per-task (0: 2)
-};
-struct SlurmScripts {
-  std::string sim, chunks, merge;  // the three batch scripts' text
-  std::vector<std::string> commands;  // the sbatch commands, in order ($SIM, $CHUNKS: job ids)
-};
-SlurmScripts slurmScripts(const SequencePlan& plan, const std::string& exe, const SlurmOptions& o);
-// Writes DIR/slurm/{sim,chunks,merge}.sh and submits them (sim; the chunk array after it;
-// the merge after the array), unless chunks are all done already (then the merge alone).
-// Returns the merge job's id. Throws when sbatch fails.
-std::string submitSequenceSlurm(const SequencePlan& plan, const std::string& exe, const SlurmOptions& o);
+// The sequence's tasks for an executor (cluster/executor.h): the simulation first, one
+// array task per chunk, the merge.
+TaskSet sequenceTasks(const SequencePlan& plan, bool quiet);
 
 }  // namespace hairref

@@ -1,0 +1,49 @@
+#pragma once
+// Where a set of independent tasks runs (docs/cluster.md): here, as child processes of the
+// hairref binary, or on a Slurm cluster as a job array. A task set is a first task (the
+// sequence's simulation, a study's reference; may be empty), `count` array tasks (chunks,
+// study points), and a merge that needs them all. Each task is a hairref command line; the
+// token {i} in the array task's arguments is replaced by its index.
+#include <cstddef>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace hairref {
+
+struct TaskSet {
+  std::string name;                // job names: hairref-NAME-first/-task/-merge
+  std::string dir;                 // DIR/slurm holds the scripts and the task logs
+  std::vector<std::string> first;  // arguments after the binary; empty: no first task
+  std::vector<std::string> array;  // with {i}
+  size_t count = 0;
+  std::vector<std::string> merge;
+  std::function<bool(size_t)> done;  // array task i's outputs are there and intact (skipped)
+};
+
+// The first task, then up to `jobs` array tasks at a time (those not done), then the merge
+// when none failed. Returns the failed array tasks' indices; throws when the first task or
+// the merge fails (their errors are on stderr).
+std::vector<size_t> runTasksLocal(const TaskSet& t, const std::string& exe, int jobs);
+
+struct SlurmOptions {
+  std::string partition;  // empty: the cluster's default
+  std::string time;       // sbatch --time per task, e.g. "00:30:00"
+  std::string mem;        // sbatch --mem per task, e.g. "2G"
+  int cpusPerTask = 0;    // sbatch --cpus-per-task (0: 2)
+};
+struct SlurmScripts {
+  std::string first, array, merge;    // the batch scripts' text (first: empty without a first task)
+  std::vector<std::string> commands;  // the sbatch commands, in order ($FIRST, $ARRAY: job ids)
+};
+SlurmScripts slurmScripts(const TaskSet& t, const std::string& exe, const SlurmOptions& o);
+// Writes DIR/slurm/{first,array,merge}.sh and submits them: the first task; the array tasks
+// not done, after it (afterok); the merge after the array (afterok). With every array task
+// done, the merge alone. Returns the merge job's id; throws when sbatch fails.
+std::string submitTasksSlurm(const TaskSet& t, const std::string& exe, const SlurmOptions& o);
+
+// Defaults for --time and --mem from one measured task: 3x its time for `tasksPerJob` of
+// them (at least 5 minutes), twice its peak memory (at least 1 GiB).
+void slurmDefaults(double taskSeconds, double tasksPerJob, uint64_t peakBytes, SlurmOptions* o);
+
+}  // namespace hairref

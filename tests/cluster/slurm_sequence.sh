@@ -1,0 +1,112 @@
+#!/usr/bin/env bash
+# The cluster test (ctest label "cluster"; docs/cluster.md): starts a one-node Slurm cluster
+# in a temporary folder (munged, slurmctld and slurmd with a generated slurm.conf, nothing
+# installed as a service, everything stopped on exit), runs a 24-frame sequence as 4 array
+# tasks on it and the same sequence locally, and checks the two merged sequences are the same
+# bit for bit. Prints both times. Exit 77 (ctest: skipped) without Slurm and munge.
+#
+#   bash tests/cluster/slurm_sequence.sh HAIRREF_BINARY [SCENE]
+#   (by hand: sudo apt-get install slurm-wlm munge; it needs root or the daemons' users)
+set -euo pipefail
+HAIRREF="$(realpath "${1:?usage: slurm_sequence.sh HAIRREF_BINARY [SCENE]}")"
+SCENE="$(realpath "${2:-$(dirname "$0")/../../data/scenes/default.toml}")"
+for tool in munged slurmctld slurmd sbatch squeue scontrol; do
+  command -v "$tool" > /dev/null || { echo "skipped: '$tool' not found (sudo apt-get install slurm-wlm munge)"; exit 77; }
+done
+
+T="$(mktemp -d /tmp/hairref-slurm.XXXXXX)"
+export SLURM_CONF="$T/slurm.conf"
+cleanup() {
+  for pidfile in "$T/slurmd.pid" "$T/slurmctld.pid" "$T/munged.pid"; do
+    [ -f "$pidfile" ] && kill "$(cat "$pidfile")" 2> /dev/null || true
+  done
+  sleep 1
+  if [ "${KEEP:-0}" = 1 ]; then echo "kept $T"; else rm -rf "$T"; fi
+}
+trap cleanup EXIT
+fail() {
+  echo "FAIL: $*" >&2
+  for log in "$T"/*.log "$T"/seq/slurm/*.log; do [ -f "$log" ] && { echo "--- $log" >&2; tail -20 "$log" >&2; }; done
+  exit 1
+}
+
+# munge: a fresh key and a private socket.
+mkdir -p "$T/munge" && chmod 700 "$T/munge"
+dd if=/dev/urandom of="$T/munge/munge.key" bs=1024 count=1 status=none && chmod 400 "$T/munge/munge.key"
+munged --force --key-file="$T/munge/munge.key" --socket="$T/munge/munge.sock" --pid-file="$T/munged.pid" \
+  --log-file="$T/munged.log" --seed-file="$T/munge/munge.seed" || fail "munged did not start"
+
+# Ports unlikely to be taken; this host as the only node, its CPUs and memory as Slurm sees them.
+port=$((20000 + RANDOM % 20000))
+host="$(hostname -s)"
+cpus="$(nproc)"
+mem_mb=$(($(awk '/MemTotal/ { print $2 }' /proc/meminfo) / 1024 * 9 / 10))
+mkdir -p "$T/state" "$T/spool"
+cat > "$SLURM_CONF" <<EOF
+ClusterName=hairref-test
+SlurmctldHost=$host
+SlurmUser=$(id -un)
+SlurmdUser=$(id -un)
+AuthType=auth/munge
+CredType=cred/munge
+AuthInfo=socket=$T/munge/munge.sock
+SlurmctldPort=$port
+SlurmdPort=$((port + 1))
+StateSaveLocation=$T/state
+SlurmdSpoolDir=$T/spool
+SlurmctldPidFile=$T/slurmctld.pid
+SlurmdPidFile=$T/slurmd.pid
+SlurmctldLogFile=$T/slurmctld.log
+SlurmdLogFile=$T/slurmd.log
+ProctrackType=proctrack/pgid
+TaskPlugin=task/none
+JobAcctGatherType=jobacct_gather/none
+AccountingStorageType=accounting_storage/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core_Memory
+SchedulerType=sched/backfill
+MpiDefault=none
+ReturnToService=2
+SlurmdTimeout=60
+NodeName=$host CPUs=$cpus RealMemory=$mem_mb State=UNKNOWN
+PartitionName=test Nodes=ALL Default=YES MaxTime=INFINITE State=UP
+EOF
+slurmctld -i || fail "slurmctld did not start"
+slurmd || fail "slurmd did not start"
+for _ in $(seq 60); do
+  state="$(sinfo -h -N -o %T 2> /dev/null | head -1)"
+  [ "$state" = idle ] && break
+  sleep 1
+done
+[ "$state" = idle ] || fail "the node did not come up (sinfo says '$state')"
+echo "slurm: one node ($host, $cpus CPUs, ${mem_mb} MB) up"
+
+# Small frames keep the test short; HAIRREF_CLUSTER_FULL=1 runs the scene's own (docs/cluster.md's timings).
+SMALL=(--set render.width=160 --set render.height=120 --set interpolate.strands_per_guide=8)
+[ "${HAIRREF_CLUSTER_FULL:-0}" = 1 ] && SMALL=()
+start=$(date +%s%N)
+"$HAIRREF" sequence "$SCENE" --frames 0:24 --chunk-frames 6 --jobs 1 --threads 1 --quiet --out "$T/local" ${SMALL[@]+"${SMALL[@]}"} > /dev/null
+local_ms=$((($(date +%s%N) - start) / 1000000))
+
+start=$(date +%s%N)
+"$HAIRREF" sequence "$SCENE" --frames 0:24 --chunk-frames 6 --threads 1 --executor slurm --time 00:10:00 --mem 1G \
+  --cpus-per-task 1 --quiet --out "$T/seq" ${SMALL[@]+"${SMALL[@]}"} || fail "submission failed"
+for _ in $(seq 600); do
+  [ -z "$(squeue -h -o %i)" ] && break
+  sleep 0.5
+done
+slurm_ms=$((($(date +%s%N) - start) / 1000000))
+[ -z "$(squeue -h -o %i)" ] || fail "jobs still queued after 5 minutes: $(squeue)"
+[ -f "$T/seq/sequence_manifest.json" ] || fail "no merged sequence (a task failed; its log is below)"
+tasks=$(ls "$T"/seq/slurm/task-*.log | wc -l)
+[ "$tasks" = 4 ] || fail "expected 4 array tasks, found $tasks logs"
+
+# The same frames bit for bit: every buffer and image file, and the sequences' fingerprints.
+n=0
+for f in "$T"/local/default/frame_*/*.npy "$T"/local/default/frame_*/*.png "$T"/local/default/frame_*/*.exr; do
+  cmp -s "$f" "$T/seq/${f#"$T"/local/}" || fail "${f#"$T"/local/} differs between the local and the Slurm sequence"
+  n=$((n + 1))
+done
+sha() { /usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["sequence_sha256"])' "$1"; }
+[ "$(sha "$T/local/sequence_manifest.json")" = "$(sha "$T/seq/sequence_manifest.json")" ] || fail "sequence fingerprints differ"
+echo "PASS: 24 frames, $n files identical; local (4 chunks, 1 at a time) $local_ms ms, Slurm (4 array tasks) $slurm_ms ms"
