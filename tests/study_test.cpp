@@ -238,3 +238,64 @@ TEST(Studies, AccuracyPageIsDerivedFromItsCommittedData) {
     EXPECT_TRUE(std::filesystem::exists(hairref::test::sourceDir() + "/docs/" + img)) << img;
   }
 }
+
+TEST(Studies, DistributedPointsAssembleToTheInProcessStudy) {
+  // The executors' path (each point a task, then the merge) gives the in-process study's
+  // errors, level differences and fitted order bit for bit.
+  const StudySpec s = small("density-grid", {"8", "16", "32"}, {"interhair.grid=64"});
+  const StudyResult local = runStudy(s, "");
+  const std::string dir = hairref::test::tempDir("study-points");
+  for (int i : {2, -1, 0, 1}) runStudyPoint(s, "", i, dir);  // any order, as an array's tasks finish
+  const StudyResult merged = assembleStudy(s, dir);
+  ASSERT_EQ(merged.points.size(), local.points.size());
+  auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+  for (size_t i = 0; i < local.points.size(); ++i) {
+    EXPECT_EQ(merged.points[i].rms, local.points[i].rms) << i;
+    EXPECT_EQ(merged.points[i].max, local.points[i].max) << i;
+    EXPECT_TRUE(same(merged.points[i].toNext, local.points[i].toNext)) << i;
+  }
+  EXPECT_GT(local.fit.levels, 1);
+  EXPECT_EQ(merged.fit.order, local.fit.order);
+  EXPECT_EQ(merged.fit.levels, local.fit.levels);
+  EXPECT_EQ(merged.floor, local.floor);
+  // A point that did not finish is named, not silently left out.
+  std::filesystem::remove(dir + "/density-grid.point_001.json");
+  EXPECT_FALSE(studyPointDone(s, 1, dir));
+  try {
+    assembleStudy(s, dir);
+    ADD_FAILURE() << "a missing point must throw";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("lacks point(s) 1"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(runStudyPoint(s, "", 3, dir), std::exception);
+}
+
+TEST(Studies, ConvergeWithTheLocalExecutorWritesTheSameOutputs) {
+  // The CLI's --executor local: the reference and two points as child processes, then the
+  // merge into --out; its JSON holds the in-process errors.
+  const std::string dir = hairref::test::tempDir("study-executor");
+  std::string study = hairref::test::readFile(hairref::test::sourceDir() + "/data/studies/density-grid.toml");
+  auto replace = [&](const std::string& from, const std::string& to) {
+    const size_t p = study.find(from);
+    ASSERT_NE(p, std::string::npos) << from;
+    study.replace(p, from.size(), to);
+  };
+  replace("scene = \"../scenes/default.toml\"", "scene = \"" + hairref::test::sourceDir() + "/data/scenes/default.toml\"");
+  replace("values = [8, 16, 32, 64, 128]", "values = [8, 16]");
+  replace("interhair.grid=256", "interhair.grid=32");
+  replace("\"interpolate.strands_per_guide=1\"", "\"interpolate.strands_per_guide=1\", \"assets.procedural.guides=40\"");
+  hairref::test::writeFile(dir + "/density-grid.toml", study);
+  std::string log;
+  ASSERT_EQ(hairref::test::runCli("converge " + dir + "/density-grid.toml --executor local --jobs 2 --out " + dir + "/out", &log), 0) << log;
+  const StudyResult r = readStudyJson(dir + "/out/density-grid.json");
+  StudySpec s = loadStudy(dir + "/density-grid.toml");
+  s.minTimedRuns = 1;
+  const StudyResult local = runStudy(s, "");
+  ASSERT_EQ(r.points.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) EXPECT_EQ(r.points[i].rms, local.points[i].rms) << i;  // JSON keeps 17 digits
+  EXPECT_TRUE(std::filesystem::exists(dir + "/out/density-grid_error.png"));
+  // Slurm's scripts: one array task per point plus the reference, the merge after them.
+  ASSERT_EQ(hairref::test::runCli("converge " + dir + "/density-grid.toml --executor slurm --dry-run --out " + dir + "/s", &log), 0) << log;
+  for (const char* want : {"--array=0-2 ", "converge-task", "--task $SLURM_ARRAY_TASK_ID", "--merge", "--dependency=afterok:$ARRAY"})
+    EXPECT_NE(log.find(want), std::string::npos) << want << "\n" << log;
+}

@@ -330,6 +330,12 @@ int main(int argc, char** argv) {
                                      "the failing shares start from that mode's defaults")
       ->check(CLI::IsMember({"frame", "sequence", "one-step"}));
 
+  // Where independent tasks run (sequence chunks, study points): shared by sequence and converge.
+  std::string seqFrames, executor = "local";
+  uint32_t seqChunk = 6;
+  int jobs = 1;
+  bool dryRun = false;
+  SlurmOptions slurm;
   CLI::App* conv = app.add_subcommand("converge", "Run convergence studies (data/studies/*.toml): sweep one scene key, measure the\n"
                                                   "error of a buffer against a reference run and the time; write CSV, JSON,\n"
                                                   "markdown and PNG plots to --out. With --report: the accuracy page\n"
@@ -341,26 +347,42 @@ int main(int argc, char** argv) {
   conv->add_option("--images", convImages, "With --report: the plots' path prefix in the page (default accuracy/)");
   conv->add_option("--out", convOut, "Output folder (default: studies)");
   conv->add_option("--assets", assets, "Folder with the scenes' asset files");
+  conv->add_option("--executor", executor, "Where the points run: in this process (default), local (child processes,\n"
+                                           "--jobs at a time) or slurm (a job array per study); each point is a task, the\n"
+                                           "merge writes the same CSV/JSON/plots")
+      ->check(CLI::IsMember({"local", "slurm"}));
+  conv->add_option("--jobs", jobs, "local: points at a time (default 1)")->check(CLI::Range(1, 1024));
+  conv->add_flag("--dry-run", dryRun, "slurm: print the batch scripts and sbatch commands, submit nothing");
+  conv->add_option("--partition", slurm.partition, "slurm: sbatch --partition");
+  conv->add_option("--time", slurm.time, "slurm: sbatch --time per point (default 01:00:00)");
+  conv->add_option("--mem", slurm.mem, "slurm: sbatch --mem per point (default 2G)");
+  conv->add_option("--cpus-per-task", slurm.cpusPerTask, "slurm: sbatch --cpus-per-task (default 2)")->check(CLI::Range(1, 1024));
+  CLI::App* convTask = app.add_subcommand("converge-task", "One task of a distributed study, as the executors run it: --task 0 the\n"
+                                                           "reference, --task I value I-1, or --merge (the outputs into --out).");
+  std::string ctStudy, ctDir;
+  int ctIndex = -1;
+  bool ctMerge = false;
+  convTask->add_option("study", ctStudy, "Study file")->required();
+  convTask->add_option("--points", ctDir, "Folder of the points' results")->required();
+  convTask->add_option("--task", ctIndex, "0: the reference run; I: the study's value I-1")->check(CLI::Range(0, 100000));
+  convTask->add_flag("--merge", ctMerge, "Assemble the points and write the study's outputs to --out");
+  convTask->add_option("--out", convOut, "Output folder of the merge (default: studies)");
+  convTask->add_option("--assets", assets, "Folder with the scenes' asset files");
 
   CLI::App* seqCmd = app.add_subcommand(
       "sequence", "A reference sequence in chunks (docs/cluster.md): simulate frames 0..B-1 once, storing each frame's\n"
                   "state, render frames A..B-1 from those states in chunks, then merge them into OUT/<scene>/ with\n"
                   "OUT/sequence_manifest.json. Bit-identical to one 'hairref run'. A rerun of the same command\n"
                   "skips the chunks whose outputs still match their hashes.");
-  std::string seqFrames, seqExecutor = "local";
-  uint32_t seqChunk = 6;
-  int seqJobs = 1;
-  bool seqDry = false;
-  SlurmOptions slurm;
   seqCmd->add_option("scene", scene, "Scene file (TOML)")->required();
   seqCmd->add_option("--frames", seqFrames, "Frames A:B (A, A+1, ..., B-1)")->required();
   seqCmd->add_option("--out", out, "Sequence folder (default: out)");
   seqCmd->add_option("--chunk-frames", seqChunk, "Frames per chunk (one local job or Slurm array task each; default 6)")
       ->check(CLI::Range(1, 1000000));
-  seqCmd->add_option("--executor", seqExecutor, "local (child processes here) or slurm (sbatch job arrays)")
+  seqCmd->add_option("--executor", executor, "local (child processes here) or slurm (sbatch job arrays)")
       ->check(CLI::IsMember({"local", "slurm"}));
-  seqCmd->add_option("--jobs", seqJobs, "local: chunks at a time (default 1)")->check(CLI::Range(1, 1024));
-  seqCmd->add_flag("--dry-run", seqDry, "slurm: print the batch scripts and sbatch commands, submit nothing");
+  seqCmd->add_option("--jobs", jobs, "local: chunks at a time (default 1)")->check(CLI::Range(1, 1024));
+  seqCmd->add_flag("--dry-run", dryRun, "slurm: print the batch scripts and sbatch commands, submit nothing");
   seqCmd->add_option("--partition", slurm.partition, "slurm: sbatch --partition (default: the cluster's)");
   seqCmd->add_option("--time", slurm.time, "slurm: sbatch --time per task (default: 3x a timed frame times the chunk, at least 5 min)");
   seqCmd->add_option("--mem", slurm.mem, "slurm: sbatch --mem per task (default: twice a timed frame's peak memory, at least 1G)");
@@ -384,7 +406,7 @@ int main(int argc, char** argv) {
   try {
     if (*run) return cmdRun(scene, assets, frames, out, threads, dump, quiet, simOnly);
     if (*info) return cmdInfo(scene, assets);
-    if (*seqCmd) return cmdSequence(scene, seqFrames, out, seqChunk, seqExecutor, seqJobs, seqDry, slurm, threads, assets, quiet);
+    if (*seqCmd) return cmdSequence(scene, seqFrames, out, seqChunk, executor, jobs, dryRun, slurm, threads, assets, quiet);
     if (*seqTask) return cmdSequenceTask(seqDir, seqTaskName, quiet);
     if (*calib) {
       std::vector<CalibrationPair> pairs;
@@ -419,12 +441,49 @@ int main(int argc, char** argv) {
         return 0;
       }
       if (studies.empty()) throw Error("converge: give study files (data/studies/*.toml) or --report FOLDER");
+      if (conv->count("--executor")) {
+        // Each study as a task set: the reference and every point independent, then the merge.
+        if (slurm.time.empty()) slurm.time = "01:00:00";
+        if (slurm.mem.empty()) slurm.mem = "2G";
+        int rc = 0;
+        for (auto& f : studies) {
+          const StudySpec spec = loadStudy(f);
+          const std::string out = fs::absolute(convOut).string(), points = out + "/points";
+          const std::string study = fs::absolute(f).string();
+          std::vector<std::string> common{"--points", points};
+          if (!assets.empty()) common.insert(common.end(), {"--assets", fs::absolute(assets).string()});
+          TaskSet t;
+          t.name = "study-" + spec.name;
+          t.dir = out;
+          t.array = {"converge-task", study, "--task", "{i}"};
+          t.array.insert(t.array.end(), common.begin(), common.end());
+          t.count = spec.values.size() + 1;
+          t.merge = {"converge-task", study, "--merge", "--out", out};
+          t.merge.insert(t.merge.end(), common.begin(), common.end());
+          t.done = [spec, points](size_t i) { return studyPointDone(spec, int(i) - 1, points); };
+          fs::create_directories(points);
+          rc = std::max(rc, executeTasks(t, executor, jobs, dryRun, slurm, cat("converge ", spec.name, ": task(s)")));
+        }
+        return rc;
+      }
       for (auto& f : studies) {
         StudySpec spec = loadStudy(f);
         StudyResult r = runStudy(spec, assets, [](const std::string& m) { std::fprintf(stderr, "%s\n", m.c_str()); });
         writeStudyOutputs(r, convOut);
         std::printf("%s", studyMarkdown(r, "").c_str());
       }
+      return 0;
+    }
+    if (*convTask) {
+      const StudySpec spec = loadStudy(ctStudy);
+      if (ctMerge) {
+        const StudyResult r = assembleStudy(spec, ctDir);
+        writeStudyOutputs(r, convOut);
+        std::printf("%s", studyMarkdown(r, "").c_str());
+        return 0;
+      }
+      if (ctIndex < 0) throw Error("converge-task: give --task I (0: the reference, I: value I-1) or --merge");
+      runStudyPoint(spec, assets, ctIndex - 1, ctDir);
       return 0;
     }
     if (*diff) {

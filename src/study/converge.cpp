@@ -25,6 +25,8 @@
 #include "core/error.h"
 #include "core/timing.h"
 #include "io/image_io.h"
+#include "io/npy.h"
+#include "io/text.h"
 #include "oracle/diff.h"
 #include "geom/geom.h"
 #include "pipeline/pipeline.h"
@@ -357,23 +359,49 @@ std::map<std::string, std::string> machineInfo() {
 
 }  // namespace
 
-StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::function<void(const std::string&)>& log) {
+namespace {
+
+// A number from JSON, NaN where the writer stored null (NaN and infinities).
+double jnum(const nlohmann::json& j, const char* k) {
+  return j.contains(k) && j[k].is_number() ? j[k].get<double>() : std::numeric_limits<double>::quiet_NaN();
+}
+
+bool scalarMetric(const StudySpec& s) { return s.metric.rfind("diag.", 0) == 0 || s.metric == "tessellation"; }
+
+// One point's run: index -1 the reference (untimed), i >= 0 the value s.values[i].
+struct PointRun {
+  Run run;
+  Timing timing;
+};
+PointRun runPoint(const StudySpec& s, const std::string& assets, int index) {
+  PointRun p;
+  if (index < 0) {
+    p.run = timedRun(s, assets, s.reference, false, nullptr);
+    p.timing.median = p.run.seconds;
+  } else {
+    p.run = timedRun(s, assets, {s.parameter + "=" + s.values[size_t(index)]}, true, &p.timing);
+  }
+  return p;
+}
+
+// The result from the reference and the points' runs: errors against the reference, then
+// the analysis. Shared by the in-process study and the merge of distributed points.
+StudyResult assemble(const StudySpec& s, PointRun ref, std::vector<PointRun> runs, const std::function<void(const std::string&)>& log) {
   StudyResult res;
   res.spec = s;
   res.machine = machineInfo();
-  const bool scalar = s.metric.rfind("diag.", 0) == 0 || s.metric == "tessellation";
-  Run ref = scalar ? Run{} : timedRun(s, assets, s.reference, false, nullptr);
-  res.referenceSeconds = ref.seconds;
-  if (log) log(cat(s.name, ": reference ", ref.seconds, " s"));
+  const bool scalar = scalarMetric(s);
+  res.referenceSeconds = ref.run.seconds;
   std::vector<Buffer> levels;
-  for (const std::string& v : s.values) {
-    Timing t;
-    Run r = timedRun(s, assets, {s.parameter + "=" + v}, true, &t);
+  for (size_t i = 0; i < runs.size(); ++i) {
+    Run& r = runs[i].run;
+    const Timing& t = runs[i].timing;
+    const std::string& v = s.values[i];
     StudyPoint pt;
     if (scalar) {
       pt.rms = pt.max = r.scalar;
     } else {
-      std::tie(pt.rms, pt.max) = difference(ref.metric, r.metric, s, v);
+      std::tie(pt.rms, pt.max) = difference(ref.run.metric, r.metric, s, v);
       levels.push_back(std::move(r.metric));
     }
     pt.value = v;
@@ -390,8 +418,82 @@ StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::f
     res.points.push_back(pt);
     if (log) log(cat(s.name, ": ", s.parameter, " = ", v, "  rms ", pt.rms, "  max ", pt.max, "  ", t.median, " s (", t.runs, " runs)"));
   }
-  analyseStudy(res, levels, scalar ? nullptr : &ref.metric);
+  analyseStudy(res, levels, scalar ? nullptr : &ref.run.metric);
   return res;
+}
+
+std::string pointStem(const std::string& dir, const StudySpec& s, int index) {
+  char name[32];
+  if (index < 0) std::snprintf(name, sizeof name, "reference");
+  else std::snprintf(name, sizeof name, "point_%03d", index);
+  return (fs::path(dir) / (s.name + "." + name)).string();
+}
+
+}  // namespace
+
+StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::function<void(const std::string&)>& log) {
+  PointRun ref;
+  if (!scalarMetric(s)) ref = runPoint(s, assets, -1);
+  if (log) log(cat(s.name, ": reference ", ref.run.seconds, " s"));
+  std::vector<PointRun> runs;
+  for (size_t i = 0; i < s.values.size(); ++i) runs.push_back(runPoint(s, assets, int(i)));
+  return assemble(s, std::move(ref), std::move(runs), log);
+}
+
+void runStudyPoint(const StudySpec& s, const std::string& assets, int index, const std::string& dir) {
+  if (index < -1 || index >= int(s.values.size()))
+    throw Error(cat(s.path, ": study point ", index, " does not exist (-1 is the reference, 0..", s.values.size() - 1, " the values)"));
+  PointRun p;
+  if (index >= 0 || !scalarMetric(s)) p = runPoint(s, assets, index);
+  fs::create_directories(dir);
+  const std::string stem = pointStem(dir, s, index);
+  if (!scalarMetric(s)) writeNpy(stem + ".npy", p.run.metric);
+  nlohmann::json j = {{"study", s.name},          {"index", index},          {"scalar", p.run.scalar},
+                      {"seconds", p.run.seconds}, {"stages", p.run.stages},  {"also", p.run.also},
+                      {"frames", p.run.frames},   {"median", p.timing.median}, {"lo", p.timing.lo},
+                      {"hi", p.timing.hi},        {"runs", p.timing.runs}};
+  std::ofstream f(stem + ".json.tmp");
+  f << j.dump(1) << "\n";
+  if (!f) fail(stem + ".json", "", "cannot write");
+  f.close();
+  fs::rename(stem + ".json.tmp", stem + ".json");  // written last: its presence means the point is complete
+}
+
+bool studyPointDone(const StudySpec& s, int index, const std::string& dir) {
+  return fs::exists(pointStem(dir, s, index) + ".json");
+}
+
+StudyResult assembleStudy(const StudySpec& s, const std::string& dir, const std::function<void(const std::string&)>& log) {
+  std::string missing;
+  for (int i = -1; i < int(s.values.size()); ++i)
+    if (!studyPointDone(s, i, dir)) missing += cat(missing.empty() ? "" : ", ", i < 0 ? std::string("reference") : cat(i));
+  if (!missing.empty()) throw Error(cat(dir, ": study ", s.name, " lacks point(s) ", missing, "; rerun them (hairref converge-task)"));
+  auto read = [&](int index) {
+    const std::string stem = pointStem(dir, s, index);
+    PointRun p;
+    try {
+      const auto j = nlohmann::json::parse(readWholeFile(stem + ".json"));
+      p.run.scalar = jnum(j, "scalar");
+      p.run.seconds = j.at("seconds");
+      p.run.stages = j.at("stages").get<std::map<std::string, double>>();
+      p.run.also = j.at("also").get<std::vector<double>>();
+      p.run.frames = j.at("frames");
+      p.timing.median = j.at("median");
+      p.timing.lo = j.at("lo");
+      p.timing.hi = j.at("hi");
+      p.timing.runs = j.at("runs");
+    } catch (const nlohmann::json::exception& e) {
+      fail(stem + ".json", "", cat("not a study point: ", e.what()));
+    }
+    if (!scalarMetric(s)) {
+      p.run.metric = readNpy(stem + ".npy");
+      p.run.metric.name = s.metric;
+    }
+    return p;
+  };
+  std::vector<PointRun> runs;
+  for (int i = 0; i < int(s.values.size()); ++i) runs.push_back(read(i));
+  return assemble(s, read(-1), std::move(runs), log);
 }
 
 void analyseStudy(StudyResult& res, const std::vector<Buffer>& levels, const Buffer* reference) {
@@ -657,12 +759,6 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
   os << "\n\n![error](" << prefix << s.name << "_error.png) ![time](" << prefix << s.name << "_time.png)\n\n";
   return os.str();
 }
-
-namespace {
-double jnum(const nlohmann::json& j, const char* k) {
-  return j.contains(k) && j[k].is_number() ? j[k].get<double>() : std::numeric_limits<double>::quiet_NaN();
-}
-}  // namespace
 
 void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
   fs::create_directories(dir);

@@ -80,6 +80,14 @@ struct StudyResult {
 };
 
 StudyResult runStudy(const StudySpec& s, const std::string& assetsDir, const std::function<void(const std::string&)>& log = {});
+// The same study as independent tasks (hairref converge --executor, docs/cluster.md): one
+// point alone (index -1: the reference run; i: s.values[i]) writes DIR/<study>.point_NNN.json
+// (or .reference.json) and, for buffer metrics, the metric buffer beside it as .npy;
+// assembleStudy reads them back into what runStudy returns for the spec (the errors, orders
+// and analysis bit for bit; the times are the tasks' own). Throws naming missing points.
+void runStudyPoint(const StudySpec& s, const std::string& assetsDir, int index, const std::string& dir);
+bool studyPointDone(const StudySpec& s, int index, const std::string& dir);
+StudyResult assembleStudy(const StudySpec& s, const std::string& dir, const std::function<void(const std::string&)>& log = {});
 // The analysis runStudy ends with, over r.points (value, x, rms, max, seconds set): the
 // rounding floor from the reference's magnitude (buffer metrics; null: none), the levels'
 // differences (levels: each point's metric buffer, empty for scalar metrics), the order fit

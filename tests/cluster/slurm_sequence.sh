@@ -3,7 +3,8 @@
 # in a temporary folder (munged, slurmctld and slurmd with a generated slurm.conf, nothing
 # installed as a service, everything stopped on exit), runs a 24-frame sequence as 4 array
 # tasks on it and the same sequence locally, and checks the two merged sequences are the same
-# bit for bit. Prints both times. Exit 77 (ctest: skipped) without Slurm and munge.
+# bit for bit; then a small study as array tasks against the same study in one process.
+# Prints the sequence's times. Exit 77 (ctest: skipped) without Slurm and munge.
 #
 #   bash tests/cluster/slurm_sequence.sh HAIRREF_BINARY [SCENE]
 #   (by hand: sudo apt-get install slurm-wlm munge; it needs root or the daemons' users)
@@ -110,3 +111,26 @@ done
 sha() { /usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["sequence_sha256"])' "$1"; }
 [ "$(sha "$T/local/sequence_manifest.json")" = "$(sha "$T/seq/sequence_manifest.json")" ] || fail "sequence fingerprints differ"
 echo "PASS: 24 frames, $n files identical; local (4 chunks, 1 at a time) $local_ms ms, Slurm (4 array tasks) $slurm_ms ms"
+
+# A small study (the density-grid study at three resolutions): its reference and points as
+# Slurm array tasks, merged, against the same study in one process.
+ROOT="$(dirname "$SCENE")/../.."
+sed -e "s|^scene = .*|scene = \"$SCENE\"|" -e 's|^values = .*|values = [8, 16, 32]|' -e 's|interhair.grid=256|interhair.grid=64|' \
+  "$ROOT/data/studies/density-grid.toml" > "$T/density-grid.toml"
+"$HAIRREF" converge "$T/density-grid.toml" --out "$T/study-local" > /dev/null 2>&1 || fail "the in-process study failed"
+"$HAIRREF" converge "$T/density-grid.toml" --executor slurm --time 00:10:00 --mem 1G --cpus-per-task 1 --out "$T/study-slurm" \
+  > /dev/null || fail "study submission failed"
+for _ in $(seq 600); do
+  [ -z "$(squeue -h -o %i)" ] && break
+  sleep 0.5
+done
+[ -f "$T/study-slurm/density-grid.json" ] || fail "no merged study (a point failed; its log is below)"
+/usr/bin/python3 - "$T/study-local/density-grid.json" "$T/study-slurm/density-grid.json" <<'PY' || fail "the Slurm study's errors differ from the in-process one's"
+import json, sys
+a, b = (json.load(open(f)) for f in sys.argv[1:])
+keys = ("rms_error", "max_error", "to_next_level")
+pa = [[p.get(k) for k in keys] for p in a["points"]]
+pb = [[p.get(k) for k in keys] for p in b["points"]]
+sys.exit(0 if pa == pb and a["fit"] == b["fit"] and len(pa) == 3 else 1)
+PY
+echo "PASS: the density-grid study as 4 array tasks (reference and 3 points) equals the in-process study"
