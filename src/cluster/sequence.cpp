@@ -1,6 +1,7 @@
 #include "cluster/sequence.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -8,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "core/sha256.h"
 #include "pipeline/pipeline.h"
 
@@ -159,19 +161,26 @@ void runSequenceSim(const SequencePlan& p, bool quiet) {
   writeJson(done, {{"frames", p.end}, {"buffers", opt.dump}});
 }
 
-bool sequenceChunkDone(const SequencePlan& p, size_t i) {
+bool sequenceChunkDone(const SequencePlan& p, size_t i, bool hashes) {
   const fs::path dir = chunkDir(p, i), done = dir / "done.json";
   if (!fs::exists(done)) return false;
   try {
     json j = readJson(done);
     const auto& frames = j.at("frames");
     if (frames.size() != p.chunks[i].second - p.chunks[i].first) return false;
+    std::vector<std::pair<fs::path, std::string>> toHash;
     for (auto& fr : frames)
-      for (auto& [file, sha] : fr.at("files").items()) {
+      for (auto& [file, rec] : fr.at("files").items()) {
         const fs::path f = dir / fr.at("dir").get<std::string>() / file;
-        if (!fs::exists(f) || fileSha256(f) != sha.get<std::string>()) return false;
+        if (!fs::exists(f) || fs::file_size(f) != rec.at("bytes").get<uintmax_t>()) return false;
+        toHash.push_back({f, rec.at("sha256").get<std::string>()});
       }
-    return true;
+    if (!hashes) return true;
+    std::atomic<bool> ok{true};
+    parallelFor(toHash.size(), [&](size_t k) {
+      if (ok && fileSha256(toHash[k].first) != toHash[k].second) ok = false;
+    }, 1);
+    return ok;
   } catch (const std::exception&) {
     return false;
   }
@@ -194,12 +203,19 @@ void runSequenceChunk(const SequencePlan& p, size_t i, bool quiet) {
   opt.startFrame = a;
   opt.oneStepFrom = (fs::path(p.dir) / "state").string();
   runScene(sc, opt);
+  std::vector<fs::path> written;
+  for (uint32_t f = a; f < b; ++f)
+    for (auto& e : fs::directory_iterator(dir / p.sceneName / frameName(f)))
+      if (e.is_regular_file()) written.push_back(e.path());
+  std::vector<std::string> sha(written.size());
+  parallelFor(written.size(), [&](size_t k) { sha[k] = fileSha256(written[k]); }, 1);
   json frames = json::array();
+  size_t k = 0;
   for (uint32_t f = a; f < b; ++f) {
     const fs::path rel = fs::path(p.sceneName) / frameName(f);
     json files = json::object();
-    for (auto& e : fs::directory_iterator(dir / rel))
-      if (e.is_regular_file()) files[e.path().filename().string()] = fileSha256(e.path());
+    for (; k < written.size() && written[k].parent_path() == dir / rel; ++k)
+      files[written[k].filename().string()] = {{"bytes", fs::file_size(written[k])}, {"sha256", sha[k]}};
     frames.push_back({{"frame", f}, {"dir", rel.string()}, {"files", files}});
   }
   writeJson(dir / "done.json", {{"chunk", i}, {"frames", frames}});
@@ -208,10 +224,10 @@ void runSequenceChunk(const SequencePlan& p, size_t i, bool quiet) {
 void mergeSequence(const SequencePlan& p) {
   std::string missing;
   for (size_t i = 0; i < p.chunks.size(); ++i)
-    if (!sequenceChunkDone(p, i))
+    if (!sequenceChunkDone(p, i, false))
       missing += cat("\n  chunk ", i, " (frames ", p.chunks[i].first, "-", p.chunks[i].second - 1, ")");
   if (!missing.empty())
-    throw Error(cat(p.dir, ": chunks missing or not matching their hashes:", missing,
+    throw Error(cat(p.dir, ": chunks missing or incomplete:", missing,
                     "\nrerun them alone: hairref sequence-task ", p.dir, " --task chunk:I (or sbatch --array=I ", p.dir,
                     "/slurm/tasks.sh), then merge again"));
   const fs::path out = fs::path(p.dir) / p.sceneName;

@@ -39,12 +39,14 @@ SequencePlan readSequencePlan(const std::string& dir);
 
 // The simulation from frame 0 to end - 1, each frame's state dumped under DIR/state.
 void runSequenceSim(const SequencePlan& plan, bool quiet);
-// True when chunk i's done.json lists every frame and each buffer file still has its hash.
-bool sequenceChunkDone(const SequencePlan& plan, size_t i);
+// True when chunk i's done.json lists every frame and each of its files is there with its
+// size and (hashes: the rerun's and status's check) its sha256. The merge checks sizes only:
+// it follows the chunks at once, and a rerun re-hashes.
+bool sequenceChunkDone(const SequencePlan& plan, size_t i, bool hashes = true);
 // Renders chunk i from the stored states (skipped when already done); writes done.json.
 void runSequenceChunk(const SequencePlan& plan, size_t i, bool quiet);
 // Links every chunk's frames into DIR/<scene>/ and writes DIR/sequence_manifest.json.
-// Throws naming each chunk that is missing or does not match its hashes.
+// Throws naming each chunk that is missing or incomplete.
 void mergeSequence(const SequencePlan& plan);
 
 // The sequence's tasks for an executor (cluster/executor.h): the simulation first, one
