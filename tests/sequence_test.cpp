@@ -99,7 +99,7 @@ TEST(Sequence, SlurmScriptsCarryTheOptionsAndOneArrayTaskPerChunk) {
                    "--dry-run --partition short --time 00:20:00 --mem 3G --cpus-per-task 4 --out " + d + kSmall, &log), 0)
       << log;
   for (const char* want : {"#SBATCH --partition=short", "#SBATCH --time=00:20:00", "#SBATCH --mem=3G", "#SBATCH --cpus-per-task=4",
-                           "--task chunk:$SLURM_ARRAY_TASK_ID", "--array=0-3 ", "--dependency=afterok:$FIRST",
+                           "--task \"chunk:$SLURM_ARRAY_TASK_ID\"", "--array=0-3 ", "--dependency=afterok:$FIRST",
                            "--dependency=afterok:$ARRAY", "--task merge", "--task sim"})
     EXPECT_NE(log.find(want), std::string::npos) << want << "\n" << log;
   // Without --time and --mem, the defaults come from one timed frame.

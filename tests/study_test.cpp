@@ -265,9 +265,17 @@ TEST(Studies, DistributedPointsAssembleToTheInProcessStudy) {
     assembleStudy(s, dir);
     ADD_FAILURE() << "a missing point must throw";
   } catch (const std::exception& e) {
-    EXPECT_NE(std::string(e.what()).find("lacks point(s) 1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("task 2 (interhair.grid = 16): hairref converge-task"), std::string::npos) << e.what();
   }
   EXPECT_THROW(runStudyPoint(s, "", 3, dir), std::exception);
+  // A point written for another version of the study (here: another reference) is not done.
+  StudySpec edited = s;
+  edited.reference = {"interhair.grid=128"};
+  EXPECT_TRUE(studyPointDone(s, 0, dir));
+  EXPECT_TRUE(studyPointDone(edited, 0, dir));   // the values' points do not depend on the reference
+  EXPECT_FALSE(studyPointDone(edited, -1, dir));  // the reference's does
+  edited.fixed.push_back("interhair.blur_sigma=2.0");
+  EXPECT_FALSE(studyPointDone(edited, 0, dir));
 }
 
 TEST(Studies, ConvergeWithTheLocalExecutorWritesTheSameOutputs) {
@@ -296,6 +304,56 @@ TEST(Studies, ConvergeWithTheLocalExecutorWritesTheSameOutputs) {
   EXPECT_TRUE(std::filesystem::exists(dir + "/out/density-grid_error.png"));
   // Slurm's scripts: one array task per point plus the reference, the merge after them.
   ASSERT_EQ(hairref::test::runCli("converge " + dir + "/density-grid.toml --executor slurm --dry-run --out " + dir + "/s", &log), 0) << log;
-  for (const char* want : {"--array=0-2 ", "converge-task", "--task $SLURM_ARRAY_TASK_ID", "--merge", "--dependency=afterok:$ARRAY"})
+  for (const char* want : {"--array=0-2 ", "converge-task", "--task \"$SLURM_ARRAY_TASK_ID\"", "--merge", "--dependency=afterok:$ARRAY"})
     EXPECT_NE(log.find(want), std::string::npos) << want << "\n" << log;
+}
+
+TEST(Studies, AnEnsembleIsTheMeanAndSpreadOfItsOneUlpMembers) {
+  // A diag.* metric over 3 members: the point holds their mean and sample standard deviation,
+  // the members being the single runs with sim.perturb_seed = 1, 2, 3, evaluated here by hand.
+  const std::string dir = hairref::test::tempDir("study-ensemble");
+  const std::string scene = hairref::test::sourceDir() + "/data/scenes/default.toml";
+  auto write = [&](const std::string& extra) {
+    hairref::test::writeFile(dir + "/e.toml", "[study]\nname = \"e\"\nscene = \"" + scene +
+        "\"\nparameter = \"sim.iterations\"\nvalues = [2, 8]\nmetric = \"diag.max_rel_length_error\"\n"
+        "also = [\"diag.kinetic_energy\"]\nframes = 6\norder_note = \"a test\"\n"
+        "fixed = [\"assets.procedural.guides=30\", \"interpolate.strands_per_guide=1\"]\n" + extra);
+    StudySpec s = loadStudy(dir + "/e.toml");
+    s.minTimedRuns = 1;
+    return s;
+  };
+  const StudyResult r = runStudy(write("ensemble = 3\n"), "");
+  StudySpec one = write("");
+  for (size_t v = 0; v < 2; ++v) {
+    std::vector<double> m, e;
+    for (int k = 1; k <= 3; ++k) {
+      StudySpec sk = one;
+      sk.fixed.push_back("sim.perturb_seed=" + std::to_string(k));
+      sk.values = {one.values[v]};
+      const StudyResult rk = runStudy(sk, "");
+      m.push_back(rk.points[0].rms);
+      e.push_back(rk.points[0].also[0]);
+    }
+    const double mean = (m[0] + m[1] + m[2]) / 3;
+    double q = 0;
+    for (double x : m) q += (x - mean) * (x - mean);
+    EXPECT_EQ(r.points[v].rms, mean) << v;
+    EXPECT_EQ(r.points[v].spread, std::sqrt(q / 2)) << v;
+    EXPECT_EQ(r.points[v].also[0], (e[0] + e[1] + e[2]) / 3) << v;
+    EXPECT_GT(r.points[v].spread, 0.0) << "members one ulp apart still differ after 6 frames";
+  }
+  // The spread survives the JSON and the page shows it; a buffer metric cannot be an ensemble.
+  writeStudyOutputs(r, dir + "/out");
+  const StudyResult back = readStudyJson(dir + "/out/e.json");
+  EXPECT_EQ(back.points[1].spread, r.points[1].spread);
+  EXPECT_EQ(back.points[1].alsoSpread, r.points[1].alsoSpread);
+  EXPECT_NE(studyMarkdown(back, "").find(" ± "), std::string::npos);
+  hairref::test::writeFile(dir + "/b.toml", "[study]\nname = \"b\"\nscene = \"" + scene +
+      "\"\nparameter = \"sim.iterations\"\nvalues = [2]\nmetric = \"g_HairVertexPositions\"\nensemble = 4\n");
+  try {
+    loadStudy(dir + "/b.toml");
+    ADD_FAILURE() << "an ensemble of a buffer metric must be refused";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("study.ensemble"), std::string::npos) << e.what();
+  }
 }

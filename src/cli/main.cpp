@@ -8,6 +8,7 @@
 #include <iostream>
 #include <optional>
 #include <sstream>
+#include <thread>
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -134,6 +135,7 @@ std::string selfExe() { return fs::read_symlink("/proc/self/exe").string(); }
 // Returns the exit status; failed local tasks are named with how to redo them.
 int executeTasks(const TaskSet& t, const std::string& executor, int jobs, bool dryRun, const SlurmOptions& slurm,
                  const std::string& what) {
+  if (dryRun && executor != "slurm") throw Error("--dry-run prints the Slurm scripts: it needs --executor slurm");
   if (executor == "local") {
     const std::vector<size_t> failed = runTasksLocal(t, selfExe(), jobs);
     if (failed.empty()) return 0;
@@ -144,7 +146,7 @@ int executeTasks(const TaskSet& t, const std::string& executor, int jobs, bool d
   if (dryRun) {
     const SlurmScripts s = slurmScripts(t, selfExe(), slurm);
     const std::string d = t.dir + "/slurm/";
-    if (!s.first.empty()) std::printf("# %sfirst.sh\n%s\n", d.c_str(), s.first.c_str());
+    if (!s.first.empty() && !s.pending.empty()) std::printf("# %sfirst.sh\n%s\n", d.c_str(), s.first.c_str());
     std::printf("# %stasks.sh\n%s\n# %smerge.sh\n%s\n# submit:\n", d.c_str(), s.array.c_str(), d.c_str(), s.merge.c_str());
     for (auto& c : s.commands) std::printf("%s\n", c.c_str());
     return 0;
@@ -161,8 +163,14 @@ int cmdSequence(const std::string& scenePath, const std::string& frames, const s
   uint32_t a = 0, b = 0;
   try {
     if (colon == std::string::npos) throw std::invalid_argument("no colon");
-    a = uint32_t(std::stoul(frames.substr(0, colon)));
-    b = uint32_t(std::stoul(frames.substr(colon + 1)));
+    auto number = [](const std::string& t) {
+      size_t used = 0;
+      const unsigned long v = std::stoul(t, &used);
+      if (used != t.size() || t.find('-') != std::string::npos || v > 100000000ul) throw std::invalid_argument(t);
+      return uint32_t(v);
+    };
+    a = number(frames.substr(0, colon));
+    b = number(frames.substr(colon + 1));
   } catch (const std::exception&) {
     throw Error(cat("sequence: --frames '", frames, "' is not A:B (frames A to B - 1, e.g. 0:24)"));
   }
@@ -181,9 +189,12 @@ int cmdSequence(const std::string& scenePath, const std::string& frames, const s
     opt.threads = threads;
     opt.startFrame = a;
     const RunResult r = runScene(loadScene(scenePath, ov), opt);
-    slurmDefaults(r.seconds, double(chunk), r.peakRssBytes, &slurm);
-    std::fprintf(stderr, "sequence: one frame took %.2f s and %s here: --time %s --mem %s per task\n", r.seconds,
-                 mib(r.peakRssBytes).c_str(), slurm.time.c_str(), slurm.mem.c_str());
+    // Measured on this machine's threads; a task has --cpus-per-task of them.
+    const int here = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    const double scale = std::max(1.0, double(here) / double(slurm.cpusPerTask > 0 ? slurm.cpusPerTask : 2));
+    slurmDefaults(r.seconds * scale, double(chunk), r.peakRssBytes, &slurm);
+    std::fprintf(stderr, "sequence: one frame took %.2f s on %d thread(s) and %s here: --time %s --mem %s per task\n", r.seconds,
+                 here, mib(r.peakRssBytes).c_str(), slurm.time.c_str(), slurm.mem.c_str());
   }
   Stopwatch sw;
   const int rc = executeTasks(sequenceTasks(plan, quiet), executor, jobs, dryRun, slurm, "sequence: chunk(s)");
@@ -454,7 +465,7 @@ int main(int argc, char** argv) {
           if (!assets.empty()) common.insert(common.end(), {"--assets", fs::absolute(assets).string()});
           TaskSet t;
           t.name = "study-" + spec.name;
-          t.dir = out;
+          t.dir = points + "/" + spec.name;  // its scripts and logs: one folder per study
           t.array = {"converge-task", study, "--task", "{i}"};
           t.array.insert(t.array.end(), common.begin(), common.end());
           t.count = spec.values.size() + 1;
@@ -483,6 +494,7 @@ int main(int argc, char** argv) {
         return 0;
       }
       if (ctIndex < 0) throw Error("converge-task: give --task I (0: the reference, I: value I-1) or --merge");
+      ThreadLimit limit(taskThreads(0));
       runStudyPoint(spec, assets, ctIndex - 1, ctDir);
       return 0;
     }

@@ -34,13 +34,21 @@ struct SlurmOptions {
 };
 struct SlurmScripts {
   std::string first, array, merge;    // the batch scripts' text (first: empty without a first task)
+  std::string pending;                // the array indices not done, as sbatch --array takes them
   std::vector<std::string> commands;  // the sbatch commands, in order ($FIRST, $ARRAY: job ids)
 };
+// The scripts and the commands that submit what is left: the first task; the array tasks not
+// done, after it (afterok); the merge after the array (afterok); with every array task done,
+// the merge alone. Writes the scripts to DIR/slurm/ (so that printed commands can be run).
 SlurmScripts slurmScripts(const TaskSet& t, const std::string& exe, const SlurmOptions& o);
-// Writes DIR/slurm/{first,array,merge}.sh and submits them: the first task; the array tasks
-// not done, after it (afterok); the merge after the array (afterok). With every array task
-// done, the merge alone. Returns the merge job's id; throws when sbatch fails.
+// Submits what slurmScripts lists, in order; returns the merge job's id. Throws when sbatch
+// fails, after cancelling the jobs it had submitted.
 std::string submitTasksSlurm(const TaskSet& t, const std::string& exe, const SlurmOptions& o);
+
+// Worker threads for a task whose plan says `planned` (0: all cores): under Slurm the
+// task's CPUs (SLURM_CPUS_PER_TASK), under the local executor its share of the cores
+// (HAIRREF_TASK_THREADS, which runTasksLocal sets for its children).
+int taskThreads(int planned);
 
 // Defaults for --time and --mem from one measured task: 3x its time for `tasksPerJob` of
 // them (at least 5 minutes), twice its peak memory (at least 1 GiB).

@@ -93,7 +93,7 @@ fs::path chunkDir(const SequencePlan& p, size_t i) { return fs::path(p.dir) / "c
 
 RunOptions taskOptions(const SequencePlan& p, bool quiet) {
   RunOptions opt;
-  opt.threads = p.threads;
+  opt.threads = taskThreads(p.threads);
   opt.quiet = quiet;
   opt.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
   return opt;
@@ -122,7 +122,12 @@ SequencePlan planSequence(const std::string& dir, const std::string& scenePath, 
   for (uint32_t a = first; a < end; a += chunkFrames) p.chunks.push_back({a, std::min(end, a + chunkFrames)});
   fs::create_directories(p.dir);
   const fs::path planFile = fs::path(p.dir) / "sequence.json";
-  if (fs::exists(planFile) && readJson(planFile) != planJson(p))
+  // Threads per task change no bit, so a rerun may choose others; everything else must match.
+  auto identity = [](json j) {
+    j.erase("threads");
+    return j;
+  };
+  if (fs::exists(planFile) && identity(readJson(planFile)) != identity(planJson(p)))
     throw Error(cat(planFile.string(), ": this folder holds another sequence's plan (scene, frames, chunks or overrides "
                     "differ); use a new --out folder or remove it"));
   writeJson(planFile, planJson(p));
@@ -131,6 +136,8 @@ SequencePlan planSequence(const std::string& dir, const std::string& scenePath, 
 
 SequencePlan readSequencePlan(const std::string& dir) {
   const fs::path f = fs::path(dir) / "sequence.json";
+  if (!fs::exists(f))
+    throw Error(cat(dir, ": no sequence plan here (sequence.json); plan one with 'hairref sequence SCENE --frames A:B --out ", dir, "'"));
   json j = readJson(f);
   try {
     SequencePlan p;

@@ -20,6 +20,7 @@ enum class Purpose : uint32_t {
   kProcedural = 6,
   kWind = 7,
   kPixelNoise = 8,
+  kPerturb = 9,
   kTest = 99,
 };
 

@@ -53,8 +53,11 @@ TEST(Calibrate, BoundsAreTheMeasuredDifferenceAndJudgeTheNextCandidate) {
   EXPECT_EQ(pos->tolerance.warnUlp, 16.0);
   EXPECT_EQ(pos->pooled[size_t(errBucket(3.0))], 1u) << "one component moved";
   // Untouched buffers keep the floor of 1 unit.
-  for (const BufferCalibration& b : c.buffers)
-    if (b.buffer == "g_coordinateFrames") EXPECT_EQ(b.tolerance.maxUlp, 1.0);
+  for (const BufferCalibration& b : c.buffers) {
+    if (b.buffer == "g_coordinateFrames") {
+      EXPECT_EQ(b.tolerance.maxUlp, 1.0);
+    }
+  }
   // The written file: the calibrated candidate passes; 12 units warn; 20 units fail.
   hairref::test::writeFile(dir + "/t.json", calibrationJson(c));
   const auto tol = loadTolerances(dir + "/t.json", tolerancesForMode("one-step"));

@@ -300,7 +300,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
                             "wind_base", "wind_per_softness", "slow_speed", "slow_stiffness_scale", "fast_speed",
                             "fast_force_scale", "rest_pull", "rest_pull_range", "order", "tolerance", "max_iterations",
                             "compliance", "jacobi_relax", "stiffness", "tip_stiffness_scale", "no_move_pull",
-                            "initial_projection", "skip_static"})
+                            "initial_projection", "skip_static", "perturb_seed"})
         if (s.has(k))
           s.failAt(s.node(k), k,
                    "belongs to the generic solvers; the sdk11 profile runs the SDK's own passes with its constants "
@@ -350,6 +350,7 @@ Scene parseScene(const std::string& path, const std::string& text, const SceneOv
     sim.diagnostics = s.boolean("diagnostics", true);
     sim.skipUnmovedHead = sim.skipStatic;  // one key: skip what cannot change a bit
     sim.initialProjection = int(s.integer("initial_projection", 0, 0, 1000000));
+    sim.perturbSeed = uint64_t(s.integer("perturb_seed", 0, 0, INT64_MAX));
     sim.updateFrames = s.boolean("frames", false);
     sim.seed = sc.seed;
     if (sdk) {

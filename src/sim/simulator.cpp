@@ -2,11 +2,13 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <type_traits>
 
 #include "core/error.h"
 
 #include "core/parallel.h"
+#include "core/rng.h"
 #include "core/timing.h"
 
 namespace hairref {
@@ -86,6 +88,21 @@ Simulator<Real>::Simulator(const SimConfig& cfg, const HairAsset& asset, const s
     SimDiagnostics d;
     solveConstraints(dp, rest_, cin, off_, state_, &d);
     state_.prev = state_.pos;
+  }
+  if (cfg.perturbSeed != 0) {
+    // One ulp per coordinate of each free vertex (pinned ones follow the head), at rest
+    // (prev = pos): two members differ by rounding only.
+    for (uint32_t s = 0; s + 1 < off_.size(); ++s)
+      for (uint32_t i = off_[s]; i < off_[s + 1]; ++i) {
+        if (!isFree(rp[i].w)) continue;
+        Vec4<Real>& p = state_.pos[i];
+        Real* c[3] = {&p.x, &p.y, &p.z};
+        for (uint32_t k = 0; k < 3; ++k) {
+          const bool up = uniform01(RngKey{cfg.perturbSeed, i, k, Purpose::kPerturb}, 0) < 0.5f;
+          *c[k] = std::nextafter(*c[k], up ? std::numeric_limits<Real>::infinity() : -std::numeric_limits<Real>::infinity());
+        }
+        state_.prev[i] = p;
+      }
   }
   if (cfg.updateFrames) updateFrames(cfg.shape.frameBlend, off_, state_, &frames_);
 }

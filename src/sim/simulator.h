@@ -52,6 +52,9 @@ struct SimConfig {
   // constraint iterations and zero the velocity (assets whose rest pose intersects their
   // obstacles, like the SDK 11 long hair, otherwise start with a collision "pop").
   int initialProjection = 0;
+  // An ensemble member (studies' `ensemble`, docs/accuracy.md): every free coordinate of the
+  // starting pose moved by one ulp, up or down as this seed draws (0: none), at rest.
+  uint64_t perturbSeed = 0;
   double collisionPushSign = 1.0;  // -1: an injected bug for the discrimination suite
   uint64_t seed = 1;
 };

@@ -252,3 +252,35 @@ TEST(Simulator, SubstepsAndDoublePrecisionAgreeWithFloatToRounding) {
   EXPECT_LT(maxDiff, 1e-4);  // ~ float epsilon x strand length x steps
   EXPECT_GT(maxDiff, 0.0);   // and they are genuinely different computations
 }
+
+TEST(Simulator, PerturbSeedMovesEachFreeCoordinateByOneUlpAtRest) {
+  // An ensemble member's start (studies' `ensemble`): every coordinate of every free vertex
+  // one ulp up or down, pinned vertices where they were, no velocity; seed 0 is no change,
+  // and two seeds draw different directions.
+  const HairAsset a = smallAsset();
+  SimConfig c;
+  const Simulator<float> base(c, a);
+  c.perturbSeed = 1;
+  const Simulator<float> one(c, a);
+  c.perturbSeed = 2;
+  const Simulator<float> two(c, a);
+  size_t free = 0, differ = 0;
+  for (size_t i = 0; i < a.positions.size(); ++i) {
+    const Vec4f p0 = base.state().pos[i], p1 = one.state().pos[i], p2 = two.state().pos[i];
+    EXPECT_EQ(std::memcmp(&one.state().prev[i], &p1, sizeof p1), 0) << i;  // at rest
+    const float c0[3] = {p0.x, p0.y, p0.z}, c1[3] = {p1.x, p1.y, p1.z}, c2[3] = {p2.x, p2.y, p2.z};
+    for (int k = 0; k < 3; ++k) {
+      if (!isFree(a.positions[i].w)) {
+        EXPECT_EQ(c1[k], c0[k]) << i;
+        continue;
+      }
+      ++free;
+      const float up = std::nextafter(c0[k], INFINITY), down = std::nextafter(c0[k], -INFINITY);
+      EXPECT_TRUE(c1[k] == up || c1[k] == down) << i << " " << k;
+      differ += c1[k] != c2[k];
+    }
+  }
+  EXPECT_GT(free, 100u);
+  EXPECT_GT(differ, free / 4);  // about half the directions differ between two seeds
+  EXPECT_LT(differ, free * 3 / 4);
+}

@@ -23,6 +23,7 @@
 
 #include "hairref/build_info.h"
 #include "core/error.h"
+#include "core/sha256.h"
 #include "core/timing.h"
 #include "io/image_io.h"
 #include "io/npy.h"
@@ -87,6 +88,11 @@ StudySpec loadStudy(const std::string& path) {
   s.simOnly = (*st)["sim_only"].value<bool>().value_or(true);
   s.declaredOrder = (*st)["declared_order"].value<double>().value_or(0.0);
   s.fitFrom = (*st)["fit_from"].value<double>().value_or(0.0);
+  s.ensemble = int((*st)["ensemble"].value<int64_t>().value_or(1));
+  if (s.ensemble < 1 || s.ensemble > 1000) fail(path, "study.ensemble", "must be 1 (a single run) to 1000");
+  if (s.ensemble > 1 && s.metric.rfind("diag.", 0) != 0)
+    fail(path, "study.ensemble", cat("needs a diag.* metric (a statistic of each run), not '", s.metric,
+                                     "': a pointwise error against a reference is what chaos spoils"));
   const toml::node_view<const toml::node> sdk = (*st)["sdk_default"];
   if (sdk.is_integer()) s.sdkDefault = std::to_string(sdk.value<int64_t>().value());
   else if (sdk.is_floating_point()) s.sdkDefault = shortestText(sdk.value<double>().value());
@@ -103,7 +109,7 @@ StudySpec loadStudy(const std::string& path) {
     s.values.push_back(os.str());
   }
   for (auto&& [k, v] : *st) {
-    static const std::vector<std::string> known{"name", "title", "scene", "parameter", "metric", "fixed", "reference", "frames", "sim_only", "declared_order", "values", "sdk_default", "also", "simulated_time", "timed_stages", "order_note", "fit_from"};
+    static const std::vector<std::string> known{"name", "title", "scene", "parameter", "metric", "fixed", "reference", "frames", "sim_only", "declared_order", "values", "sdk_default", "also", "simulated_time", "timed_stages", "order_note", "fit_from", "ensemble"};
     if (std::find(known.begin(), known.end(), std::string(k.str())) == known.end())
       fail(path, cat(v.source().begin.line, ":", v.source().begin.column), cat("key 'study.", k.str(), "': unknown key"));
   }
@@ -366,20 +372,48 @@ double jnum(const nlohmann::json& j, const char* k) {
   return j.contains(k) && j[k].is_number() ? j[k].get<double>() : std::numeric_limits<double>::quiet_NaN();
 }
 
-bool scalarMetric(const StudySpec& s) { return s.metric.rfind("diag.", 0) == 0 || s.metric == "tessellation"; }
+bool isScalarMetric(const StudySpec& s) { return s.metric.rfind("diag.", 0) == 0 || s.metric == "tessellation"; }
 
 // One point's run: index -1 the reference (untimed), i >= 0 the value s.values[i].
 struct PointRun {
   Run run;
   Timing timing;
+  double spread = std::numeric_limits<double>::quiet_NaN();  // ensembles: the members' standard deviations
+  std::vector<double> alsoSpread;
 };
+// Mean and sample standard deviation.
+std::pair<double, double> meanAndSpread(const std::vector<double>& v) {
+  double m = 0, q = 0;
+  for (double x : v) m += x;
+  m /= double(v.size());
+  for (double x : v) q += (x - m) * (x - m);
+  return {m, v.size() > 1 ? std::sqrt(q / double(v.size() - 1)) : 0.0};
+}
 PointRun runPoint(const StudySpec& s, const std::string& assets, int index) {
   PointRun p;
   if (index < 0) {
     p.run = timedRun(s, assets, s.reference, false, nullptr);
     p.timing.median = p.run.seconds;
-  } else {
-    p.run = timedRun(s, assets, {s.parameter + "=" + s.values[size_t(index)]}, true, &p.timing);
+    return p;
+  }
+  auto member = [&](int k) {
+    std::vector<std::string> at{s.parameter + "=" + s.values[size_t(index)]};
+    if (s.ensemble > 1) at.push_back(cat("sim.perturb_seed=", k));
+    return at;
+  };
+  p.run = timedRun(s, assets, member(1), true, &p.timing);
+  if (s.ensemble > 1) {
+    std::vector<double> metric{p.run.scalar};
+    std::vector<std::vector<double>> also(s.also.size());
+    for (size_t j = 0; j < s.also.size(); ++j) also[j].push_back(p.run.also[j]);
+    for (int k = 2; k <= s.ensemble; ++k) {
+      const Run r = timedRun(s, assets, member(k), false, nullptr);
+      metric.push_back(r.scalar);
+      for (size_t j = 0; j < s.also.size(); ++j) also[j].push_back(r.also[j]);
+    }
+    std::tie(p.run.scalar, p.spread) = meanAndSpread(metric);
+    p.alsoSpread.resize(s.also.size());
+    for (size_t j = 0; j < s.also.size(); ++j) std::tie(p.run.also[j], p.alsoSpread[j]) = meanAndSpread(also[j]);
   }
   return p;
 }
@@ -390,7 +424,7 @@ StudyResult assemble(const StudySpec& s, PointRun ref, std::vector<PointRun> run
   StudyResult res;
   res.spec = s;
   res.machine = machineInfo();
-  const bool scalar = scalarMetric(s);
+  const bool scalar = isScalarMetric(s);
   res.referenceSeconds = ref.run.seconds;
   std::vector<Buffer> levels;
   for (size_t i = 0; i < runs.size(); ++i) {
@@ -414,12 +448,26 @@ StudyResult assemble(const StudySpec& s, PointRun ref, std::vector<PointRun> run
     pt.timedRuns = t.runs;
     pt.stageSeconds = r.stages;
     pt.also = r.also;
+    pt.spread = runs[i].spread;
+    pt.alsoSpread = runs[i].alsoSpread;
     pt.frames = r.frames;
     res.points.push_back(pt);
     if (log) log(cat(s.name, ": ", s.parameter, " = ", v, "  rms ", pt.rms, "  max ", pt.max, "  ", t.median, " s (", t.runs, " runs)"));
   }
   analyseStudy(res, levels, scalar ? nullptr : &ref.run.metric);
   return res;
+}
+
+// What a point's result depends on: a point written for another spec (edited values,
+// reference, fixed keys...) is not this one's, and is rerun.
+std::string pointKey(const StudySpec& s, int index) {
+  nlohmann::json k = {{"scene", s.scene},   {"parameter", s.parameter}, {"metric", s.metric},     {"fixed", s.fixed},
+                      {"frames", s.frames}, {"sim_only", s.simOnly},    {"also", s.also},         {"ensemble", s.ensemble},
+                      {"simulated_time", s.simulatedTime},              {"timed_stages", s.timedStages}};
+  if (index < 0) k["reference"] = s.reference;
+  else k["value"] = s.values[size_t(index)];
+  const std::string text = k.dump();
+  return sha256Hex(text.data(), text.size());
 }
 
 std::string pointStem(const std::string& dir, const StudySpec& s, int index) {
@@ -433,7 +481,7 @@ std::string pointStem(const std::string& dir, const StudySpec& s, int index) {
 
 StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::function<void(const std::string&)>& log) {
   PointRun ref;
-  if (!scalarMetric(s)) ref = runPoint(s, assets, -1);
+  if (!isScalarMetric(s)) ref = runPoint(s, assets, -1);
   if (log) log(cat(s.name, ": reference ", ref.run.seconds, " s"));
   std::vector<PointRun> runs;
   for (size_t i = 0; i < s.values.size(); ++i) runs.push_back(runPoint(s, assets, int(i)));
@@ -442,16 +490,17 @@ StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::f
 
 void runStudyPoint(const StudySpec& s, const std::string& assets, int index, const std::string& dir) {
   if (index < -1 || index >= int(s.values.size()))
-    throw Error(cat(s.path, ": study point ", index, " does not exist (-1 is the reference, 0..", s.values.size() - 1, " the values)"));
+    throw Error(cat(s.path, ": study task ", index + 1, " does not exist (0 is the reference, 1..", s.values.size(), " the values)"));
   PointRun p;
-  if (index >= 0 || !scalarMetric(s)) p = runPoint(s, assets, index);
+  if (index >= 0 || !isScalarMetric(s)) p = runPoint(s, assets, index);
   fs::create_directories(dir);
   const std::string stem = pointStem(dir, s, index);
-  if (!scalarMetric(s)) writeNpy(stem + ".npy", p.run.metric);
-  nlohmann::json j = {{"study", s.name},          {"index", index},          {"scalar", p.run.scalar},
+  if (!isScalarMetric(s)) writeNpy(stem + ".npy", p.run.metric);
+  nlohmann::json j = {{"study", s.name},          {"index", index},          {"key", pointKey(s, index)},          {"scalar", p.run.scalar},
                       {"seconds", p.run.seconds}, {"stages", p.run.stages},  {"also", p.run.also},
                       {"frames", p.run.frames},   {"median", p.timing.median}, {"lo", p.timing.lo},
-                      {"hi", p.timing.hi},        {"runs", p.timing.runs}};
+                      {"hi", p.timing.hi},        {"runs", p.timing.runs},   {"spread", p.spread},
+                      {"also_spread", p.alsoSpread}};
   std::ofstream f(stem + ".json.tmp");
   f << j.dump(1) << "\n";
   if (!f) fail(stem + ".json", "", "cannot write");
@@ -460,14 +509,26 @@ void runStudyPoint(const StudySpec& s, const std::string& assets, int index, con
 }
 
 bool studyPointDone(const StudySpec& s, int index, const std::string& dir) {
-  return fs::exists(pointStem(dir, s, index) + ".json");
+  const std::string stem = pointStem(dir, s, index);
+  if (!fs::exists(stem + ".json") || (!isScalarMetric(s) && !fs::exists(stem + ".npy"))) return false;
+  try {
+    return nlohmann::json::parse(readWholeFile(stem + ".json")).value("key", "") == pointKey(s, index);
+  } catch (const std::exception&) {
+    return false;
+  }
 }
 
 StudyResult assembleStudy(const StudySpec& s, const std::string& dir, const std::function<void(const std::string&)>& log) {
+  // Missing points named by their task index (0 the reference, I the value I-1), as the
+  // executors number them, with the command that reruns each.
   std::string missing;
   for (int i = -1; i < int(s.values.size()); ++i)
-    if (!studyPointDone(s, i, dir)) missing += cat(missing.empty() ? "" : ", ", i < 0 ? std::string("reference") : cat(i));
-  if (!missing.empty()) throw Error(cat(dir, ": study ", s.name, " lacks point(s) ", missing, "; rerun them (hairref converge-task)"));
+    if (!studyPointDone(s, i, dir))
+      missing += cat("\n  task ", i + 1, " (", i < 0 ? std::string("the reference") : s.parameter + " = " + s.values[size_t(i)],
+                     "): hairref converge-task ", s.path, " --task ", i + 1, " --points ", dir);
+  if (!missing.empty())
+    throw Error(cat(dir, ": study ", s.name, " lacks results for (or holds another version of the study's):", missing,
+                    "\nthen merge again (or rerun the converge command, which redoes only these)"));
   auto read = [&](int index) {
     const std::string stem = pointStem(dir, s, index);
     PointRun p;
@@ -482,10 +543,12 @@ StudyResult assembleStudy(const StudySpec& s, const std::string& dir, const std:
       p.timing.lo = j.at("lo");
       p.timing.hi = j.at("hi");
       p.timing.runs = j.at("runs");
+      p.spread = jnum(j, "spread");
+      for (auto& v : j.at("also_spread")) p.alsoSpread.push_back(v.is_number() ? v.get<double>() : std::nan(""));
     } catch (const nlohmann::json::exception& e) {
       fail(stem + ".json", "", cat("not a study point: ", e.what()));
     }
-    if (!scalarMetric(s)) {
+    if (!isScalarMetric(s)) {
       p.run.metric = readNpy(stem + ".npy");
       p.run.metric.name = s.metric;
     }
@@ -662,7 +725,6 @@ std::string g3(double v) {
   std::snprintf(b, sizeof b, "%.3g", v);
   return b;
 }
-bool isScalarMetric(const StudySpec& s) { return s.metric.rfind("diag.", 0) == 0 || s.metric == "tessellation"; }
 std::string errorName(const StudySpec& s) { return isScalarMetric(s) ? "error" : "RMS error"; }
 std::string timedWhat(const StudySpec& s) {
   if (s.metric == "tessellation") return "`geom.tessellate` alone (the tessellation of the simulated guides, all in one call)";
@@ -686,6 +748,10 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
     os << "), metric `" << s.metric << "` (RMS and max absolute error), reference time " << g3(r.referenceSeconds) << " s.";
   }
   os << " Time: " << timedWhat(s) << ", the median of repeated runs with its interquartile range.\n\n";
+  if (s.ensemble > 1)
+    os << "Each value is the mean ± standard deviation over an ensemble of " << s.ensemble
+       << " runs whose starting poses differ by one ulp per coordinate (`sim.perturb_seed` = 1.." << s.ensemble
+       << "); the time is member 1's.\n\n";
   const bool stages = s.simOnly;  // simulation studies list every stage's time (absent = not built)
   const bool levels = std::any_of(r.points.begin(), r.points.end(), [](const StudyPoint& p) { return std::isfinite(p.toNext); });
   if (s.simulatedTime > 0) os << "Every run ends at simulated time " << s.simulatedTime << " (frames = time / sim.dt).\n\n";
@@ -695,10 +761,12 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
   if (levels) os << "---|";
   for (size_t i = 0; i < s.also.size(); ++i) os << "---|";
   os << (s.simulatedTime > 0 ? "---|" : "") << "---|---|---|" << (stages ? "---|" : "") << "\n";
+  const bool ensemble = s.ensemble > 1;
   for (auto& p : r.points) {
-    os << "| " << p.value << " | " << g3(p.rms) << (p.belowFloor && p.rms > 0 ? " (rounding)" : "") << " | " << g3(p.max) << " |";
+    os << "| " << p.value << " | " << g3(p.rms) << (ensemble ? " ± " + g3(p.spread) : "")
+       << (p.belowFloor && p.rms > 0 ? " (rounding)" : "") << " | " << (ensemble ? "-" : g3(p.max)) << " |";
     if (levels) os << " " << g3(p.toNext) << " |";
-    for (double a : p.also) os << " " << g3(a) << " |";
+    for (size_t i = 0; i < p.also.size(); ++i) os << " " << g3(p.also[i]) << (ensemble ? " ± " + g3(p.alsoSpread[i]) : "") << " |";
     if (s.simulatedTime > 0) os << " " << p.frames << " |";
     os << " " << g3(p.seconds) << " | " << g3(p.secondsLo) << "-" << g3(p.secondsHi) << " | " << p.timedRuns << " |";
     if (stages) {
@@ -767,6 +835,10 @@ void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
   std::ofstream csv(base + ".csv");
   csv << "value,x,rms_error,max_error,to_next_level,seconds,seconds_q1,seconds_q3,timed_runs,frames";
   for (auto& a : s.also) csv << "," << a;
+  if (s.ensemble > 1) {
+    csv << ",spread";
+    for (auto& a : s.also) csv << "," << a << "_spread";
+  }
   csv << "\n";
   nlohmann::json j;
   j["study"] = s.name;
@@ -784,6 +856,7 @@ void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
   j["sdk_default"] = s.sdkDefault;
   j["declared_order"] = s.declaredOrder;
   j["fit_from"] = s.fitFrom;
+  j["ensemble"] = s.ensemble;
   j["reference_seconds"] = r.referenceSeconds;
   j["fit"] = {{"source", r.fitSource}, {"order", r.fit.order}, {"lo", r.fit.lo}, {"hi", r.fit.hi}, {"levels", r.fit.levels}};
   j["check"] = {{"pass", r.check.pass}, {"resolved", r.check.resolved}, {"why", r.check.why}};
@@ -802,12 +875,21 @@ void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
     csv << p.value << "," << p.x << "," << p.rms << "," << p.max << "," << p.toNext << "," << p.seconds << "," << p.secondsLo << ","
         << p.secondsHi << "," << p.timedRuns << "," << p.frames;
     for (double a : p.also) csv << "," << a;
+    if (s.ensemble > 1) {
+      csv << "," << p.spread;
+      for (double a : p.alsoSpread) csv << "," << a;
+    }
     csv << "\n";
-    nlohmann::json also;
+    nlohmann::json also, alsoSpread;
     for (size_t i = 0; i < p.also.size(); ++i) also[s.also[i]] = p.also[i];
+    for (size_t i = 0; i < p.alsoSpread.size(); ++i) alsoSpread[s.also[i]] = p.alsoSpread[i];
     j["points"].push_back({{"value", p.value}, {"x", p.x}, {"rms_error", p.rms}, {"max_error", p.max}, {"to_next_level", p.toNext},
                            {"below_floor", p.belowFloor}, {"seconds", p.seconds}, {"seconds_q1", p.secondsLo}, {"seconds_q3", p.secondsHi},
                            {"timed_runs", p.timedRuns}, {"frames", p.frames}, {"also", also}, {"stages", p.stageSeconds}});
+    if (s.ensemble > 1) {
+      j["points"].back()["spread"] = p.spread;
+      j["points"].back()["also_spread"] = alsoSpread;
+    }
     xs.push_back(p.x);
     es.push_back(p.rms);
     ts.push_back(p.seconds);
@@ -846,6 +928,7 @@ StudyResult readStudyJson(const std::string& path) {
     s.sdkDefault = j.at("sdk_default");
     s.declaredOrder = j.at("declared_order");
     s.fitFrom = j.at("fit_from");
+    s.ensemble = j.value("ensemble", 1);
     r.referenceSeconds = j.at("reference_seconds");
     const auto& fit = j.at("fit");
     r.fitSource = fit.at("source");
@@ -878,6 +961,10 @@ StudyResult readStudyJson(const std::string& path) {
       p.timedRuns = q.at("timed_runs");
       p.frames = q.at("frames");
       for (auto& a : s.also) p.also.push_back(jnum(q.at("also"), a.c_str()));
+      if (s.ensemble > 1) {
+        p.spread = jnum(q, "spread");
+        for (auto& a : s.also) p.alsoSpread.push_back(jnum(q.at("also_spread"), a.c_str()));
+      }
       p.stageSeconds = q.at("stages").get<std::map<std::string, double>>();
       r.points.push_back(p);
     }

@@ -8,6 +8,7 @@
 //   declared_order (0: none), fit_from (the parameter value from which the order is fitted:
 //   coarser levels are shown but not yet asymptotic), order_note (why no order applies, when none is declared),
 //   sdk_default, also (further diag.* metrics of the same runs, reported as extra columns),
+//   ensemble (diag.* metrics: the mean and spread over N runs one ulp apart),
 //   simulated_time (> 0: each run's frame count is round(simulated_time / sim.dt) of that
 //   run, so a time-step sweep ends at one time), timed_stages (the stages the knob changes:
 //   a point's time is theirs alone; absent: every stage that ran)
@@ -39,6 +40,10 @@ struct StudySpec {
   // Timing: each point runs at least this often (3 when a run takes a second or more), then
   // until its median time is stable (docs/accuracy.md says the rule). Tests set 1.
   int minTimedRuns = 5;
+  // diag.* metrics of chaotic runs: each point is the mean over this many runs whose starting
+  // poses differ by one ulp per coordinate (sim.perturb_seed = 1..N), with their standard
+  // deviation (StudyPoint::spread); only member 1 is timed. 1: a single run.
+  int ensemble = 1;
 };
 
 StudySpec loadStudy(const std::string& path);
@@ -56,6 +61,10 @@ struct StudyPoint {
   double toNext = std::nan("");
   bool belowFloor = false;  // the error is rounding (roundingFloor), left out of fits
   std::vector<double> also;  // the values of spec.also, in order
+  // With spec.ensemble > 1: rms = max = the members' mean, spread = their sample standard
+  // deviation; alsoSpread the same for each also (also holds the means). NaN otherwise.
+  double spread = std::nan("");
+  std::vector<double> alsoSpread;
   int frames = 0;
 };
 
@@ -84,7 +93,9 @@ StudyResult runStudy(const StudySpec& s, const std::string& assetsDir, const std
 // point alone (index -1: the reference run; i: s.values[i]) writes DIR/<study>.point_NNN.json
 // (or .reference.json) and, for buffer metrics, the metric buffer beside it as .npy;
 // assembleStudy reads them back into what runStudy returns for the spec (the errors, orders
-// and analysis bit for bit; the times are the tasks' own). Throws naming missing points.
+// and analysis bit for bit; the times are the tasks' own). A point is done when its result
+// was written for this spec (a key of what it depends on); the merge names the missing
+// ones by task index (0 the reference, I the value I-1) with the command that reruns each.
 void runStudyPoint(const StudySpec& s, const std::string& assetsDir, int index, const std::string& dir);
 bool studyPointDone(const StudySpec& s, int index, const std::string& dir);
 StudyResult assembleStudy(const StudySpec& s, const std::string& dir, const std::function<void(const std::string&)>& log = {});
