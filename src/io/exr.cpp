@@ -53,6 +53,14 @@ int exrFixedSize(const std::string& type) {
 // Walks the header's attributes (name, type, 4-byte size, value) before OpenEXR does: it
 // allocates each value at the size the file claims, so an 81-byte file claiming a 2 GB
 // attribute kept it busy for seconds (the long fuzz run). Every size must fit in the file.
+// At most 2^26 pixels (8192 x 8192): far past any frame hairref writes or reads, and a bound
+// on what a header alone can make it allocate (the long fuzz run found an 81-byte file whose
+// data window asked for gigabytes).
+void checkExrWindow(const std::string& path, const std::string& place, int64_t w, int64_t h) {
+  if (w <= 0 || h <= 0 || w > 65536 || h > 65536 || w * h > (int64_t(1) << 26))
+    fail(path, place, cat("data window ", w, " x ", h, " is out of range (at most 2^26 pixels)"));
+}
+
 void checkExrHeader(const std::string& path, const std::string& b) {
   if (b.compare(0, 4, "\x76\x2f\x31\x01") != 0)
     fail(path, "byte 0", "is not an OpenEXR image; it looks like " + looksLike(b));
@@ -82,6 +90,14 @@ void checkExrHeader(const std::string& path, const std::string& b) {
     const std::string bad = cat("attribute ", quoteText(name), " of type ", quoteText(type), " has size ", size);
     const int fixed = exrFixedSize(type);
     if (fixed > 0 && size != fixed) fail(path, cat("byte ", at - 4), cat(bad, "; the type is ", fixed, " bytes"));
+    if (name == "dataWindow" && type == "box2i") {
+      // Bounded here, before OpenEXR: its reader allocates line buffers for the window's
+      // width as it opens the file (found by fuzzing: a 574-byte file with a 458,753-pixel-wide
+      // window timed out in those allocations).
+      int32_t box[4];
+      std::memcpy(box, b.data() + at, 16);
+      checkExrWindow(path, cat("byte ", at), int64_t(box[2]) - box[0] + 1, int64_t(box[3]) - box[1] + 1);
+    }
     if (type == "chlist") {
       size_t c = at;
       const size_t end = at + size_t(size);
@@ -118,11 +134,7 @@ std::vector<float> readExrRgb(const std::string& path, int* w, int* h) {
     Imath::Box2i dw = file.header().dataWindow();
     *w = dw.max.x - dw.min.x + 1;
     *h = dw.max.y - dw.min.y + 1;
-    // At most 2^26 pixels (8192 x 8192): far past any frame hairref writes or reads, and a
-    // bound on what a header alone can make it allocate (the long fuzz run found an 81-byte
-    // file whose data window asked for gigabytes).
-    if (*w <= 0 || *h <= 0 || *w > 65536 || *h > 65536 || int64_t(*w) * *h > (int64_t(1) << 26))
-      fail(path, "header", cat("data window ", *w, " x ", *h, " is out of range (at most 2^26 pixels)"));
+    checkExrWindow(path, "header", *w, *h);  // the header walk checked the attribute; this is the window OpenEXR read
     std::vector<float> rgb(size_t(*w) * size_t(*h) * 3, 0.0f);
     Imf::FrameBuffer fb;
     const size_t px = sizeof(float) * 3, row = px * size_t(*w);

@@ -578,9 +578,13 @@ TEST(Exr, AHeaderClaimingMoreThanTheFileHoldsIsRefused) {
   ASSERT_NE(at, std::string::npos);
   const size_t box = at + 17 + 4;  // name, type, then the 4-byte size; then xmin ymin xmax ymax
   const std::string big = patched("big.exr", {{box + 8, 8999}, {box + 12, 8999}});
-  // OpenEXR itself refuses this one at its line offset table (too short for 9,000 lines);
-  // the 2^26-pixel bound in readExrRgb backs that up for files that carry the table.
-  expectError([&] { readExrRgb(big, &w, &h); }, {"big.exr", "cannot read EXR"});
+  const std::string bigAt = cat("big.exr:byte ", box);
+  expectError([&] { readExrRgb(big, &w, &h); }, {bigAt.c_str(), "data window 9000 x 9000 is out of range"});
+  // Found by the third long fuzz run (a 12-second timeout): a window 458,753 wide, which
+  // OpenEXR's reader sized its line buffers for as it opened the file; the window is now
+  // bounded by the header walk, before OpenEXR sees it.
+  const std::string wide = patched("wide.exr", {{box + 8, 458752}, {box + 12, 4}});
+  expectError([&] { readExrRgb(wide, &w, &h); }, {"wide.exr:byte", "data window 458753 x 5 is out of range"});
   // Found by the long fuzz run (a 10-second timeout): an 81-byte file whose attribute
   // claimed 2 GB, which OpenEXR allocated before looking further; now refused by the
   // header walk.
