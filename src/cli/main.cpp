@@ -358,16 +358,21 @@ int main(int argc, char** argv) {
   conv->add_option("--images", convImages, "With --report: the plots' path prefix in the page (default accuracy/)");
   conv->add_option("--out", convOut, "Output folder (default: studies)");
   conv->add_option("--assets", assets, "Folder with the scenes' asset files");
-  conv->add_option("--executor", executor, "Where the points run: in this process (default), local (child processes,\n"
-                                           "--jobs at a time) or slurm (a job array per study); each point is a task, the\n"
-                                           "merge writes the same CSV/JSON/plots")
-      ->check(CLI::IsMember({"local", "slurm"}));
-  conv->add_option("--jobs", jobs, "local: points at a time (default 1)")->check(CLI::Range(1, 1024));
-  conv->add_flag("--dry-run", dryRun, "slurm: print the batch scripts and sbatch commands, submit nothing");
-  conv->add_option("--partition", slurm.partition, "slurm: sbatch --partition");
-  conv->add_option("--time", slurm.time, "slurm: sbatch --time per point (default 01:00:00)");
-  conv->add_option("--mem", slurm.mem, "slurm: sbatch --mem per point (default 2G)");
-  conv->add_option("--cpus-per-task", slurm.cpusPerTask, "slurm: sbatch --cpus-per-task (default 2)")->check(CLI::Range(1, 1024));
+  // The executor's options, the same for sequences and studies (`unit`: what one task is).
+  auto executorOptions = [&](CLI::App* a, const std::string& where, const std::string& unit, const std::string& timeDefault,
+                             const std::string& memDefault) {
+    a->add_option("--executor", executor, where)->check(CLI::IsMember({"local", "slurm"}));
+    a->add_option("--jobs", jobs, "local: " + unit + " at a time (default 1)")->check(CLI::Range(1, 1024));
+    a->add_flag("--dry-run", dryRun, "slurm: write and print the batch scripts and the sbatch commands, submit nothing");
+    a->add_option("--partition", slurm.partition, "slurm: sbatch --partition (default: the cluster's)");
+    a->add_option("--time", slurm.time, "slurm: sbatch --time per task (default " + timeDefault + ")");
+    a->add_option("--mem", slurm.mem, "slurm: sbatch --mem per task (default " + memDefault + ")");
+    a->add_option("--cpus-per-task", slurm.cpusPerTask, "slurm: sbatch --cpus-per-task (default 2)")->check(CLI::Range(1, 1024));
+  };
+  executorOptions(conv,
+                  "Where the points run: in this process (default), local (child processes, --jobs at a time) or slurm\n"
+                  "(a job array per study); each point is a task, the merge writes the same CSV/JSON/plots",
+                  "points", "01:00:00", "2G");
   CLI::App* convTask = app.add_subcommand("converge-task", "One task of a distributed study, as the executors run it: --task 0 the\n"
                                                            "reference, --task I value I-1, or --merge (the outputs into --out).");
   std::string ctStudy, ctDir;
@@ -390,14 +395,8 @@ int main(int argc, char** argv) {
   seqCmd->add_option("--out", out, "Sequence folder (default: out)");
   seqCmd->add_option("--chunk-frames", seqChunk, "Frames per chunk (one local job or Slurm array task each; default 6)")
       ->check(CLI::Range(1, 1000000));
-  seqCmd->add_option("--executor", executor, "local (child processes here) or slurm (sbatch job arrays)")
-      ->check(CLI::IsMember({"local", "slurm"}));
-  seqCmd->add_option("--jobs", jobs, "local: chunks at a time (default 1)")->check(CLI::Range(1, 1024));
-  seqCmd->add_flag("--dry-run", dryRun, "slurm: print the batch scripts and sbatch commands, submit nothing");
-  seqCmd->add_option("--partition", slurm.partition, "slurm: sbatch --partition (default: the cluster's)");
-  seqCmd->add_option("--time", slurm.time, "slurm: sbatch --time per task (default: 3x a timed frame times the chunk, at least 5 min)");
-  seqCmd->add_option("--mem", slurm.mem, "slurm: sbatch --mem per task (default: twice a timed frame's peak memory, at least 1G)");
-  seqCmd->add_option("--cpus-per-task", slurm.cpusPerTask, "slurm: sbatch --cpus-per-task (default 2)")->check(CLI::Range(1, 1024));
+  executorOptions(seqCmd, "local (child processes here, the default) or slurm (sbatch job arrays)", "chunks",
+                  "3x a timed frame times the chunk, at least 5 min", "twice a timed frame's peak memory, at least 1G");
   seqCmd->add_option("--threads", threads, "Worker threads per task (default: all the task's cores)")->check(CLI::Range(0, 1024));
   seqCmd->add_option("--assets", assets, "Folder with the scene's asset files");
   seqCmd->add_option("--set", gSet, "Override a scene key (as for run)");

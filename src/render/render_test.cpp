@@ -285,10 +285,14 @@ TEST(Trace, AlphaToCoverageShowsTheNearestStrandThatCoversEachSample) {
     }
   };
   const size_t centre = 8 * 16 + 8;
-  {  // One sample: the depth is that of the first layer whose strand covers sample 0.
-    RenderParams p = frontView(16, 16, 1);
+  auto a2c = [](int samples) {
+    RenderParams p = frontView(16, 16, samples);
     p.transparency = Transparency::kAlphaToCoverage;
     p.hairAlpha = 0.3;
+    return p;
+  };
+  {  // One sample: the depth is that of the first layer whose strand covers sample 0.
+    RenderParams p = a2c(1);
     std::vector<Vec4f> pw, tan, attr;
     std::vector<uint32_t> off;
     uint32_t base = 0;
@@ -312,9 +316,7 @@ TEST(Trace, AlphaToCoverageShowsTheNearestStrandThatCoversEachSample) {
     EXPECT_NEAR(renderFrame(p, r, tan, attr, {}, nullptr).depth[centre], 10.0 * scale, 2e-6 * 20);
   }
   {  // Eight samples, two layers: coverage = the fraction of samples either strand covers.
-    RenderParams p = frontView(16, 16, 8);
-    p.transparency = Transparency::kAlphaToCoverage;
-    p.hairAlpha = 0.3;
+    RenderParams p = a2c(8);
     std::vector<Vec4f> pw, tan, attr;
     std::vector<uint32_t> off;
     uint32_t base = 0;
