@@ -22,7 +22,7 @@ done
 T="$(mktemp -d /tmp/hairref-slurm.XXXXXX)"
 export SLURM_CONF="$T/slurm.conf"
 PIDS=()
-PRE_STEPD=" $(pgrep -x slurmstepd | tr '\n' ' ') "  # job step daemons not this test's
+PRE_STEPD=" $(pgrep -x slurmstepd | tr '\n' ' ' || true) "  # job step daemons not this test's
 cleanup() {
   trap - EXIT
   set +e  # every step runs, whatever the one before it found
