@@ -179,6 +179,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
   Device d;
   const std::string cfg = deviceConfig(p.embreeIsa);
   d.dev = sharedDevice(cfg);
+  rtcGetDeviceError(d.dev);  // the device outlives frames: drop an error an earlier one left unread
   if (diag) diag->embreeConfig = cfg;
   d.scene = rtcNewScene(d.dev);
   rtcSetSceneFlags(d.scene, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
@@ -469,6 +470,7 @@ LightView::LightView(const ShadowParams& sp, const Vec3d& towardLight, const std
   Impl& I = *impl_;
   const Vec3d& Ld = I.Ld;
   I.d.dev = sharedDevice(deviceConfig(isa));
+  rtcGetDeviceError(I.d.dev);
   I.meshes = mergeMeshes(meshes);
   Bounds3d box;
   box.grow(posWidth);

@@ -348,6 +348,26 @@ TEST(Trace, AlphaToCoverageShowsTheNearestStrandThatCoversEachSample) {
     EXPECT_EQ(all.coverage, opaque.coverage);
     EXPECT_EQ(all.depth, opaque.depth);
   }
+  {  // A tie: two strands on the same ribbon (the same t everywhere), both covering. The
+     // lower primitive, the first strand's, wins as it did in the sorted list: the frame is
+     // the first strand's alone, to the bit (their root shading differs, so would the colour).
+    RenderParams p = a2c(1);
+    p.hairAlpha = 1.0;
+    std::vector<Vec4f> pw{{0, -5, 0, 2.0f}, {0, 5, 0, 2.0f}}, tan(2, Vec4f(0, 1, 0, 0));
+    std::vector<Vec4f> attr{{0, 1, 0.0f, 0}, {0, 1, 0.0f, 0}};
+    const Ribbons one = expandRibbons(pw, tan, {0, 2}, p.camera.eye);
+    const ImageF first = renderFrame(p, one, tan, attr, {}, nullptr);
+    pw.insert(pw.end(), pw.begin(), pw.end());
+    tan.insert(tan.end(), tan.begin(), tan.end());
+    attr.push_back({1, 1, 1.0f, 0});
+    attr.push_back({1, 1, 1.0f, 0});
+    const Ribbons two = expandRibbons(pw, tan, {0, 2, 4}, p.camera.eye);
+    const ImageF both = renderFrame(p, two, tan, attr, {}, nullptr);
+    EXPECT_GT(first.coverage[centre], 0.0f);
+    EXPECT_EQ(both.rgb, first.rgb);
+    attr[0].z = attr[1].z = 1.0f;  // the second strand's shading for the first: a different frame
+    EXPECT_NE(renderFrame(p, one, tan, attr, {}, nullptr).rgb, first.rgb);
+  }
 }
 
 TEST(Shadows, OpacityMapsCountTheStrandsAboveAPoint) {

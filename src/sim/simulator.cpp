@@ -29,6 +29,7 @@ Simulator<Real>::Simulator(const SimConfig& cfg, const HairAsset& asset, const s
   restBend_ = restBendAngles(rp, off_);
   obstacles_ = asset.obstacles;
   if (cfg.profile == SimProfile::kSdk11) {
+    if (cfg.perturbSeed != 0) throw Error("perturbSeed belongs to the generic solvers; the sdk11 profile runs the SDK's own state");
     if constexpr (!std::is_same_v<Real, float>) {
       throw Error("the sdk11 profile is the SDK's float32 passes; run it with scene.precision = \"float\" "
                   "(the generic profiles have a double truth mode)");

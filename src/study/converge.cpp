@@ -459,9 +459,13 @@ StudyResult assemble(const StudySpec& s, PointRun ref, std::vector<PointRun> run
 }
 
 // What a point's result depends on: a point written for another spec (edited values,
-// reference, fixed keys...) is not this one's, and is rerun.
+// reference, fixed keys...), another scene file's text or another build is not this one's,
+// and is rerun.
 std::string pointKey(const StudySpec& s, int index) {
-  nlohmann::json k = {{"scene", s.scene},   {"parameter", s.parameter}, {"metric", s.metric},     {"fixed", s.fixed},
+  const std::string sceneText = readWholeFile(s.scene);
+  nlohmann::json k = {{"scene", s.scene},   {"scene_sha256", sha256Hex(sceneText.data(), sceneText.size())},
+                      {"build", cat(build::kVersion, " ", build::kCompilerId, " ", build::kFlags)},
+                      {"parameter", s.parameter}, {"metric", s.metric},     {"fixed", s.fixed},
                       {"frames", s.frames}, {"sim_only", s.simOnly},    {"also", s.also},         {"ensemble", s.ensemble},
                       {"simulated_time", s.simulatedTime},              {"timed_stages", s.timedStages}};
   if (index < 0) k["reference"] = s.reference;
@@ -484,7 +488,10 @@ StudyResult runStudy(const StudySpec& s, const std::string& assets, const std::f
   if (!isScalarMetric(s)) ref = runPoint(s, assets, -1);
   if (log) log(cat(s.name, ": reference ", ref.run.seconds, " s"));
   std::vector<PointRun> runs;
-  for (size_t i = 0; i < s.values.size(); ++i) runs.push_back(runPoint(s, assets, int(i)));
+  for (size_t i = 0; i < s.values.size(); ++i) {
+    runs.push_back(runPoint(s, assets, int(i)));
+    if (log) log(cat(s.name, ": ", s.parameter, " = ", s.values[i], " ran (", runs.back().timing.median, " s, ", runs.back().timing.runs, " runs)"));
+  }
   return assemble(s, std::move(ref), std::move(runs), log);
 }
 
@@ -537,7 +544,7 @@ StudyResult assembleStudy(const StudySpec& s, const std::string& dir, const std:
       p.run.scalar = jnum(j, "scalar");
       p.run.seconds = j.at("seconds");
       p.run.stages = j.at("stages").get<std::map<std::string, double>>();
-      p.run.also = j.at("also").get<std::vector<double>>();
+      for (auto& v : j.at("also")) p.run.also.push_back(v.is_number() ? v.get<double>() : std::nan(""));  // NaN was written as null
       p.run.frames = j.at("frames");
       p.timing.median = j.at("median");
       p.timing.lo = j.at("lo");

@@ -186,11 +186,12 @@ BENCHMARK(BM_LargeRender)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()-
 // Scaling curves: each stage at 1 to 10 copies of the ponytail (4,933 to 49,330 guides),
 // two threads. range(0) = stage (0 simulation step with spheres and the mesh SDF,
 // 1 tessellation, 2 clump interpolation, 3 ribbons, 4 the 640x640 frame with its BVH build),
-// range(1) = copies. Each is called once before the timed loop, so that the output buffers
-// are allocated and touched (steady state: a sequence reuses them). Counters: guides, and bytes = the stage's output buffers (the image's
+// range(1) = copies; two threads. Each is called once before the timed loop, so that the
+// output buffers are allocated and touched (steady state: a sequence reuses them). Counters: guides, and bytes = the stage's output buffers (the image's
 // four planes for the frame, the ribbons for ribbons). scripts/scaling.sh fits the exponent.
 void BM_Scaling(benchmark::State& st) {
   if (skipWithoutData(st)) return;
+  ThreadLimit tl(2);
   const Large& L = *large(int(st.range(1)));
   const int stage = int(st.range(0));
   auto bytes = [](const auto& v) { return double(v.size() * sizeof(v[0])); };
@@ -230,7 +231,7 @@ void BM_Scaling(benchmark::State& st) {
       }
       held = bytes(r.vertices) + bytes(r.triangles) + bytes(r.segmentVertex);
     } else {
-      ImageF img;
+      ImageF img = renderFrame(L.scene.render, r, s.tangent, s.attr, L.assets.hair.meshes, nullptr);
       for (auto _ : st) {
         img = renderFrame(L.scene.render, r, s.tangent, s.attr, L.assets.hair.meshes, nullptr);
         benchmark::DoNotOptimize(img.rgb.data());
@@ -243,6 +244,9 @@ void BM_Scaling(benchmark::State& st) {
   st.counters["bytes"] = held;
   st.SetLabel(names[stage]);
 }
-BENCHMARK(BM_Scaling)->ArgsProduct({{0, 1, 2, 3, 4}, {1, 2, 4, 7, 10}})->Unit(benchmark::kMillisecond)->UseRealTime();
+// The simulation steps one state on: every size is timed over the same 10 steps (after
+// the warm-up step), so that each measures the same stretch of the motion.
+BENCHMARK(BM_Scaling)->ArgsProduct({{0}, {1, 2, 4, 7, 10}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(10);
+BENCHMARK(BM_Scaling)->ArgsProduct({{1, 2, 3, 4}, {1, 2, 4, 7, 10}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
