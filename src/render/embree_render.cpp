@@ -94,6 +94,11 @@ RTCRayHit makeRay(const Vec3d& o, const Vec3d& d, float tnear = 0.0f) {
 // All hits along a shadow ray: the context filter records each hit and rejects it so the
 // traversal continues (TOOLCHAIN.md: duplicates happen, so hits are merged per strand).
 struct HitRecord { float t; unsigned geom, prim; float u, v, ngx, ngy, ngz; };
+// The order of hits along a ray: depth, then geometry, then primitive (ties are resolved the
+// same way whatever order Embree reports them in).
+bool hitBefore(const HitRecord& a, const HitRecord& b) {
+  return a.t != b.t ? a.t < b.t : (a.geom != b.geom ? a.geom < b.geom : a.prim < b.prim);
+}
 struct CollectContext {
   RTCIntersectContext ctx;
   std::vector<HitRecord>* hits;
@@ -162,7 +167,7 @@ void coverFilter(const RTCFilterFunctionNArguments* args) {
     const HitRecord c{r.tfar, h.geomID, h.primID, h.u, h.v, h.Ng_x, h.Ng_y, h.Ng_z};
     if (keep && cc->found) {
       const HitRecord& b = cc->best;
-      keep = c.t != b.t ? c.t < b.t : (c.geom != b.geom ? c.geom < b.geom : c.prim < b.prim);
+      keep = hitBefore(c, b);
     }
     if (!keep) { args->valid[i] = 0; continue; }
     cc->best = c;
@@ -370,9 +375,7 @@ ImageF renderFrame(const RenderParams& p, const Ribbons& rb, const std::vector<V
           cc.acceptMeshes = true;
           RTCRayHit rh = makeRay(c.eye, dir);
           rtcIntersect1(d.scene, &cc.ctx, &rh);
-          std::sort(hits.begin(), hits.end(), [](const HitRecord& a, const HitRecord& b) {
-            return a.t != b.t ? a.t < b.t : (a.geom != b.geom ? a.geom < b.geom : a.prim < b.prim);
-          });
+          std::sort(hits.begin(), hits.end(), hitBefore);
           // One fragment per strand crossing: hits on one strand within twice its width merge.
           merged.clear();
           for (const HitRecord& h : hits) {
