@@ -206,6 +206,30 @@ TEST(Studies, EachDeclaredOrderCheckFailsASyntheticSequenceOfTheWrongOrder) {
   EXPECT_EQ(checked, 5);  // density-grid, sim-dt, tessellation x2, wind-grid
 }
 
+// Richardson's estimate of each level's own error, from the level differences alone, is the
+// exact error against the limit (u = 1) for a method that is exactly of the fitted order.
+TEST(Studies, RichardsonEstimatesEachLevelsErrorAgainstTheLimit) {
+  int checked = 0;
+  for (const std::string& f : studyFiles()) {
+    const StudySpec s = loadStudy(f);
+    const StudyResult r = synthetic(s, s.declaredOrder);
+    if (s.declaredOrder <= 0 || r.fitSource != "levels") continue;
+    ++checked;
+    double c2 = 0;
+    for (int k = 0; k < 8; ++k) c2 += 0.04 * (k + 1) * (k + 1) / 8;
+    const bool grows = number(s.values[1]) > number(s.values[0]);
+    for (const StudyPoint& p : r.points) {
+      if (s.fitFrom > 0 && p.x < s.fitFrom) {  // levels before fit_from are not asymptotic: no estimate
+        EXPECT_TRUE(std::isnan(p.estimated)) << s.name << " at " << p.value;
+        continue;
+      }
+      const double exact = std::sqrt(c2) * std::pow(grows ? 1 / p.x : p.x, s.declaredOrder);
+      EXPECT_NEAR(p.estimated, exact, 1e-6 * exact) << s.name << " at " << p.value;
+    }
+  }
+  EXPECT_EQ(checked, 3);  // density-grid, sim-dt, wind-grid (tessellation is against the exact curve)
+}
+
 TEST(Studies, EveryNumericStudyDeclaresAnOrderOrSaysWhyNone) {
   for (const std::string& f : studyFiles()) {
     const StudySpec s = loadStudy(f);

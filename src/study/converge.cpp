@@ -131,13 +131,14 @@ double diagnostic(const FrameOutput& f, const std::string& name, const std::stri
   if (name == "wind_rms_divergence") return f.wind.rmsDivergence;
   if (name == "wind_max_divergence") return f.wind.maxDivergence;
   if (name == "wind_pressure_residual") return f.wind.pressureResidual;
+  if (name == "wind_pressure_iterations") return f.wind.pressureIterations;
   if (name == "max_rel_length_error") return d.maxRelLengthError;
   if (name == "rms_rel_length_error") return d.rmsRelLengthError;
   if (name == "max_angle_error") return d.maxAngleError;
   if (name == "max_penetration") return d.maxPenetration;
   if (name == "kinetic_energy") return d.kineticEnergy;
   fail(where, "study.metric", "unknown diagnostic '" + name + "' (max_rel_length_error, rms_rel_length_error, max_angle_error, max_penetration, kinetic_energy, "
-       "wind_rms_divergence, wind_max_divergence, wind_pressure_residual)");
+       "wind_rms_divergence, wind_max_divergence, wind_pressure_residual, wind_pressure_iterations)");
 }
 
 // A timing that repeats until its median is stable: at least `minRuns` runs (3 when a run
@@ -607,15 +608,29 @@ void analyseStudy(StudyResult& res, const std::vector<Buffer>& levels, const Buf
       for (size_t i = 0; i + 1 < hs.size(); ++i) res.pairOrders.push_back(std::log2(qs[i] / qs[i + 1]) / std::log2(hs[i] / hs[i + 1]));
       if (res.referenceRatio > 1 && res.fit.levels >= 2 && res.fit.order > 0)
         res.referenceError = richardsonError(P.back().rms, res.referenceRatio, res.fit.order);
+      // Each level's own error by Richardson extrapolation: the difference to the next level
+      // is E_i - E_next along the same leading term, so E_i = d + d / (r^p - 1).
+      if (res.fitSource == "levels" && res.fit.levels >= 2 && res.fit.order > 0)
+        for (size_t i = 0; i < n; ++i) {
+          if (s.fitFrom > 0 && h(P[i].x) > h(s.fitFrom) * (1 + 1e-12)) continue;  // not yet asymptotic
+          const double next = i + 1 < n ? h(P[i + 1].x) : (res.referenceRatio > 1 ? h(P.back().x) / res.referenceRatio : NAN);
+          const double d = i + 1 < n ? P[i].toNext : P[i].rms;  // the last level's difference is to the reference
+          if (std::isfinite(d) && std::isfinite(next)) P[i].estimated = d + richardsonError(d, h(P[i].x) / next, res.fit.order);
+        }
     } else {
       for (size_t i = 0; i + 1 < n; ++i)
         if (!P[i].belowFloor && !P[i + 1].belowFloor) res.reductions.push_back(P[i].rms / P[i + 1].rms);
     }
+    // The price of accuracy: against the reference, or against Richardson's estimates where
+    // the reference is less than 16x finer than the finest level (its own error then biases
+    // the finest levels' errors low).
+    const bool estimates = res.referenceRatio > 0 && res.referenceRatio < 16 &&
+                           std::any_of(P.begin(), P.end(), [](const StudyPoint& p) { return std::isfinite(p.estimated); });
     std::vector<double> ts, es;
     for (auto& p : P)
-      if (!p.belowFloor) {
+      if (!p.belowFloor && (!estimates || std::isfinite(p.estimated))) {
         ts.push_back(p.seconds);
-        es.push_back(p.rms);
+        es.push_back(estimates ? p.estimated : p.rms);
       }
     // Only where time buys something measurable: three points, and the slowest point's first
     // quartile at least 1.5x the fastest point's third (a sweep whose times overlap in
@@ -761,11 +776,13 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
        << "); the time is member 1's.\n\n";
   const bool stages = s.simOnly;  // simulation studies list every stage's time (absent = not built)
   const bool levels = std::any_of(r.points.begin(), r.points.end(), [](const StudyPoint& p) { return std::isfinite(p.toNext); });
+  const bool estimated = std::any_of(r.points.begin(), r.points.end(), [](const StudyPoint& p) { return std::isfinite(p.estimated); });
   if (s.simulatedTime > 0) os << "Every run ends at simulated time " << s.simulatedTime << " (frames = time / sim.dt).\n\n";
-  os << "| " << s.parameter << " | " << errorName(s) << " | max error |" << (levels ? " to next level |" : "");
+  os << "| " << s.parameter << " | " << errorName(s) << " | max error |" << (levels ? " to next level |" : "") << (estimated ? " estimated error |" : "");
   for (auto& a : s.also) os << " " << a << " |";
   os << (s.simulatedTime > 0 ? " frames |" : "") << " time s | spread s | runs |" << (stages ? " stages (ms, all frames) |" : "") << "\n|---|---|---|";
   if (levels) os << "---|";
+  if (estimated) os << "---|";
   for (size_t i = 0; i < s.also.size(); ++i) os << "---|";
   os << (s.simulatedTime > 0 ? "---|" : "") << "---|---|---|" << (stages ? "---|" : "") << "\n";
   const bool ensemble = s.ensemble > 1;
@@ -773,6 +790,7 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
     os << "| " << p.value << " | " << g3(p.rms) << (ensemble ? " ± " + g3(p.spread) : "")
        << (p.belowFloor && p.rms > 0 ? " (rounding)" : "") << " | " << (ensemble ? "-" : g3(p.max)) << " |";
     if (levels) os << " " << g3(p.toNext) << " |";
+    if (estimated) os << " " << g3(p.estimated) << " |";
     for (size_t i = 0; i < p.also.size(); ++i) os << " " << g3(p.also[i]) << (ensemble ? " ± " + g3(p.alsoSpread[i]) : "") << " |";
     if (s.simulatedTime > 0) os << " " << p.frames << " |";
     os << " " << g3(p.seconds) << " | " << g3(p.secondsLo) << "-" << g3(p.secondsHi) << " | " << p.timedRuns << " |";
@@ -840,7 +858,7 @@ void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
   const StudySpec& s = r.spec;
   const std::string base = (fs::path(dir) / s.name).string();
   std::ofstream csv(base + ".csv");
-  csv << "value,x,rms_error,max_error,to_next_level,seconds,seconds_q1,seconds_q3,timed_runs,frames";
+  csv << "value,x,rms_error,max_error,to_next_level,estimated_error,seconds,seconds_q1,seconds_q3,timed_runs,frames";
   for (auto& a : s.also) csv << "," << a;
   if (s.ensemble > 1) {
     csv << ",spread";
@@ -879,7 +897,7 @@ void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
   int sdk = -1;
   for (auto& p : r.points) {
     if (p.value == s.sdkDefault) sdk = int(&p - r.points.data());
-    csv << p.value << "," << p.x << "," << p.rms << "," << p.max << "," << p.toNext << "," << p.seconds << "," << p.secondsLo << ","
+    csv << p.value << "," << p.x << "," << p.rms << "," << p.max << "," << p.toNext << "," << p.estimated << "," << p.seconds << "," << p.secondsLo << ","
         << p.secondsHi << "," << p.timedRuns << "," << p.frames;
     for (double a : p.also) csv << "," << a;
     if (s.ensemble > 1) {
@@ -891,7 +909,7 @@ void writeStudyOutputs(const StudyResult& r, const std::string& dir) {
     for (size_t i = 0; i < p.also.size(); ++i) also[s.also[i]] = p.also[i];
     for (size_t i = 0; i < p.alsoSpread.size(); ++i) alsoSpread[s.also[i]] = p.alsoSpread[i];
     j["points"].push_back({{"value", p.value}, {"x", p.x}, {"rms_error", p.rms}, {"max_error", p.max}, {"to_next_level", p.toNext},
-                           {"below_floor", p.belowFloor}, {"seconds", p.seconds}, {"seconds_q1", p.secondsLo}, {"seconds_q3", p.secondsHi},
+                           {"estimated_error", p.estimated}, {"below_floor", p.belowFloor}, {"seconds", p.seconds}, {"seconds_q1", p.secondsLo}, {"seconds_q3", p.secondsHi},
                            {"timed_runs", p.timedRuns}, {"frames", p.frames}, {"also", also}, {"stages", p.stageSeconds}});
     if (s.ensemble > 1) {
       j["points"].back()["spread"] = p.spread;
@@ -961,6 +979,7 @@ StudyResult readStudyJson(const std::string& path) {
       p.rms = jnum(q, "rms_error");
       p.max = jnum(q, "max_error");
       p.toNext = jnum(q, "to_next_level");
+      p.estimated = jnum(q, "estimated_error");
       p.belowFloor = q.at("below_floor");
       p.seconds = q.at("seconds");
       p.secondsLo = q.at("seconds_q1");
@@ -1030,8 +1049,10 @@ std::string accuracyReport(const std::vector<StudyResult>& results, const std::s
      << "- **Orders** are fitted by least squares over every level above the rounding floor, with a 95% interval (Student t); "
         "for buffers on the differences between consecutive levels, which need no reference, so a reference only a few times "
         "finer cannot bias them. A declared order passes its check when the fit lies within 0.5 of it, which rejects the "
-        "neighbouring orders. Where a reference is a few times finer than the finest level, its own error is estimated by "
-        "Richardson extrapolation with the fitted order. Studies without an order (iteration counts converge geometrically, "
+        "neighbouring orders. Each level's own error is also estimated by Richardson extrapolation, from its difference to "
+        "the next level and the fitted order (the \"estimated error\" column, which needs no converged reference); where the "
+        "reference is less than 16x finer than the finest level, its own error is stated and the price of accuracy is fitted "
+        "on those estimates instead of on the errors against it. Studies without an order (iteration counts converge geometrically, "
         "samples statistically) say why and give the error's reduction per step instead.\n"
      << "- **Rounding floor**: errors within 16 ulps of the reference's largest magnitude are rounding, marked and left out.\n"
      << "- **Time**: the median of repeated runs (at least 5, or 3 when a run takes a second, then until the median moves by "

@@ -59,6 +59,10 @@ struct StudyPoint {
   // RMS difference to the next finer level (the reference when it continues the sequence),
   // which needs no reference: orders of declared-order buffer studies are fitted on it.
   double toNext = std::nan("");
+  // Declared-order buffer studies: Richardson's estimate of this level's own error against
+  // the converged answer, toNext * r^p / (r^p - 1) for the fitted order p and the ratio r to
+  // the next level (or to the reference); it needs no converged reference. NaN otherwise.
+  double estimated = std::nan("");
   bool belowFloor = false;  // the error is rounding (roundingFloor), left out of fits
   std::vector<double> also;  // the values of spec.also, in order
   // With spec.ensemble > 1: rms = max = the members' mean, spread = their sample standard

@@ -157,7 +157,7 @@ done
 /usr/bin/python3 - "$T/study-local/density-grid.json" "$T/study-slurm/density-grid.json" <<'PY' || fail "the Slurm study's errors differ from the in-process one's"
 import json, sys
 a, b = (json.load(open(f)) for f in sys.argv[1:])
-keys = ("rms_error", "max_error", "to_next_level")
+keys = ("rms_error", "max_error", "to_next_level", "estimated_error")
 pa = [[p.get(k) for k in keys] for p in a["points"]]
 pb = [[p.get(k) for k in keys] for p in b["points"]]
 sys.exit(0 if pa == pb and a["fit"] == b["fit"] and len(pa) == 3 else 1)
