@@ -432,6 +432,35 @@ TEST(Collide, MeshSdfPushesAPointInsideASphereMeshToItsSurface) {
   EXPECT_GT(r1, 0u);
   EXPECT_EQ(r1, r2);
   EXPECT_EQ(std::memcmp(withCull.pos.data(), without.pos.data(), withCull.pos.size() * sizeof(Vec4f)), 0);
+
+  // The hair-space box around the interior (the field's box mapped by a turned and moved
+  // head) skips no vertex that collides: shells from 1.9 to 2.1 units around the ball's
+  // centre in hair space, in 400 directions each, pushed with the cull and without, agree
+  // bit for bit (a shell at 4 units is outside the box); the field's own box is the ball's
+  // interior, one voxel wider.
+  const Mat4 toHair = Mat4::rotationX(0.4) * Mat4::rotationY(-0.7) * Mat4::rotationZ(0.25) * Mat4::translation(3.0, -1.5, 2.0);
+  set.sdfToHair = other.sdfToHair = toHair;
+  set.hairToSdf = other.hairToSdf = toHair.inverse();
+  std::vector<Vec4f> shells;
+  for (double radius : {1.9, 1.95, 1.99, 2.0, 2.01, 2.05, 2.1, 4.0})
+    for (int k = 0; k < 400; ++k) {
+      const double z = 1 - (k + 0.5) / 200.0, rho = std::sqrt(1 - z * z), ph = 2.399963 * k;
+      shells.push_back(Vec4f(Vec3f(toHair.transformPoint(Vec3d(rho * std::cos(ph), z, rho * std::sin(ph)) * radius)), 1));
+    }
+  auto offS = one(shells.size());
+  SimState<float> boxed = initialState<float>(shells), unboxed = boxed;
+  r1 = r2 = 0;
+  collideObstacles(set, offS, boxed, &r1, &d1);
+  collideObstacles(other, offS, unboxed, &r2, &d2);
+  EXPECT_GT(r1, 1000u);  // the shells inside the surface
+  EXPECT_EQ(r1, r2);
+  EXPECT_EQ(std::memcmp(boxed.pos.data(), unboxed.pos.data(), boxed.pos.size() * sizeof(Vec4f)), 0);
+  Vec3d lo, hi;
+  f.interiorBounds(&lo, &hi);
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(lo[a], -2.0 - 2 * mp.voxel, 2 * mp.voxel) << a;  // the ball's interior, one voxel wider
+    EXPECT_NEAR(hi[a], 2.0 + 2 * mp.voxel, 2 * mp.voxel) << a;
+  }
 }
 
 TEST(DistanceOrders, FusedPerStrandLoopIsBitIdenticalToBatchByBatch) {

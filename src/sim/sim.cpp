@@ -403,6 +403,25 @@ bool SdfField::mayBeInside(const Vec3d& p) const {
   return true;
 }
 
+void SdfField::interiorBounds(Vec3d* lo, Vec3d* hi) const {
+  const double inf = std::numeric_limits<double>::infinity();
+  const int dims[3] = {nx, ny, nz};
+  for (int a = 0; a < 3; ++a) {
+    (*lo)[a] = -inf;
+    (*hi)[a] = inf;
+    if (!interiorIndexed) continue;
+    if (negHi[a] < negLo[a]) {  // no interior sample: nothing may be inside
+      (*lo)[a] = inf;
+      (*hi)[a] = -inf;
+      continue;
+    }
+    // mayBeInside accepts the corner index i in [negLo - 1, negHi]: x >= negLo - 1 unless
+    // that is the clamped edge 0, and x < negHi + 1 unless negHi reaches dims - 2.
+    if (negLo[a] - 1 > 0) (*lo)[a] = origin[a] + (negLo[a] - 2) * voxel;
+    if (negHi[a] < dims[a] - 2) (*hi)[a] = origin[a] + (negHi[a] + 2) * voxel;
+  }
+}
+
 double SdfField::sample(const Vec3d& p, Vec3d* grad) const {
   double g[3];
   int i0[3];
@@ -481,6 +500,38 @@ std::vector<ObstacleT<Real>> convert(const ObstacleSet& set) {
   return r;
 }
 
+// The hair-space box around the SDF's interior: SdfField::interiorBounds mapped through
+// sdfToHair (the box of its 8 corners). A vertex outside it maps outside the interior's
+// index box (the field's one-voxel margin covers the transforms' rounding), where
+// mayBeInside is false, so its transform into the field and its sample are skipped without
+// changing a result. Unbounded when the field's box is.
+struct SdfHairBox {
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+  Vec3d lo{-kInf, -kInf, -kInf}, hi{kInf, kInf, kInf};
+  bool contains(const Vec3d& p) const {
+    return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
+  }
+};
+
+SdfHairBox sdfHairBox(const ObstacleSet& set) {
+  SdfHairBox b;  // unbounded
+  if (!set.sdf) return b;
+  Vec3d lo, hi;
+  set.sdf->interiorBounds(&lo, &hi);
+  if (lo.x > hi.x || lo.y > hi.y || lo.z > hi.z) {
+    std::swap(b.lo, b.hi);  // empty
+    return b;
+  }
+  for (int a = 0; a < 3; ++a)
+    if (!std::isfinite(lo[a]) || !std::isfinite(hi[a])) return b;
+  Bounds3d box;
+  for (int c = 0; c < 8; ++c)
+    box.grow(set.sdfToHair.transformPoint(Vec3d(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z)));
+  b.lo = box.lo;
+  b.hi = box.hi;
+  return b;
+}
+
 // Strand-level cull: the obstacles whose bounding sphere (centre, radius^2, from
 // sphere(i)) meets the box [lo, hi], in order, into near[]. Returns their count, or 65
 // when more than 64 do (then every obstacle is tested). A NaN or infinite distance counts
@@ -537,8 +588,8 @@ bool exitDisplacement(Obstacle::Kind kind, Real halfLength, const Vec3<Real>& q,
 }  // namespace
 
 template <class Real>
-void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const ObstacleSet& set, const std::vector<uint32_t>& off,
-                   SimState<Real>& s, uint32_t* nresOut, uint32_t* ndegOut) {
+void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const ObstacleSet& set, const SdfHairBox& sdfBox,
+                   const std::vector<uint32_t>& off, SimState<Real>& s, uint32_t* nresOut, uint32_t* ndegOut) {
   uint32_t& nres = *nresOut;
   uint32_t& ndeg = *ndegOut;
   {
@@ -576,7 +627,7 @@ void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const Obs
         }
         if (deg) ++ndeg;
       }
-      if (set.sdf) {
+      if (set.sdf && sdfBox.contains(Vec3d(p))) {
         // The SDF is sampled in double (a dense reference field, not a GPU buffer).
         // Outside the interior's box nothing can collide; the gradient only where it will.
         Vec3d q = set.hairToSdf.transformPoint(Vec3d(p));
@@ -605,8 +656,9 @@ template <class Real>
 void collideObstacles(const ObstacleSet& set, const std::vector<uint32_t>& off, SimState<Real>& s, uint64_t* resolved,
                       uint64_t* degenerate) {
   const auto obs = convert<Real>(set);
+  const SdfHairBox sdfBox = sdfHairBox(set);
   std::vector<uint32_t> nres(off.size() - 1, 0), ndeg(off.size() - 1, 0);
-  parallelFor(off.size() - 1, [&](size_t st) { collideStrand(st, obs, set, off, s, &nres[st], &ndeg[st]); });
+  parallelFor(off.size() - 1, [&](size_t st) { collideStrand(st, obs, set, sdfBox, off, s, &nres[st], &ndeg[st]); });
   for (size_t st = 0; st < nres.size(); ++st) {
     if (resolved) *resolved += nres[st];
     if (degenerate) *degenerate += ndeg[st];
@@ -650,7 +702,11 @@ void solveConstraints(const DistanceParams& p, const std::vector<Real>& rest, co
     if (p.order == DistanceOrder::kJacobi) scratch.resize(s.pos.size());
     const Real alphaTilde = Real(p.compliance) / (Real(in.dt) * Real(in.dt));
     std::vector<ObstacleT<Real>> obs;
-    if (in.obstacles) obs = convert<Real>(*in.obstacles);
+    SdfHairBox sdfBox;
+    if (in.obstacles) {
+      obs = convert<Real>(*in.obstacles);
+      sdfBox = sdfHairBox(*in.obstacles);
+    }
     const size_t ns = off.size() - 1;
     std::vector<uint32_t> degen(ns, 0), nres(ns, 0), ndeg(ns, 0);
     parallelFor(ns, [&](size_t st) {
@@ -673,7 +729,7 @@ void solveConstraints(const DistanceParams& p, const std::vector<Real>& rest, co
           springBatchStrand(st, 0, *in.shape, *in.shapeRest, in.stiffness, off, s);
           springBatchStrand(st, 1, *in.shape, *in.shapeRest, in.stiffness, off, s);
         }
-        if (in.obstacles) collideStrand(st, obs, *in.obstacles, off, s, &nres[st], &ndeg[st]);
+        if (in.obstacles) collideStrand(st, obs, *in.obstacles, sdfBox, off, s, &nres[st], &ndeg[st]);
       }
     }, 4);
     for (size_t st = 0; st < ns; ++st) {
@@ -797,6 +853,7 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
         solidObs.push_back(&o);
         solidBound.push_back({o.boundCentre(), o.boundRadius() * o.boundRadius()});
       }
+  const SdfHairBox sdfBox = obs ? sdfHairBox(*obs) : SdfHairBox{};
   parallelFor(ns, [&](size_t st) {
     Part& pt = parts[st];
     // Only obstacles whose bounding sphere meets the strand's box are tested per vertex.
@@ -807,22 +864,35 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
       nNear = obstaclesNearBox(box.lo, box.hi, uint32_t(solidObs.size()), [&](uint32_t oi) { return solidBound[oi]; }, near);
     }
     const uint32_t nTest = nNear > 64 ? uint32_t(solidObs.size()) : nNear;
+    // Each segment's length and direction once, for the length error at its first vertex and
+    // the bend angles at both of its vertices (the same expressions as bendAngle's).
+    Vec3d unitBefore;
+    bool haveBefore = false;  // the segment into vertex i was computed (its first vertex finite)
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
       Vec3d p(s.pos[i].xyz());
-      if (!isFinite(p)) { ++pt.bad; continue; }
+      if (!isFinite(p)) { ++pt.bad; haveBefore = false; continue; }
       if (isFree(float(s.pos[i].w))) {
         Vec3d v = p - Vec3d(s.prev[i].xyz());
         if (isFinite(v)) pt.ke += 0.5 * dot(v, v) / (dt * dt);
       }
-      if (i + 1 < off[st + 1] && rest[i] > Real(0)) {
-        double e = std::abs(length(Vec3d(s.pos[i + 1].xyz()) - p) - double(rest[i])) / double(rest[i]);
-        if (std::isfinite(e)) { pt.sumSq += e * e; pt.maxE = std::max(pt.maxE, e); }
-        ++pt.segs;
+      const bool hasNext = i + 1 < off[st + 1];
+      Vec3d unitAfter;
+      if (hasNext) {
+        const Vec3d seg = Vec3d(s.pos[i + 1].xyz()) - p;
+        const double len = length(seg);
+        unitAfter = len > 0 ? seg / len : Vec3d(0, 0, 0);  // normalize(seg)
+        if (rest[i] > Real(0)) {
+          double e = std::abs(len - double(rest[i])) / double(rest[i]);
+          if (std::isfinite(e)) { pt.sumSq += e * e; pt.maxE = std::max(pt.maxE, e); }
+          ++pt.segs;
+        }
       }
-      if (restBend && i > off[st] && i + 1 < off[st + 1]) {
-        double now = bendAngle(Vec3d(s.pos[i - 1].xyz()), p, Vec3d(s.pos[i + 1].xyz()));
+      if (restBend && haveBefore && hasNext) {
+        const double now = std::atan2(length(cross(unitBefore, unitAfter)), dot(unitBefore, unitAfter));
         if (std::isfinite(now)) pt.maxA = std::max(pt.maxA, std::abs(now - (*restBend)[i]));
       }
+      unitBefore = unitAfter;
+      haveBefore = hasNext;
       if (obs && isFree(float(s.pos[i].w))) {
         for (uint32_t q = 0; q < nTest; ++q) {
           const uint32_t oi = nNear > 64 ? q : near[q];
@@ -836,7 +906,7 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
             if (length(move) > 1e-5) { ++pt.pen; pt.maxPen = std::max(pt.maxPen, length(o.toHair.transformVector(move))); }
           }
         }
-        if (obs->sdf) {
+        if (obs->sdf && sdfBox.contains(p)) {
           const Vec3d q = obs->hairToSdf.transformPoint(p);
           const double phi = obs->sdf->mayBeInside(q) ? obs->sdf->sample(q, nullptr) : 0.0;
           if (phi < -1e-6) { ++pt.pen; pt.maxPen = std::max(pt.maxPen, -phi); }

@@ -203,6 +203,11 @@ struct SdfField {
   // mayBeInside is a cull that never changes a result.
   void indexInterior();
   bool mayBeInside(const Vec3d& p) const;
+  // The box of this field's space outside of which mayBeInside is false, one voxel wider on
+  // every side than its index test needs (so the rounding of a transform into the field
+  // cannot cross it), unbounded on a side where the interior reaches the clamped edge, and
+  // empty (lo > hi) when there is no interior; unbounded everywhere before indexInterior.
+  void interiorBounds(Vec3d* lo, Vec3d* hi) const;
   bool interiorIndexed = false;
   int negLo[3] = {0, 0, 0}, negHi[3] = {-1, -1, -1};
 };

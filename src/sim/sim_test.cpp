@@ -156,6 +156,32 @@ TEST(Collide, CylinderShorterExit) {
   EXPECT_NEAR(s.pos[3].z, 0.1, 1e-7);
 }
 
+// The bend angle's error at every inner vertex against the rest bends, a non-finite vertex's
+// two neighbouring bends left out: a strand bent 90 degrees at vertex 1 and 45 at vertex 2.
+TEST(Measure, ReportsTheLargestBendAngleErrorAndSkipsBendsBesideANonFiniteVertex) {
+  const double pi = 3.14159265358979323846;
+  std::vector<Vec4f> rest{{0, 0, 0, 1}, {1, 0, 0, 1}, {2, 0, 0, 1}, {3, 0, 0, 1}, {4, 0, 0, 1}};
+  std::vector<uint32_t> off{0, 5};
+  auto rl = restLengths<double>(rest, off);
+  const std::vector<double> restBend = restBendAngles(rest, off);
+  for (double b : restBend) EXPECT_EQ(b, 0.0);
+  SimState<double> s = initialState<double>(rest);
+  s.pos[2] = Vec4d(1, 1, 0, 1);  // 90 degrees at vertex 1
+  s.pos[3] = Vec4d(2, 2, 0, 1);  // 45 at vertex 2
+  s.pos[4] = Vec4d(2, 3, 0, 1);  // 45 at vertex 3
+  SimDiagnostics d;
+  measure(rl, nullptr, off, s, &d, &restBend, 1.0);
+  EXPECT_NEAR(d.maxAngleError, pi / 2, 1e-15);
+  s.pos[0].x = std::numeric_limits<double>::quiet_NaN();  // vertex 1's bend is unknown
+  measure(rl, nullptr, off, s, &d, &restBend, 1.0);
+  EXPECT_NEAR(d.maxAngleError, pi / 4, 1e-15);
+  s.pos[0].x = 0;
+  s.pos[1].y = std::numeric_limits<double>::infinity();  // the bends at vertices 1 and 2
+  measure(rl, nullptr, off, s, &d, &restBend, 1.0);
+  EXPECT_NEAR(d.maxAngleError, pi / 4, 1e-15);  // vertex 3's alone
+  EXPECT_EQ(d.nonFinite, 1u);
+}
+
 TEST(Measure, ReportsLengthErrorPenetrationAndNonFinite) {
   std::vector<Vec4f> rest = straightStrand(3);
   std::vector<uint32_t> off{0, 3};
