@@ -4,6 +4,10 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <type_traits>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "core/parallel.h"
 
@@ -146,6 +150,45 @@ inline bool distancePair(Vec4<Real>& P, Vec4<Real>& Q, Real restLen, bool approx
   return !(len > Real(1e-7));
 }
 
+#if defined(__SSE2__)
+// Four constraints of one even/odd batch at once, one per SSE lane: the pairs (v[0], v[1]),
+// (v[2], v[3]), (v[4], v[5]), (v[6], v[7]) with rest lengths rest[0], rest[2], rest[4],
+// rest[6]. Lane by lane these are distancePair's float operations in its order (IEEE single
+// precision, no contraction: rule N2), with its branches as masks: std::max(len, eps) is
+// maxps(eps, len) (len when NaN, as std::max), a pinned end keeps its bits (a blend, not a
+// multiply by zero), and delta * 1 is delta. So the batch's bits are the scalar loop's.
+inline uint32_t distancePairs4(Vec4f* v, const float* rest) {
+  float* f = &v[0].x;
+  static_assert(sizeof(Vec4f) == 4 * sizeof(float));
+  __m128 px = _mm_loadu_ps(f), py = _mm_loadu_ps(f + 8), pz = _mm_loadu_ps(f + 16), pw = _mm_loadu_ps(f + 24);
+  __m128 qx = _mm_loadu_ps(f + 4), qy = _mm_loadu_ps(f + 12), qz = _mm_loadu_ps(f + 20), qw = _mm_loadu_ps(f + 28);
+  _MM_TRANSPOSE4_PS(px, py, pz, pw);  // now components: px = the four P.x, ...
+  _MM_TRANSPOSE4_PS(qx, qy, qz, qw);
+  const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), half = _mm_set1_ps(0.5f), eps = _mm_set1_ps(1e-7f);
+  const __m128 fp = _mm_cmpge_ps(pw, zero), fq = _mm_cmpge_ps(qw, zero);  // isFree: w >= 0
+  const __m128 dx = _mm_sub_ps(qx, px), dy = _mm_sub_ps(qy, py), dz = _mm_sub_ps(qz, pz);
+  const __m128 len = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz)));
+  const __m128 r = _mm_setr_ps(rest[0], rest[2], rest[4], rest[6]);
+  const __m128 k = _mm_sub_ps(one, _mm_div_ps(r, _mm_max_ps(eps, len)));
+  const __m128 ex = _mm_mul_ps(dx, k), ey = _mm_mul_ps(dy, k), ez = _mm_mul_ps(dz, k);
+  auto select = [](__m128 m, __m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b)); };
+  const __m128 cp = select(fq, half, one), cq = select(fp, half, one);  // both free: half each
+  px = select(fp, _mm_add_ps(px, _mm_mul_ps(ex, cp)), px);
+  py = select(fp, _mm_add_ps(py, _mm_mul_ps(ey, cp)), py);
+  pz = select(fp, _mm_add_ps(pz, _mm_mul_ps(ez, cp)), pz);
+  qx = select(fq, _mm_sub_ps(qx, _mm_mul_ps(ex, cq)), qx);
+  qy = select(fq, _mm_sub_ps(qy, _mm_mul_ps(ey, cq)), qy);
+  qz = select(fq, _mm_sub_ps(qz, _mm_mul_ps(ez, cq)), qz);
+  _MM_TRANSPOSE4_PS(px, py, pz, pw);
+  _MM_TRANSPOSE4_PS(qx, qy, qz, qw);
+  _mm_storeu_ps(f, px); _mm_storeu_ps(f + 8, py); _mm_storeu_ps(f + 16, pz); _mm_storeu_ps(f + 24, pw);
+  _mm_storeu_ps(f + 4, qx); _mm_storeu_ps(f + 12, qy); _mm_storeu_ps(f + 20, qz); _mm_storeu_ps(f + 28, qw);
+  // Degenerate: a constraint with a free end whose length is not above eps.
+  const __m128 degenerate = _mm_andnot_ps(_mm_cmpgt_ps(len, eps), _mm_or_ps(fp, fq));
+  return uint32_t(__builtin_popcount(unsigned(_mm_movemask_ps(degenerate))));
+}
+#endif
+
 template <class F>
 void perStrandCount(size_t nStrands, uint64_t* total, F&& f) {
   std::vector<uint32_t> c(nStrands, 0);
@@ -162,7 +205,13 @@ template <class Real>
 uint32_t distanceBatchStrand(size_t st, int parity, const std::vector<Real>& rest, const std::vector<uint32_t>& off,
                              SimState<Real>& s, bool approx = false) {
   uint32_t n = 0;
-  for (uint32_t i = off[st] + uint32_t(parity); i + 1 < off[st + 1]; i += 2) n += distancePair(s.pos[i], s.pos[i + 1], rest[i], approx);
+  uint32_t i = off[st] + uint32_t(parity);
+#if defined(__SSE2__)
+  if constexpr (std::is_same_v<Real, float>)
+    if (!approx)
+      for (; i + 7 < off[st + 1]; i += 8) n += distancePairs4(&s.pos[i], &rest[i]);
+#endif
+  for (; i + 1 < off[st + 1]; i += 2) n += distancePair(s.pos[i], s.pos[i + 1], rest[i], approx);
   return n;
 }
 

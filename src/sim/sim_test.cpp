@@ -1,7 +1,9 @@
 // Simulation skeleton: analytic answers for each sub-stage.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <cstring>
 
 #include "sim/sim.h"
 #include "sim/fluid.h"
@@ -58,6 +60,58 @@ TEST(Distance, RestPoseIsABitwiseFixedPoint) {
   SimDiagnostics d;
   solveConstraints(DistanceParams{20}, rest, static_cast<const std::vector<Obstacle>*>(nullptr), off, s, &d);
   for (size_t i = 0; i < all.size(); ++i) EXPECT_EQ(s.pos[i], Vec4f(all[i])) << i;
+}
+
+// The float even/odd batch solves four constraints of a strand at once in SSE lanes and a
+// strand's last ones (and a two-vertex strand's one) by the scalar code: the same pairs,
+// once in one long strand and once as two-vertex strands, end with the same bits and the
+// same degenerate count, special values included (pinned ends, -0, zero and sub-epsilon
+// lengths, NaN and infinite coordinates, a NaN w, denormals) and 200 random pairs.
+TEST(Distance, FourLaneBatchIsBitIdenticalToTheScalarConstraint) {
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  std::vector<std::array<Vec4f, 2>> pairs{
+      {Vec4f(0, 0, 0, 1), Vec4f(2, 0, 0, 1)},          {Vec4f(0, 0, 0, -1), Vec4f(0.3f, 0.1f, 0, 1)},
+      {Vec4f(1, 2, 3, 1), Vec4f(1.5f, 2, 3, -1)},      {Vec4f(-0.0f, 0, -0.0f, -1), Vec4f(1, 1, 1, -1)},
+      {Vec4f(5, 5, 5, 1), Vec4f(5, 5, 5, 1)},          {Vec4f(0, 0, 0, 1), Vec4f(3e-8f, 0, 0, 1)},
+      {Vec4f(nan, 0, 0, 1), Vec4f(1, 0, 0, 1)},        {Vec4f(0, 0, 0, 1), Vec4f(inf, 0, 0, 1)},
+      {Vec4f(0, 0, 0, nan), Vec4f(0, 2, 0, 1)},        {Vec4f(1e-40f, 0, 0, 1), Vec4f(0, 1e-39f, 0, 1)},
+      {Vec4f(-0.0f, -0.0f, -0.0f, 1), Vec4f(0, 0, 0, -1)}, {Vec4f(1, 1, 1, 0), Vec4f(-1, -1, -1, 0)}};
+  uint32_t seed = 12345;
+  auto next = [&] { seed = seed * 1664525u + 1013904223u; return float(seed >> 8) / float(1 << 24) * 4.0f - 2.0f; };
+  for (int k = 0; k < 200; ++k) {
+    pairs.push_back({Vec4f(next(), next(), next(), next() < -1.5f ? -1.0f : 1.0f), Vec4f(next(), next(), next(), next() < -1.5f ? -1.0f : 1.0f)});
+  }
+  std::vector<float> restOf;
+  for (size_t k = 0; k < pairs.size(); ++k) restOf.push_back(k % 3 == 0 ? 1.0f : 0.25f + 0.01f * float(k % 50));
+  // One strand holding every pair (even batch: (0,1), (2,3), ...), and two-vertex strands.
+  SimState<float> joined, apart;
+  std::vector<float> restJoined, restApart;
+  std::vector<uint32_t> offJoined{0, uint32_t(2 * pairs.size())}, offApart{0};
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    for (int e = 0; e < 2; ++e) {
+      joined.pos.push_back(pairs[k][e]);
+      apart.pos.push_back(pairs[k][e]);
+    }
+    restJoined.insert(restJoined.end(), {restOf[k], 0.5f});
+    restApart.insert(restApart.end(), {restOf[k], 0.0f});
+    offApart.push_back(uint32_t(2 * (k + 1)));
+  }
+  joined.prev = joined.pos;
+  apart.prev = apart.pos;
+  uint64_t degJoined = 0, degApart = 0;
+  solveDistanceBatch(0, restJoined, offJoined, joined, &degJoined);
+  solveDistanceBatch(0, restApart, offApart, apart, &degApart);
+  EXPECT_EQ(degJoined, degApart);
+  EXPECT_GE(degApart, 2u);  // the coincident and the sub-epsilon pair
+  ASSERT_EQ(joined.pos.size(), apart.pos.size());
+  EXPECT_EQ(std::memcmp(joined.pos.data(), apart.pos.data(), joined.pos.size() * sizeof(Vec4f)), 0);
+  for (size_t i = 0; i < joined.pos.size(); ++i) {
+    const Vec4f &a = joined.pos[i], &b = apart.pos[i];
+    EXPECT_TRUE(std::memcmp(&a, &b, sizeof a) == 0) << "vertex " << i << " (pair " << i / 2 << "): " << a.x << " " << a.y << " "
+                                                   << a.z << " against " << b.x << " " << b.y << " " << b.z;
+  }
+  EXPECT_EQ(joined.pos[1].x, 1.5f);  // hand-evaluated: length 2, rest 1, each end half of delta 1
+  EXPECT_EQ(joined.pos[0].x, 0.5f);
 }
 
 TEST(Distance, FreePinnedMovesFreeByFullDeltaFreeFreeSplitsHalf) {
