@@ -311,6 +311,51 @@ TEST(Collide, CapsulePushesAlongTheNormalOfTheNearestAxisPoint) {
   EXPECT_NEAR(s.pos[3].y, 1.5, 1e-7);  // beyond the end cap: pushed along +y from (1, 1, 0)
 }
 
+// The float implicit pass takes four vertices of a strand at a time in SSE lanes and a
+// strand's last ones (or a one-vertex strand's) by the scalar code. A cloud of 600 points
+// around two overlapping spheres (one scaled and turned) and a capsule, pushed as one strand
+// and as 600 one-vertex strands, ends with the same bits and the same counts, centres
+// (degenerate), pinned and NaN vertices included; and the cull's counterexample (below)
+// holds in lanes: the vertex pushed out of A into B ends on B's surface.
+TEST(Collide, FourLanePassIsBitIdenticalToTheScalarOne) {
+  std::vector<Obstacle> obs(3);
+  obs[0].toHair = Mat4::translation(0, 0, 0);
+  obs[1].toHair = Mat4::scale(1.2, 0.8, 1.0) * Mat4::rotationZ(0.6) * Mat4::rotationX(-0.3) * Mat4::translation(1.3, 0.2, -0.1);
+  obs[2].kind = Obstacle::Kind::kCapsule;
+  obs[2].capsuleHalfLength = 1.5;
+  obs[2].toHair = Mat4::scale(0.4, 0.4, 0.4) * Mat4::rotationX(1.1) * Mat4::translation(0, 1.2, 0.5);
+  for (auto& o : obs) o.toObject = o.toHair.inverse();
+  std::vector<Vec4f> cloud{{0, 0, 0, 1}, {1.3f, 0.2f, -0.1f, 1}, {0, 1.2f, 0.5f, 1}, {0.1f, 0.1f, 0.1f, -1},
+                           {std::numeric_limits<float>::quiet_NaN(), 0, 0, 1}, {0.2f, 0.1f, 0, 0}};
+  uint32_t seed = 777;
+  auto next = [&] { seed = seed * 1664525u + 1013904223u; return float(seed >> 8) / float(1 << 24); };
+  while (cloud.size() < 600) cloud.push_back(Vec4f(next() * 4.5f - 1.8f, next() * 4 - 1.5f, next() * 4 - 2, next() < 0.1f ? -1.0f : 1.0f));
+  std::vector<uint32_t> apartOff{0};
+  for (size_t i = 0; i < cloud.size(); ++i) apartOff.push_back(uint32_t(i + 1));
+  SimState<float> joined = initialState<float>(cloud), apart = joined;
+  uint64_t rj = 0, dj = 0, ra = 0, da = 0;
+  collideObstacles(obs, one(cloud.size()), joined, &rj, &dj);
+  collideObstacles(obs, apartOff, apart, &ra, &da);
+  EXPECT_GT(rj, 50u);
+  EXPECT_EQ(rj, ra);
+  EXPECT_GE(dj, 1u);  // sphere A's centre
+  EXPECT_EQ(dj, da);
+  for (size_t i = 0; i < cloud.size(); ++i)
+    EXPECT_TRUE(std::memcmp(&joined.pos[i], &apart.pos[i], sizeof(Vec4f)) == 0)
+        << "vertex " << i << ": " << joined.pos[i].x << " " << joined.pos[i].y << " " << joined.pos[i].z << " against "
+        << apart.pos[i].x << " " << apart.pos[i].y << " " << apart.pos[i].z;
+  EXPECT_GE(joined.pos[0].y, 1.0f);  // A's centre: pushed along +y to its surface (then out of the capsule)
+  // The counterexample in lanes: A at the origin, B at (1.9, 0, 0), the free vertex at 0.5.
+  std::vector<Obstacle> ab(2);
+  ab[1].toHair = Mat4::translation(1.9, 0, 0);
+  for (auto& o : ab) o.toObject = o.toHair.inverse();
+  std::vector<Vec4f> strand{{-2, 0, 0, -1}, {-1.5f, 0, 0, -1}, {0.5f, 0, 0, 1}, {-1, 0, 0, 1}};
+  SimState<float> s = initialState<float>(strand);
+  collideObstacles(ab, one(strand.size()), s, &rj, &dj);
+  EXPECT_NEAR(s.pos[2].x, 0.9f, 1e-6f);
+  EXPECT_EQ(s.pos[3].x, -1.0f);  // on A's surface: r^2 < 1 fails, not moved
+}
+
 TEST(Collide, CullKeepsAVertexPushedOutOfOneSphereIntoAnother) {
   // The review's counterexample: unit spheres A at the origin and B at (1.9, 0, 0); the
   // strand's box, x in [-2, 0.5], misses B's bounding sphere, so the strand-level cull

@@ -151,6 +151,12 @@ inline bool distancePair(Vec4<Real>& P, Vec4<Real>& Q, Real restLen, bool approx
 }
 
 #if defined(__SSE2__)
+// The lanes set in a 4-bit movemask (x86-64's baseline has no popcnt instruction).
+inline uint32_t laneCount(int mask) {
+  static constexpr uint8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
+  return kBits[mask & 15];
+}
+
 // Four constraints of one even/odd batch at once, one per SSE lane: the pairs (v[0], v[1]),
 // (v[2], v[3]), (v[4], v[5]), (v[6], v[7]) with rest lengths rest[0], rest[2], rest[4],
 // rest[6]. Lane by lane these are distancePair's float operations in its order (IEEE single
@@ -185,7 +191,7 @@ inline uint32_t distancePairs4(Vec4f* v, const float* rest) {
   _mm_storeu_ps(f + 4, qx); _mm_storeu_ps(f + 12, qy); _mm_storeu_ps(f + 20, qz); _mm_storeu_ps(f + 28, qw);
   // Degenerate: a constraint with a free end whose length is not above eps.
   const __m128 degenerate = _mm_andnot_ps(_mm_cmpgt_ps(len, eps), _mm_or_ps(fp, fq));
-  return uint32_t(__builtin_popcount(unsigned(_mm_movemask_ps(degenerate))));
+  return laneCount(_mm_movemask_ps(degenerate));
 }
 #endif
 
@@ -636,6 +642,84 @@ bool exitDisplacement(Obstacle::Kind kind, Real halfLength, const Vec3<Real>& q,
 }
 }  // namespace
 
+#if defined(__SSE2__)
+// The four-lane implicit pass takes spheres and capsules (cylinders stay scalar) and at most
+// 64 obstacles (the near list's mask).
+bool lanesCollide(const std::vector<ObstacleT<float>>& obs) {
+  if (obs.size() > 64) return false;
+  for (const auto& o : obs)
+    if (o.kind == Obstacle::Kind::kCylinder) return false;
+  return true;
+}
+
+// Four consecutive vertices v[0..3] through the spheres and capsules, one per SSE lane:
+// collideStrand's scalar loop lane by lane (the bounding-sphere test, Affine's point and
+// vector in their order, exitDisplacement's sphere and capsule arithmetic, the push, the
+// strand-box cull), its branches as masks. IEEE single precision in both and no
+// contraction (rule N2), so the same bits; std::clamp is two selects, as its comparisons.
+void implicits4(Vec4f* v, const std::vector<ObstacleT<float>>& obs, bool cullOn, uint64_t nearMask, float pushSign,
+                const Vec3f& lo, const Vec3f& hi, uint32_t* nres, uint32_t* ndeg) {
+  float* f = &v[0].x;
+  __m128 px = _mm_loadu_ps(f), py = _mm_loadu_ps(f + 4), pz = _mm_loadu_ps(f + 8), pw = _mm_loadu_ps(f + 12);
+  _MM_TRANSPOSE4_PS(px, py, pz, pw);
+  auto select = [](__m128 m, __m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b)); };
+  auto set1 = [](float x) { return _mm_set1_ps(x); };
+  const __m128 zero = _mm_setzero_ps(), one = set1(1.0f);
+  const __m128 active = _mm_cmpge_ps(pw, zero);  // isFree
+  __m128 culled = cullOn ? active : zero;        // lanes still inside the strand's box
+  const __m128 blx = set1(lo.x), bly = set1(lo.y), blz = set1(lo.z), bhx = set1(hi.x), bhy = set1(hi.y), bhz = set1(hi.z);
+  for (uint32_t oi = 0; oi < uint32_t(obs.size()); ++oi) {
+    const auto& o = obs[oi];
+    // Culled lanes test only the near obstacles; the others every obstacle.
+    __m128 test = (nearMask >> oi) & 1 ? active : _mm_andnot_ps(culled, active);
+    if (!_mm_movemask_ps(test)) continue;
+    const __m128 dcx = _mm_sub_ps(px, set1(o.centre.x)), dcy = _mm_sub_ps(py, set1(o.centre.y)), dcz = _mm_sub_ps(pz, set1(o.centre.z));
+    const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dcx, dcx), _mm_mul_ps(dcy, dcy)), _mm_mul_ps(dcz, dcz));
+    test = _mm_andnot_ps(_mm_cmpgt_ps(d2, set1(o.radius2)), test);  // dot(dc, dc) > r^2: skipped
+    if (!_mm_movemask_ps(test)) continue;
+    const auto& M = o.toObject.m;
+    auto point = [&](int j) {
+      return _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(px, set1(M[0][j])), _mm_mul_ps(py, set1(M[1][j]))), _mm_mul_ps(pz, set1(M[2][j]))),
+                        set1(M[3][j]));
+    };
+    const __m128 qx = point(0), qy = point(1), qz = point(2);
+    __m128 cy = zero;
+    if (o.kind == Obstacle::Kind::kCapsule) {
+      const __m128 h = set1(o.halfLength), nh = set1(-o.halfLength);
+      cy = select(_mm_cmplt_ps(qy, nh), nh, qy);  // std::clamp(q.y, -h, h)
+      cy = select(_mm_cmplt_ps(h, cy), h, cy);
+    }
+    const __m128 rx = _mm_sub_ps(qx, zero), ry = _mm_sub_ps(qy, cy), rz = _mm_sub_ps(qz, zero);
+    const __m128 r2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(rx, rx), _mm_mul_ps(ry, ry)), _mm_mul_ps(rz, rz));
+    const __m128 inside = _mm_and_ps(test, _mm_cmplt_ps(r2, one));
+    const int insideBits = _mm_movemask_ps(inside);
+    if (!insideBits) continue;
+    const __m128 r = _mm_sqrt_ps(r2);
+    const __m128 positive = _mm_cmpgt_ps(r, zero);
+    const __m128 dx = select(positive, _mm_div_ps(rx, r), zero), dy = select(positive, _mm_div_ps(ry, r), one),
+                 dz = select(positive, _mm_div_ps(rz, r), zero);
+    const __m128 depth = _mm_sub_ps(one, r);
+    const __m128 mx = _mm_mul_ps(dx, depth), my = _mm_mul_ps(dy, depth), mz = _mm_mul_ps(dz, depth);
+    const auto& H = o.toHair.m;
+    auto vec = [&](int j) {
+      return _mm_mul_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(mx, set1(H[0][j])), _mm_mul_ps(my, set1(H[1][j]))), _mm_mul_ps(mz, set1(H[2][j]))),
+                        set1(pushSign));
+    };
+    px = select(inside, _mm_add_ps(px, vec(0)), px);
+    py = select(inside, _mm_add_ps(py, vec(1)), py);
+    pz = select(inside, _mm_add_ps(pz, vec(2)), pz);
+    *nres += laneCount(insideBits);
+    *ndeg += laneCount(_mm_movemask_ps(_mm_andnot_ps(positive, inside)));
+    // A pushed lane stays culled only while inside the box.
+    const __m128 inBox = _mm_and_ps(_mm_and_ps(_mm_and_ps(_mm_cmpge_ps(px, blx), _mm_cmple_ps(px, bhx)), _mm_and_ps(_mm_cmpge_ps(py, bly), _mm_cmple_ps(py, bhy))),
+                                    _mm_and_ps(_mm_cmpge_ps(pz, blz), _mm_cmple_ps(pz, bhz)));
+    culled = select(inside, _mm_and_ps(culled, inBox), culled);
+  }
+  _MM_TRANSPOSE4_PS(px, py, pz, pw);
+  _mm_storeu_ps(f, px); _mm_storeu_ps(f + 4, py); _mm_storeu_ps(f + 8, pz); _mm_storeu_ps(f + 12, pw);
+}
+#endif
+
 template <class Real>
 void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const ObstacleSet& set, const SdfHairBox& sdfBox,
                    const std::vector<uint32_t>& off, SimState<Real>& s, uint32_t* nresOut, uint32_t* ndegOut) {
@@ -654,9 +738,7 @@ void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const Obs
     auto inBox = [&](const Vec3<Real>& p) {
       return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
     };
-    for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
-      if (!isFree(float(s.pos[i].w))) continue;
-      Vec3<Real> p = s.pos[i].xyz();
+    auto implicits = [&](Vec3<Real>& p) {
       bool culled = nNear <= 64;  // false: every obstacle is tested
       uint32_t nextNear = 0;
       for (uint32_t oi = 0; oi < uint32_t(obs.size()); ++oi) {
@@ -676,26 +758,53 @@ void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const Obs
         }
         if (deg) ++ndeg;
       }
-      if (set.sdf && sdfBox.contains(Vec3d(p))) {
-        // The SDF is sampled in double (a dense reference field, not a GPU buffer).
-        // Outside the interior's box nothing can collide; the gradient only where it will.
-        Vec3d q = set.hairToSdf.transformPoint(Vec3d(p));
-        Vec3d g;
-        if (set.sdf->mayBeInside(q) && set.sdf->sample(q, nullptr) < 0) {
-          const double phi = set.sdf->sample(q, &g);
-          // Along the gradient by the depth; where the gradient vanishes (a point of the
-          // medial axis, such as a sphere's centre) along +y, as the implicits push their
-          // centre, and counted as degenerate (rule N6).
-          const double gl = length(g);
-          Vec3d dir(0, 1, 0);
-          if (gl > 0)
-            dir = g / gl;
-          else
-            ++ndeg;
-          p = Vec3<Real>(Vec3d(p) + set.sdfToHair.transformVector(dir * -phi));
-          ++nres;
+    };
+    auto meshSdf = [&](Vec3<Real>& p) {
+      if (!set.sdf || !sdfBox.contains(Vec3d(p))) return;
+      // The SDF is sampled in double (a dense reference field, not a GPU buffer).
+      // Outside the interior's box nothing can collide; the gradient only where it will.
+      Vec3d q = set.hairToSdf.transformPoint(Vec3d(p));
+      Vec3d g;
+      if (set.sdf->mayBeInside(q) && set.sdf->sample(q, nullptr) < 0) {
+        const double phi = set.sdf->sample(q, &g);
+        // Along the gradient by the depth; where the gradient vanishes (a point of the
+        // medial axis, such as a sphere's centre) along +y, as the implicits push their
+        // centre, and counted as degenerate (rule N6).
+        const double gl = length(g);
+        Vec3d dir(0, 1, 0);
+        if (gl > 0)
+          dir = g / gl;
+        else
+          ++ndeg;
+        p = Vec3<Real>(Vec3d(p) + set.sdfToHair.transformVector(dir * -phi));
+        ++nres;
+      }
+    };
+    uint32_t i = off[st];
+#if defined(__SSE2__)
+    if constexpr (std::is_same_v<Real, float>) {
+      // Four vertices at a time through the spheres and capsules (vertices are independent
+      // in this pass), then each through the SDF, as one at a time does.
+      if (lanesCollide(obs)) {
+        uint64_t nearMask = 0;
+        for (uint32_t k = 0; k < nNear && nNear <= 64; ++k) nearMask |= uint64_t(1) << near[k];
+        for (; i + 4 <= off[st + 1]; i += 4) {
+          implicits4(&s.pos[i], obs, nNear <= 64, nearMask, float(set.pushSign), lo, hi, &nres, &ndeg);
+          for (uint32_t k = i; k < i + 4; ++k) {
+            if (!isFree(float(s.pos[k].w)) || !set.sdf) continue;
+            Vec3<Real> p = s.pos[k].xyz();
+            meshSdf(p);
+            s.pos[k].setXyz(p);
+          }
         }
       }
+    }
+#endif
+    for (; i < off[st + 1]; ++i) {
+      if (!isFree(float(s.pos[i].w))) continue;
+      Vec3<Real> p = s.pos[i].xyz();
+      implicits(p);
+      meshSdf(p);
       s.pos[i].setXyz(p);
     }
   }
