@@ -567,6 +567,15 @@ StudyResult assembleStudy(const StudySpec& s, const std::string& dir, const std:
   return assemble(s, read(-1), std::move(runs), log);
 }
 
+namespace {
+// The price of accuracy is fitted on Richardson's estimates where the reference is less than
+// 16x finer than the finest level (its own error then biases the finest levels' errors).
+bool costOnEstimates(const StudyResult& r) {
+  return r.referenceRatio > 0 && r.referenceRatio < 16 &&
+         std::any_of(r.points.begin(), r.points.end(), [](const StudyPoint& p) { return std::isfinite(p.estimated); });
+}
+}  // namespace
+
 void analyseStudy(StudyResult& res, const std::vector<Buffer>& levels, const Buffer* reference) {
   const StudySpec& s = res.spec;
   auto& P = res.points;
@@ -624,8 +633,7 @@ void analyseStudy(StudyResult& res, const std::vector<Buffer>& levels, const Buf
     // The price of accuracy: against the reference, or against Richardson's estimates where
     // the reference is less than 16x finer than the finest level (its own error then biases
     // the finest levels' errors low).
-    const bool estimates = res.referenceRatio > 0 && res.referenceRatio < 16 &&
-                           std::any_of(P.begin(), P.end(), [](const StudyPoint& p) { return std::isfinite(p.estimated); });
+    const bool estimates = costOnEstimates(res);
     std::vector<double> ts, es;
     for (auto& p : P)
       if (!p.belowFloor && (!estimates || std::isfinite(p.estimated))) {
@@ -832,7 +840,8 @@ std::string studyMarkdown(const StudyResult& r, const std::string& prefix) {
   if (!hasCurve(r)) return os.str();  // a choice between named variants (float or double): no curve, no knee
   if (std::isfinite(r.halvingCost))
     os << "To halve the error: " << (r.halvingCost > 1000 ? std::string("over 1000") : g3(r.halvingCost))
-       << "x the time (log-log fit of error against time over the measured range, rounding-level points left out).\n\n";
+       << "x the time (log-log fit of " << (costOnEstimates(r) ? "the estimated error" : "error")
+       << " against time over the measured range, rounding-level points left out).\n\n";
   else if (r.points.size() >= 3)
     os << "To halve the error: no price measurable (the time does not grow across the range by more than its noise, or the error does not fall with it).\n\n";
   if (r.knee >= 0) {
