@@ -219,7 +219,7 @@ TEST(Studies, RichardsonEstimatesEachLevelsErrorAgainstTheLimit) {
     for (int k = 0; k < 8; ++k) c2 += 0.04 * (k + 1) * (k + 1) / 8;
     const bool grows = number(s.values[1]) > number(s.values[0]);
     for (const StudyPoint& p : r.points) {
-      if (s.fitFrom > 0 && p.x < s.fitFrom) {  // levels before fit_from are not asymptotic: no estimate
+      if (s.fitFrom > 0 && (grows ? p.x < s.fitFrom : p.x > s.fitFrom)) {  // before fit_from: not asymptotic, no estimate
         EXPECT_TRUE(std::isnan(p.estimated)) << s.name << " at " << p.value;
         continue;
       }

@@ -315,7 +315,7 @@ TEST(Collide, CapsulePushesAlongTheNormalOfTheNearestAxisPoint) {
 // strand's last ones (or a one-vertex strand's) by the scalar code. A cloud of 600 points
 // around two overlapping spheres (one scaled and turned) and a capsule, pushed as one strand
 // and as 600 one-vertex strands, ends with the same bits and the same counts, centres
-// (degenerate), pinned and NaN vertices included; and the cull's counterexample (below)
+// (degenerate), pinned, NaN and NaN-w vertices included; and the cull's counterexample (below)
 // holds in lanes: the vertex pushed out of A into B ends on B's surface.
 TEST(Collide, FourLanePassIsBitIdenticalToTheScalarOne) {
   std::vector<Obstacle> obs(3);
@@ -326,7 +326,8 @@ TEST(Collide, FourLanePassIsBitIdenticalToTheScalarOne) {
   obs[2].toHair = Mat4::scale(0.4, 0.4, 0.4) * Mat4::rotationX(1.1) * Mat4::translation(0, 1.2, 0.5);
   for (auto& o : obs) o.toObject = o.toHair.inverse();
   std::vector<Vec4f> cloud{{0, 0, 0, 1}, {1.3f, 0.2f, -0.1f, 1}, {0, 1.2f, 0.5f, 1}, {0.1f, 0.1f, 0.1f, -1},
-                           {std::numeric_limits<float>::quiet_NaN(), 0, 0, 1}, {0.2f, 0.1f, 0, 0}};
+                           {std::numeric_limits<float>::quiet_NaN(), 0, 0, 1}, {0.2f, 0.1f, 0, 0},
+                           {0.3f, 0.2f, 0.1f, std::numeric_limits<float>::quiet_NaN()}};
   uint32_t seed = 777;
   auto next = [&] { seed = seed * 1664525u + 1013904223u; return float(seed >> 8) / float(1 << 24); };
   while (cloud.size() < 600) cloud.push_back(Vec4f(next() * 4.5f - 1.8f, next() * 4 - 1.5f, next() * 4 - 2, next() < 0.1f ? -1.0f : 1.0f));
@@ -500,6 +501,23 @@ TEST(Collide, MeshSdfPushesAPointInsideASphereMeshToItsSurface) {
   EXPECT_GT(r1, 1000u);  // the shells inside the surface
   EXPECT_EQ(r1, r2);
   EXPECT_EQ(std::memcmp(boxed.pos.data(), unboxed.pos.data(), boxed.pos.size() * sizeof(Vec4f)), 0);
+  // Transforms that do not undo each other (a singular head's "inverse" is the identity)
+  // keep every vertex tested: here the box would lie 5 units away from where the field is
+  // sampled, and the pushes still equal the unindexed field's.
+  set.sdfToHair = other.sdfToHair = Mat4::translation(5, 0, 0);
+  set.hairToSdf = other.hairToSdf = Mat4::identity();
+  std::vector<Vec4f> near;
+  for (int k = 0; k < 400; ++k) {
+    const double z = 1 - (k + 0.5) / 200.0, rho = std::sqrt(1 - z * z), ph = 2.399963 * k;
+    near.push_back(Vec4f(Vec3f(Vec3d(rho * std::cos(ph), z, rho * std::sin(ph)) * 1.9), 1));
+  }
+  SimState<float> mismatched = initialState<float>(near), reference = mismatched;
+  r1 = r2 = 0;
+  collideObstacles(set, one(near.size()), mismatched, &r1, &d1);
+  collideObstacles(other, one(near.size()), reference, &r2, &d2);
+  EXPECT_EQ(r1, 400u);  // all inside the ball
+  EXPECT_EQ(r1, r2);
+  EXPECT_EQ(std::memcmp(mismatched.pos.data(), reference.pos.data(), near.size() * sizeof(Vec4f)), 0);
   Vec3d lo, hi;
   f.interiorBounds(&lo, &hi);
   for (int a = 0; a < 3; ++a) {

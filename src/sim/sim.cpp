@@ -579,9 +579,17 @@ SdfHairBox sdfHairBox(const ObstacleSet& set) {
   }
   for (int a = 0; a < 3; ++a)
     if (!std::isfinite(lo[a]) || !std::isfinite(hi[a])) return b;
+  // The box is exact only where hairToSdf undoes sdfToHair as affine maps (transformPoint
+  // ignores the fourth column): anything else (a singular or projective head, a non-finite
+  // one) keeps every vertex tested, as before the box.
+  const Mat4 round = set.sdfToHair * set.hairToSdf;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 3; ++j)
+      if (!(std::abs(round.m[i][j] - (i == j ? 1.0 : 0.0)) < 1e-9)) return b;
   Bounds3d box;
   for (int c = 0; c < 8; ++c)
     box.grow(set.sdfToHair.transformPoint(Vec3d(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z)));
+  if (!isFinite(box.lo) || !isFinite(box.hi)) return b;
   b.lo = box.lo;
   b.hi = box.hi;
   return b;
@@ -1033,9 +1041,11 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
         Vec3d v = p - Vec3d(s.prev[i].xyz());
         if (isFinite(v)) pt.ke += 0.5 * dot(v, v) / (dt * dt);
       }
-      const bool hasNext = i + 1 < off[st + 1];
+      // The bends beside a non-finite vertex are unknown: left out (not the angle of a zero
+      // direction).
+      const bool hasNext = i + 1 < off[st + 1] && isFinite(Vec3d(s.pos[i + 1].xyz()));
       Vec3d unitAfter;
-      if (hasNext) {
+      if (i + 1 < off[st + 1]) {
         const Vec3d seg = Vec3d(s.pos[i + 1].xyz()) - p;
         const double len = length(seg);
         unitAfter = len > 0 ? seg / len : Vec3d(0, 0, 0);  // normalize(seg)

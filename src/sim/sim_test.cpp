@@ -66,7 +66,8 @@ TEST(Distance, RestPoseIsABitwiseFixedPoint) {
 // strand's last ones (and a two-vertex strand's one) by the scalar code: the same pairs,
 // once in one long strand and once as two-vertex strands, end with the same bits and the
 // same degenerate count, special values included (pinned ends, -0, zero and sub-epsilon
-// lengths, NaN and infinite coordinates, a NaN w, denormals) and 200 random pairs.
+// lengths, NaN and infinite coordinates, a NaN w, denormals) and 202 random pairs, in the
+// even batch and in the odd one.
 TEST(Distance, FourLaneBatchIsBitIdenticalToTheScalarConstraint) {
   const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
   std::vector<std::array<Vec4f, 2>> pairs{
@@ -78,7 +79,7 @@ TEST(Distance, FourLaneBatchIsBitIdenticalToTheScalarConstraint) {
       {Vec4f(-0.0f, -0.0f, -0.0f, 1), Vec4f(0, 0, 0, -1)}, {Vec4f(1, 1, 1, 0), Vec4f(-1, -1, -1, 0)}};
   uint32_t seed = 12345;
   auto next = [&] { seed = seed * 1664525u + 1013904223u; return float(seed >> 8) / float(1 << 24) * 4.0f - 2.0f; };
-  for (int k = 0; k < 200; ++k) {
+  for (int k = 0; k < 202; ++k) {  // 214 pairs: 53 lane groups and a tail of 2 in the scalar code
     pairs.push_back({Vec4f(next(), next(), next(), next() < -1.5f ? -1.0f : 1.0f), Vec4f(next(), next(), next(), next() < -1.5f ? -1.0f : 1.0f)});
   }
   std::vector<float> restOf;
@@ -112,6 +113,20 @@ TEST(Distance, FourLaneBatchIsBitIdenticalToTheScalarConstraint) {
   }
   EXPECT_EQ(joined.pos[1].x, 1.5f);  // hand-evaluated: length 2, rest 1, each end half of delta 1
   EXPECT_EQ(joined.pos[0].x, 0.5f);
+  // The odd batch: the same pairs behind one pinned vertex, so (1, 2), (3, 4), ... are they.
+  SimState<float> odd;
+  odd.pos.push_back(Vec4f(9, 9, 9, -1));
+  std::vector<float> restOdd{0.5f};
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    odd.pos.insert(odd.pos.end(), {pairs[k][0], pairs[k][1]});
+    restOdd.insert(restOdd.end(), {restOf[k], 0.5f});
+  }
+  odd.prev = odd.pos;
+  uint64_t degOdd = 0;
+  solveDistanceBatch(1, restOdd, std::vector<uint32_t>{0, uint32_t(odd.pos.size())}, odd, &degOdd);
+  EXPECT_EQ(degOdd, degApart);
+  EXPECT_EQ(std::memcmp(odd.pos.data() + 1, apart.pos.data(), apart.pos.size() * sizeof(Vec4f)), 0);
+  EXPECT_EQ(odd.pos[0], Vec4f(9, 9, 9, -1));
 }
 
 TEST(Distance, FreePinnedMovesFreeByFullDeltaFreeFreeSplitsHalf) {
@@ -210,30 +225,39 @@ TEST(Collide, CylinderShorterExit) {
   EXPECT_NEAR(s.pos[3].z, 0.1, 1e-7);
 }
 
-// The bend angle's error at every inner vertex against the rest bends, a non-finite vertex's
-// two neighbouring bends left out: a strand bent 90 degrees at vertex 1 and 45 at vertex 2.
+// The bend angle's error at every inner vertex against the rest bends, the bends beside a
+// non-finite vertex left out (not the angle of a zero direction, which would read 0 or pi):
+// a straight strand bent 90 degrees at vertex 1 and 45 at vertices 2 and 3; then that bent
+// pose as the rest, with NaN on either side of a bend.
 TEST(Measure, ReportsTheLargestBendAngleErrorAndSkipsBendsBesideANonFiniteVertex) {
   const double pi = 3.14159265358979323846;
-  std::vector<Vec4f> rest{{0, 0, 0, 1}, {1, 0, 0, 1}, {2, 0, 0, 1}, {3, 0, 0, 1}, {4, 0, 0, 1}};
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<Vec4f> straight{{0, 0, 0, 1}, {1, 0, 0, 1}, {2, 0, 0, 1}, {3, 0, 0, 1}, {4, 0, 0, 1}};
+  std::vector<Vec4f> bent{{0, 0, 0, 1}, {1, 0, 0, 1}, {1, 1, 0, 1}, {2, 2, 0, 1}, {2, 3, 0, 1}};
   std::vector<uint32_t> off{0, 5};
-  auto rl = restLengths<double>(rest, off);
-  const std::vector<double> restBend = restBendAngles(rest, off);
-  for (double b : restBend) EXPECT_EQ(b, 0.0);
-  SimState<double> s = initialState<double>(rest);
-  s.pos[2] = Vec4d(1, 1, 0, 1);  // 90 degrees at vertex 1
-  s.pos[3] = Vec4d(2, 2, 0, 1);  // 45 at vertex 2
-  s.pos[4] = Vec4d(2, 3, 0, 1);  // 45 at vertex 3
+  auto rl = restLengths<double>(straight, off);
+  const std::vector<double> restStraight = restBendAngles(straight, off), restBent = restBendAngles(bent, off);
+  for (double b : restStraight) EXPECT_EQ(b, 0.0);
+  EXPECT_NEAR(restBent[1], pi / 2, 1e-7);  // float positions: the angle to float rounding
+  EXPECT_NEAR(restBent[3], pi / 4, 1e-7);
+  SimState<double> s = initialState<double>(bent);
   SimDiagnostics d;
-  measure(rl, nullptr, off, s, &d, &restBend, 1.0);
+  measure(rl, nullptr, off, s, &d, &restStraight, 1.0);
   EXPECT_NEAR(d.maxAngleError, pi / 2, 1e-15);
-  s.pos[0].x = std::numeric_limits<double>::quiet_NaN();  // vertex 1's bend is unknown
-  measure(rl, nullptr, off, s, &d, &restBend, 1.0);
-  EXPECT_NEAR(d.maxAngleError, pi / 4, 1e-15);
+  measure(rl, nullptr, off, s, &d, &restBent, 1.0);
+  EXPECT_EQ(d.maxAngleError, 0.0);  // the rest pose itself
+  s.pos[0].x = nan;  // vertex 1's bend is unknown; 2 and 3 are at rest
+  measure(rl, nullptr, off, s, &d, &restBent, 1.0);
+  EXPECT_EQ(d.maxAngleError, 0.0);
   s.pos[0].x = 0;
-  s.pos[1].y = std::numeric_limits<double>::infinity();  // the bends at vertices 1 and 2
-  measure(rl, nullptr, off, s, &d, &restBend, 1.0);
-  EXPECT_NEAR(d.maxAngleError, pi / 4, 1e-15);  // vertex 3's alone
+  s.pos[4].y = nan;  // vertex 3's bend is unknown
+  measure(rl, nullptr, off, s, &d, &restBent, 1.0);
+  EXPECT_EQ(d.maxAngleError, 0.0);
   EXPECT_EQ(d.nonFinite, 1u);
+  s.pos[4] = Vec4d(3, 1, 0, 1);  // vertex 3 now bends 90 degrees: 45 from its rest
+  s.pos[1].y = std::numeric_limits<double>::infinity();  // the bends at vertices 1 and 2
+  measure(rl, nullptr, off, s, &d, &restBent, 1.0);
+  EXPECT_NEAR(d.maxAngleError, pi / 4, 1e-7);
 }
 
 TEST(Measure, ReportsLengthErrorPenetrationAndNonFinite) {

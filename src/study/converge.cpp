@@ -624,7 +624,7 @@ void analyseStudy(StudyResult& res, const std::vector<Buffer>& levels, const Buf
           if (s.fitFrom > 0 && h(P[i].x) > h(s.fitFrom) * (1 + 1e-12)) continue;  // not yet asymptotic
           const double next = i + 1 < n ? h(P[i + 1].x) : (res.referenceRatio > 1 ? h(P.back().x) / res.referenceRatio : NAN);
           const double d = i + 1 < n ? P[i].toNext : P[i].rms;  // the last level's difference is to the reference
-          if (std::isfinite(d) && std::isfinite(next)) P[i].estimated = d + richardsonError(d, h(P[i].x) / next, res.fit.order);
+          if (std::isfinite(d) && d > res.floor && std::isfinite(next)) P[i].estimated = d + richardsonError(d, h(P[i].x) / next, res.fit.order);
         }
     } else {
       for (size_t i = 0; i + 1 < n; ++i)
