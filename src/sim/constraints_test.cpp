@@ -518,6 +518,22 @@ TEST(Collide, MeshSdfPushesAPointInsideASphereMeshToItsSurface) {
   EXPECT_EQ(r1, 400u);  // all inside the ball
   EXPECT_EQ(r1, r2);
   EXPECT_EQ(std::memcmp(mismatched.pos.data(), reference.pos.data(), near.size() * sizeof(Vec4f)), 0);
+  // A projective head (fourth column not (0,0,0,1)): an identity sdfToHair with m[3][3] = 0
+  // times hairToSdf = translation(5,0,0) is the identity in its first three columns, yet
+  // transformPoint, which ignores the fourth column, samples the field 5 units over; such a
+  // head keeps every vertex tested too (the ball sits at -5 in hair space here).
+  Mat4 projective = Mat4::identity();
+  projective.m[3][3] = 0;
+  set.sdfToHair = other.sdfToHair = projective;
+  set.hairToSdf = other.hairToSdf = Mat4::translation(5, 0, 0);
+  for (Vec4f& v : near) v.x -= 5;
+  SimState<float> proj = initialState<float>(near), projRef = proj;
+  r1 = r2 = 0;
+  collideObstacles(set, one(near.size()), proj, &r1, &d1);
+  collideObstacles(other, one(near.size()), projRef, &r2, &d2);
+  EXPECT_EQ(r1, 400u);
+  EXPECT_EQ(r1, r2);
+  EXPECT_EQ(std::memcmp(proj.pos.data(), projRef.pos.data(), near.size() * sizeof(Vec4f)), 0);
   Vec3d lo, hi;
   f.interiorBounds(&lo, &hi);
   for (int a = 0; a < 3; ++a) {

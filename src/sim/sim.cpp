@@ -582,6 +582,8 @@ SdfHairBox sdfHairBox(const ObstacleSet& set) {
   // The box is exact only where hairToSdf undoes sdfToHair as affine maps (transformPoint
   // ignores the fourth column): anything else (a singular or projective head, a non-finite
   // one) keeps every vertex tested, as before the box.
+  for (const Mat4* m : {&set.sdfToHair, &set.hairToSdf})
+    if (m->m[0][3] != 0 || m->m[1][3] != 0 || m->m[2][3] != 0 || m->m[3][3] != 1) return b;
   const Mat4 round = set.sdfToHair * set.hairToSdf;
   for (int i = 0; i < 4; ++i)
     for (int j = 0; j < 3; ++j)
@@ -1033,10 +1035,10 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
     // Each segment's length and direction once, for the length error at its first vertex and
     // the bend angles at both of its vertices (the same expressions as bendAngle's).
     Vec3d unitBefore;
-    bool haveBefore = false;  // the segment into vertex i was computed (its first vertex finite)
+    bool haveBefore = false;  // the segment into vertex i has two finite ends
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
       Vec3d p(s.pos[i].xyz());
-      if (!isFinite(p)) { ++pt.bad; haveBefore = false; continue; }
+      if (!isFinite(p)) { ++pt.bad; continue; }  // haveBefore stays false: the previous vertex saw this one
       if (isFree(float(s.pos[i].w))) {
         Vec3d v = p - Vec3d(s.prev[i].xyz());
         if (isFinite(v)) pt.ke += 0.5 * dot(v, v) / (dt * dt);
