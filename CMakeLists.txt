@@ -169,7 +169,7 @@ if(HAIRREF_BUILD_TESTS)
   add_executable(hairref_tests ${HAIRREF_UNIT_TESTS} ${HAIRREF_SUITE_TESTS} tests/test_util.cpp)
   target_include_directories(hairref_tests PRIVATE tests ${STB_INCLUDE_DIR})
   target_link_libraries(hairref_tests PRIVATE hairref_lib embree GTest::gtest GTest::gtest_main
-    tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+    tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json OpenEXR::OpenEXR)
   target_compile_definitions(hairref_tests PRIVATE
     HAIRREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     HAIRREF_BINARY_PATH="$<TARGET_FILE:hairref>")

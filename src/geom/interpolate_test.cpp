@@ -110,8 +110,9 @@ TEST(Bases, CurvesReproduceThePolynomialsTheirBasisIsExactFor) {
         // 1e-12: a few double ulps of coordinates of size ~5 through a cubic's Horner sums.
         EXPECT_LT(length(x - (f(u) + offset)), 1e-12) << "basis " << int(basis) << " u " << u;
         EXPECT_LT(length(dx - df(u)), 1e-12) << "basis " << int(basis) << " u " << u;
-        if (basis == CurveBasis::kCatmullRom || (j > 0 && j < p.segments))  // B-spline knots are not overridden
+        if (basis == CurveBasis::kCatmullRom || (j > 0 && j < p.segments)) {  // B-spline knots are not overridden
           EXPECT_LT(length(t.pos[size_t(k * p.segments + j)].xyz() - (f(u) + offset)), 1e-12) << "tessellated, u " << u;
+        }
       }
   }
   // Centripetal Catmull-Rom with equal chords (points on a circle at equal angles) has

@@ -138,8 +138,10 @@ std::vector<float> readExrRgb(const std::string& path, int* w, int* h) {
     std::vector<float> rgb(size_t(*w) * size_t(*h) * 3, 0.0f);
     Imf::FrameBuffer fb;
     const size_t px = sizeof(float) * 3, row = px * size_t(*w);
-    char* base = reinterpret_cast<char*>(rgb.data()) - (size_t(dw.min.x) * px + size_t(dw.min.y) * row);
-    for (int c = 0; c < 3; ++c) fb.insert(c == 0 ? "R" : c == 1 ? "G" : "B", Imf::Slice(Imf::FLOAT, base + c * sizeof(float), px, row));
+    // Slice::Make places the window's first pixel at the pointer: the window's origin may be
+    // negative (an offset the unsigned arithmetic of a hand-made base would wrap).
+    for (int c = 0; c < 3; ++c)
+      fb.insert(c == 0 ? "R" : c == 1 ? "G" : "B", Imf::Slice::Make(Imf::FLOAT, rgb.data() + c, dw, px, row));
     file.setFrameBuffer(fb);
     file.readPixels(dw.min.y, dw.max.y);
     return rgb;

@@ -1,6 +1,10 @@
 // Loader tests: good files, and malformed ones (truncated, wrong counts, NaN, huge
 // counts), each of which must fail with an error naming the file and the place.
 #include <gtest/gtest.h>
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfOutputFile.h>
 
 #include <cmath>
 #include <cstring>
@@ -605,6 +609,35 @@ TEST(Exr, AHeaderClaimingMoreThanTheFileHoldsIsRefused) {
   expectError([&] { readExrRgb(smallBox, &w, &h); }, {"box.exr:byte", "has size 3; the type is 16 bytes"});
   writeFile(d + "/text.exr", "not an image\n");
   expectError([&] { readExrRgb(d + "/text.exr", &w, &h); }, {"text.exr:byte 0", "not an OpenEXR image", "text starting 'not an image'"});
+}
+
+TEST(Exr, ADataWindowWithANegativeOriginReadsItsPixels) {
+  // Another program's render with its data window at (-3, -1)..(0, 0): 4 x 2 pixels, each
+  // (x, y, x + 10 y) in window coordinates. Found by the fuzz smoke: the frame buffer's base
+  // was the pixels' address less an unsigned offset, which wrapped (undefined behaviour that
+  // UBSan reports) for any window left of or above (0, 0).
+  std::string d = tempDir("exr_origin");
+  const Imath::Box2i window(Imath::V2i(-3, -1), Imath::V2i(0, 0));
+  std::vector<float> written;
+  for (int y = -1; y <= 0; ++y)
+    for (int x = -3; x <= 0; ++x) written.insert(written.end(), {float(x), float(y), float(x + 10 * y)});
+  {
+    Imf::Header header(window, window);
+    Imf::FrameBuffer fb;
+    for (int c = 0; c < 3; ++c) {
+      const char* name = c == 0 ? "R" : c == 1 ? "G" : "B";
+      header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+      fb.insert(name, Imf::Slice::Make(Imf::FLOAT, written.data() + c, window, 3 * sizeof(float), 12 * sizeof(float)));
+    }
+    Imf::OutputFile out((d + "/origin.exr").c_str(), header);
+    out.setFrameBuffer(fb);
+    out.writePixels(2);
+  }
+  int w = 0, h = 0;
+  const std::vector<float> read = readExrRgb(d + "/origin.exr", &w, &h);
+  EXPECT_EQ(w, 4);
+  EXPECT_EQ(h, 2);
+  EXPECT_EQ(read, written);
 }
 
 TEST(Png, SrgbEncodingOfKnownValues) {

@@ -998,17 +998,64 @@ double bendAngle(const Vec3d& a, const Vec3d& b, const Vec3d& c) {
 }
 }  // namespace
 
-std::vector<double> restBendAngles(const std::vector<Vec4f>& rp, const std::vector<uint32_t>& off) {
-  std::vector<double> bend(rp.size(), 0.0);
+RestBends restBends(const std::vector<Vec4f>& rp, const std::vector<uint32_t>& off) {
+  RestBends b;
+  b.angle.assign(rp.size(), 0.0);
   for (size_t st = 0; st + 1 < off.size(); ++st)
     for (uint32_t i = off[st] + 1; i + 1 < off[st + 1]; ++i)
-      bend[i] = bendAngle(Vec3d(rp[i - 1].xyz()), Vec3d(rp[i].xyz()), Vec3d(rp[i + 1].xyz()));
-  return bend;
+      b.angle[i] = bendAngle(Vec3d(rp[i - 1].xyz()), Vec3d(rp[i].xyz()), Vec3d(rp[i + 1].xyz()));
+  b.cos.resize(rp.size());
+  b.sin.resize(rp.size());
+  for (size_t i = 0; i < rp.size(); ++i) {
+    b.cos[i] = std::cos(b.angle[i]);
+    b.sin[i] = std::sin(b.angle[i]);
+  }
+  return b;
 }
+
+namespace {
+// One bend of a strand for the angle error: atan2's arguments (|u x w|, u . w) and c, the
+// cosine of its error computed without the angle: cos(a - r) = (x cos r + y sin r) / |(x, y)|,
+// where |(x, y)| = |u| |w| is 1 to a few ulps for unit directions u and w, so it is left
+// out; NaN where a direction is zero (atan2(0, 0) is 0, whatever c would say).
+struct Bend {
+  double x, y, c;
+  uint32_t i;
+};
+// The largest |atan2(y, x) - rest| over a strand's bends, bit for bit what evaluating every
+// one gives, with atan2 only where it can matter. Both angles lie in [0, pi] (y >= 0), so
+// the error does too, where the cosine falls: a smaller c is a larger error. The bend of the
+// smallest c goes first; after it, a bend whose c exceeds the record's by more than kMargin
+// has a true error below the record's by more than kMargin (|cos a - cos b| <= |a - b|),
+// which is far above what c's rounding and the lengths of u and w (a few 1e-16) and atan2's and
+// the subtraction's (about 1e-15 on [0, pi]) can bridge, so its error cannot raise the
+// maximum and is not evaluated. A NaN c is never skipped.
+double largestBendError(const std::vector<Bend>& bends, const std::vector<double>& rest) {
+  constexpr double kMargin = 1e-12;
+  size_t first = 0;
+  for (size_t k = 1; k < bends.size(); ++k)
+    if (bends[k].c < bends[first].c) first = k;
+  double maxA = 0, cRecord = 1;  // no error yet: cos 0
+  auto visit = [&](const Bend& b) {
+    if (b.c > cRecord + kMargin) return;
+    const double now = std::atan2(b.y, b.x);
+    if (!std::isfinite(now)) return;
+    const double e = std::abs(now - rest[b.i]);
+    if (e > maxA) {
+      maxA = e;
+      cRecord = b.c;
+    }
+  };
+  if (!bends.empty()) visit(bends[first]);
+  for (size_t k = 0; k < bends.size(); ++k)
+    if (k != first) visit(bends[k]);
+  return maxA;
+}
+}  // namespace
 
 template <class Real>
 void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::vector<uint32_t>& off, const SimState<Real>& s,
-             SimDiagnostics* d, const std::vector<double>* restBend, double dt) {
+             SimDiagnostics* d, const RestBends* restBend, double dt) {
   // Per-strand partial results, then summed in strand order (a fixed-order reduction: N4).
   const size_t ns = off.size() - 1;
   struct Part { double sumSq = 0, maxE = 0, maxA = 0, maxPen = 0, ke = 0; uint64_t segs = 0, pen = 0, bad = 0; };
@@ -1035,7 +1082,10 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
     // Each segment's length and direction once, for the length error at its first vertex and
     // the bend angles at both of its vertices (the same expressions as bendAngle's).
     Vec3d unitBefore;
+    bool unitBeforeOk = false;  // unitBefore has length 1 (to rounding), not 0
     bool haveBefore = false;  // the segment into vertex i has two finite ends
+    thread_local std::vector<Bend> bends;  // this strand's, for largestBendError
+    bends.clear();
     for (uint32_t i = off[st]; i < off[st + 1]; ++i) {
       Vec3d p(s.pos[i].xyz());
       if (!isFinite(p)) { ++pt.bad; continue; }  // haveBefore stays false: the previous vertex saw this one
@@ -1047,10 +1097,12 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
       // direction).
       const bool hasNext = i + 1 < off[st + 1] && isFinite(Vec3d(s.pos[i + 1].xyz()));
       Vec3d unitAfter;
+      bool unitAfterOk = false;
       if (i + 1 < off[st + 1]) {
         const Vec3d seg = Vec3d(s.pos[i + 1].xyz()) - p;
         const double len = length(seg);
         unitAfter = len > 0 ? seg / len : Vec3d(0, 0, 0);  // normalize(seg)
+        unitAfterOk = len > 0;
         if (rest[i] > Real(0)) {
           double e = std::abs(len - double(rest[i])) / double(rest[i]);
           if (std::isfinite(e)) { pt.sumSq += e * e; pt.maxE = std::max(pt.maxE, e); }
@@ -1058,10 +1110,12 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
         }
       }
       if (restBend && haveBefore && hasNext) {
-        const double now = std::atan2(length(cross(unitBefore, unitAfter)), dot(unitBefore, unitAfter));
-        if (std::isfinite(now)) pt.maxA = std::max(pt.maxA, std::abs(now - (*restBend)[i]));
+        const double y = length(cross(unitBefore, unitAfter)), x = dot(unitBefore, unitAfter);
+        const double c = unitBeforeOk && unitAfterOk ? x * restBend->cos[i] + y * restBend->sin[i] : std::nan("");
+        bends.push_back({x, y, c, i});
       }
       unitBefore = unitAfter;
+      unitBeforeOk = unitAfterOk;
       haveBefore = hasNext;
       if (obs && isFree(float(s.pos[i].w))) {
         for (uint32_t q = 0; q < nTest; ++q) {
@@ -1083,6 +1137,7 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
         }
       }
     }
+    if (restBend) pt.maxA = largestBendError(bends, restBend->angle);
   }, 4);
   Part t;
   for (auto& pt : parts) {
@@ -1127,7 +1182,7 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
   template void solveConstraints<Real>(const DistanceParams&, const std::vector<Real>&, const ConstraintInputs<Real>&,  \
                                        const std::vector<uint32_t>&, SimState<Real>&, SimDiagnostics*);               \
   template void measure<Real>(const std::vector<Real>&, const ObstacleSet*, const std::vector<uint32_t>&,              \
-                              const SimState<Real>&, SimDiagnostics*, const std::vector<double>*, double);
+                              const SimState<Real>&, SimDiagnostics*, const RestBends*, double);
 HAIRREF_INSTANTIATE(float)
 HAIRREF_INSTANTIATE(double)
 #undef HAIRREF_INSTANTIATE

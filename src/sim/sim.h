@@ -272,14 +272,18 @@ void solveConstraints(const DistanceParams& p, const std::vector<Real>& rest, co
   solveConstraints(p, rest, in, offsets, s, d);
 }
 
-// The bend angle at each inner vertex of the rest pose (0 at strand ends), for measure.
-std::vector<double> restBendAngles(const std::vector<Vec4f>& restPos, const std::vector<uint32_t>& offsets);
+// The bend angle at each inner vertex of the rest pose (0 at strand ends) with its cosine
+// and sine, for measure's angle error.
+struct RestBends {
+  std::vector<double> angle, cos, sin;
+};
+RestBends restBends(const std::vector<Vec4f>& restPos, const std::vector<uint32_t>& offsets);
 
 // Diagnostics of a state: length and angle errors (the angle error needs the rest bends),
 // penetrations, energy, non-finite.
 template <class Real>
 void measure(const std::vector<Real>& rest, const ObstacleSet* obstacles, const std::vector<uint32_t>& offsets,
-             const SimState<Real>& s, SimDiagnostics* d, const std::vector<double>* restBend = nullptr, double dt = 0.1);
+             const SimState<Real>& s, SimDiagnostics* d, const RestBends* restBend = nullptr, double dt = 0.1);
 template <class Real>
 void measure(const std::vector<Real>& rest, const std::vector<Obstacle>* obstacles, const std::vector<uint32_t>& offsets,
              const SimState<Real>& s, SimDiagnostics* d) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "core/rng.h"
 #include "sim/sim.h"
 #include "sim/fluid.h"
 
@@ -236,10 +237,10 @@ TEST(Measure, ReportsTheLargestBendAngleErrorAndSkipsBendsBesideANonFiniteVertex
   std::vector<Vec4f> bent{{0, 0, 0, 1}, {1, 0, 0, 1}, {1, 1, 0, 1}, {2, 2, 0, 1}, {2, 3, 0, 1}};
   std::vector<uint32_t> off{0, 5};
   auto rl = restLengths<double>(straight, off);
-  const std::vector<double> restStraight = restBendAngles(straight, off), restBent = restBendAngles(bent, off);
-  for (double b : restStraight) EXPECT_EQ(b, 0.0);
-  EXPECT_NEAR(restBent[1], pi / 2, 1e-7);  // float positions: the angle to float rounding
-  EXPECT_NEAR(restBent[3], pi / 4, 1e-7);
+  const RestBends restStraight = restBends(straight, off), restBent = restBends(bent, off);
+  for (double b : restStraight.angle) EXPECT_EQ(b, 0.0);
+  EXPECT_NEAR(restBent.angle[1], pi / 2, 1e-7);  // float positions: the angle to float rounding
+  EXPECT_NEAR(restBent.angle[3], pi / 4, 1e-7);
   SimState<double> s = initialState<double>(bent);
   SimDiagnostics d;
   measure(rl, nullptr, off, s, &d, &restStraight, 1.0);
@@ -258,6 +259,65 @@ TEST(Measure, ReportsTheLargestBendAngleErrorAndSkipsBendsBesideANonFiniteVertex
   s.pos[1].y = std::numeric_limits<double>::infinity();  // the bends at vertices 1 and 2
   measure(rl, nullptr, off, s, &d, &restBent, 1.0);
   EXPECT_NEAR(d.maxAngleError, pi / 4, 1e-7);
+}
+
+// measure evaluates atan2 only for the bends whose error can be a strand's largest (ordered
+// by the cosine of the error); the maximum must be the bits of evaluating every bend.
+// Strands of 2 to 40 vertices, random walks bent little and much against a rest pose
+// nearby or far off (errors near 0, near pi and tied), with zero-length segments, a NaN
+// and an infinite vertex, each against the largest |atan2(|u x w|, u . w) - rest| over all
+// bends, the expression measure had before.
+TEST(Measure, LargestBendErrorIsTheBitsOfEvaluatingEveryBend) {
+  std::vector<Vec4f> rest, now;
+  std::vector<uint32_t> off{0};
+  for (int st = 0; st < 400; ++st) {
+    const int n = 2 + st % 39;
+    const double bendRest = st % 3 == 0 ? 0.05 : 1.5, bendNow = st % 4 == 0 ? 0.01 : 2.5;
+    Vec3d p(0, 0, 0), q(0, 0, 0);
+    for (int k = 0; k < n; ++k) {
+      rest.push_back(Vec4f(Vec3f(p), 1));
+      Vec3d moved = st % 5 == 0 ? p : q;  // a fifth of the strands at rest
+      if (st % 7 == 0 && k == n / 2) moved = Vec3d(now.empty() ? Vec3d(0, 0, 0) : Vec3d(now.back().xyz()));  // zero length
+      now.push_back(Vec4f(Vec3f(moved), 1));
+      auto r = [&](uint32_t draw) { return double(uniform01(RngKey{20261218, uint32_t(st), uint32_t(k)}, draw)) - 0.5; };
+      p = p + Vec3d(1, bendRest * r(0), bendRest * r(1));
+      q = q + Vec3d(1, bendNow * r(2), bendNow * r(3));
+    }
+    off.push_back(uint32_t(rest.size()));
+  }
+  now[off[11] + 3].y = std::numeric_limits<float>::quiet_NaN();
+  now[off[12] + 1].x = std::numeric_limits<float>::infinity();
+  const RestBends rb = restBends(rest, off);
+  auto rl = restLengths<double>(rest, off);
+  SimState<double> s = initialState<double>(now);
+  SimDiagnostics d;
+  double all = 0;
+  for (size_t st = 0; st + 1 < off.size(); ++st) {
+    double strandMax = 0;
+    for (uint32_t i = off[st] + 1; i + 1 < off[st + 1]; ++i) {
+      const Vec3d a(s.pos[i - 1].xyz()), b(s.pos[i].xyz()), c(s.pos[i + 1].xyz());
+      if (!isFinite(a) || !isFinite(b) || !isFinite(c)) continue;
+      const Vec3d u = normalize(b - a), w = normalize(c - b);
+      const double ang = std::atan2(length(cross(u, w)), dot(u, w));
+      if (std::isfinite(ang)) strandMax = std::max(strandMax, std::abs(ang - rb.angle[i]));
+    }
+    // One strand at a time, so that a strand's maximum that the others hide is checked too.
+    std::vector<uint32_t> one{0, off[st + 1] - off[st]};
+    std::vector<double> rlOne(rl.begin() + off[st], rl.begin() + off[st + 1]);
+    RestBends rbOne;
+    rbOne.angle.assign(rb.angle.begin() + off[st], rb.angle.begin() + off[st + 1]);
+    rbOne.cos.assign(rb.cos.begin() + off[st], rb.cos.begin() + off[st + 1]);
+    rbOne.sin.assign(rb.sin.begin() + off[st], rb.sin.begin() + off[st + 1]);
+    SimState<double> sOne;
+    sOne.pos.assign(s.pos.begin() + off[st], s.pos.begin() + off[st + 1]);
+    sOne.prev = sOne.pos;
+    measure(rlOne, nullptr, one, sOne, &d, &rbOne, 1.0);
+    EXPECT_EQ(std::memcmp(&d.maxAngleError, &strandMax, sizeof(double)), 0) << "strand " << st << ": " << d.maxAngleError << " against " << strandMax;
+    all = std::max(all, strandMax);
+  }
+  measure(rl, nullptr, off, s, &d, &rb, 1.0);
+  EXPECT_EQ(std::memcmp(&d.maxAngleError, &all, sizeof(double)), 0);
+  EXPECT_GT(all, 1.0);
 }
 
 TEST(Measure, ReportsLengthErrorPenetrationAndNonFinite) {

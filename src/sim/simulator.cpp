@@ -26,7 +26,7 @@ Simulator<Real>::Simulator(const SimConfig& cfg, const HairAsset& asset, const s
     : cfg_(cfg), asset_(asset), off_(asset.strandOffsets), animation_(animation) {
   const auto& rp = asset.positions;
   state_ = initialState<Real>(rp);
-  restBend_ = restBendAngles(rp, off_);
+  restBend_ = restBends(rp, off_);
   obstacles_ = asset.obstacles;
   if (cfg.profile == SimProfile::kSdk11) {
     if (cfg.perturbSeed != 0) throw Error("perturbSeed belongs to the generic solvers; the sdk11 profile runs the SDK's own state");
@@ -118,7 +118,7 @@ uint64_t Simulator<Real>::heldBytes(const std::string& stage) const {
              vb(b.g_OriginalMasterStrand) + vb(b.particleDistanceConstraintLengths) +
              vb(b.particleAngularLengthAndStiffness) + vb(b.g_OriginalVectors) + vb(b.g_SimulationStrandOffsets);
   }
-  uint64_t cons = vb(rest_) + vb(restBend_) + vb(shapeRest_.localDir) + vb(shapeRest_.rootY) + vb(shapeRest_.springRest) + vb(frames_) +
+  uint64_t cons = vb(rest_) + vb(restBend_.angle) + vb(restBend_.cos) + vb(restBend_.sin) + vb(shapeRest_.localDir) + vb(shapeRest_.rootY) + vb(shapeRest_.springRest) + vb(frames_) +
                   (sdf_ ? vb(sdf_->phi) : 0);
   uint64_t dens = density_ ? density_->bytes() + vb(hairAccel_) : 0;
   uint64_t wind = wind_ ? wind_->bytes() + vb(windAccel_) : 0;

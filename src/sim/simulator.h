@@ -121,7 +121,7 @@ class Simulator {
   const std::vector<uint32_t>& off_;
   SimState<Real> state_;
   std::vector<Real> rest_, stiffness_;
-  std::vector<double> restBend_;  // rest-pose bend per vertex (the angle-error diagnostic)
+  RestBends restBend_;  // rest-pose bend per vertex (the angle-error diagnostic)
   ShapeRest<Real> shapeRest_;
   std::vector<Vec4<Real>> restWorld_, frames_;
   std::vector<Obstacle> obstacles_;
