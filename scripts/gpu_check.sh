@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The Vulkan build against the CPU reference on one device (docs/gpu.md): the sdk11 scene
 # run twice, --backend cpu and --backend vulkan, every frame diffed by the oracle with its
-# default tolerances and one step at a time with the calibrated ones, then the GPU passes'
-# benchmarks (device time, medians of 5).
+# default tolerances, the GPU passes' benchmarks (device time, medians of 5), then one step
+# at a time with the calibrated tolerances.
 #
 #   bash scripts/gpu_check.sh [DEVICE] [ASSETS_DIR] [OUT_DIR]
 #
@@ -57,6 +57,11 @@ done
 "${EXEC[@]}" "$BIN/hairref" diff "$OUT/cpu" "$OUT/vulkan" --html "$OUT/report.html" --junit "$OUT/junit.xml" \
   --summary "$OUT/summary.json" > "$OUT/diff_runs.txt" 2>&1 || true
 { echo; sed -n '/^the runs part/p; /^verdict:/{p;q}' "$OUT/diff_runs.txt"; } >> "$OUT/summary.md"
+if [ -x "$BIN/hairref_bench" ]; then
+  HAIRREF_VULKAN_DEVICE="$DEVICE" "${EXEC[@]}" "$BIN/hairref_bench" --benchmark_filter='Vulkan|Sdk11Frame' --benchmark_repetitions=5 \
+    --benchmark_report_aggregates_only=true --benchmark_out="$OUT/bench.json" --benchmark_out_format=json > "$OUT/bench.txt" 2>&1 || true
+  { echo; echo '```'; cat "$OUT/bench.txt"; echo '```'; } >> "$OUT/summary.md"
+fi
 # One step at a time (docs/oracle.md, "Calibration"): the reference steps once from each of
 # the device's frames, judged with the calibrated one-step tolerances, for the whole frames
 # above and for SIM_FRAMES moving frames of the simulation; then this device's own largest
@@ -80,10 +85,5 @@ done
 "${EXEC[@]}" "$BIN/hairref" calibrate "${pairs[@]}" --mode one-step --out "$OUT/device-one-step.json" \
   --table "$OUT/device-one-step.md" > /dev/null 2>&1 || true
 [ -f "$OUT/device-one-step.md" ] && { echo; cat "$OUT/device-one-step.md"; } >> "$OUT/summary.md"
-if [ -x "$BIN/hairref_bench" ]; then
-  HAIRREF_VULKAN_DEVICE="$DEVICE" "${EXEC[@]}" "$BIN/hairref_bench" --benchmark_filter='Vulkan|Sdk11Frame' --benchmark_repetitions=5 \
-    --benchmark_report_aggregates_only=true --benchmark_out="$OUT/bench.json" --benchmark_out_format=json > "$OUT/bench.txt" 2>&1 || true
-  { echo; echo '```'; cat "$OUT/bench.txt"; echo '```'; } >> "$OUT/summary.md"
-fi
 cat "$OUT/summary.md"
 exit $status
