@@ -67,13 +67,14 @@ fi
 # above and for SIM_FRAMES moving frames of the simulation; then this device's own largest
 # differences per buffer (hairref calibrate's table), beside the tolerances' measured Q.
 TOL=data/tolerances/sdk11-one-step.json
+rm -f "$OUT"/device-one-step.*
 "${EXEC[@]}" "$BIN/hairref" run "$SCENE" "${ARGS[@]}" --out "$OUT/sim/vulkan" --frames "$SIM_FRAMES" --sim-only \
-  --backend vulkan "${DEV[@]}" > "$OUT/sim_vulkan.log" 2>&1
+  --backend vulkan "${DEV[@]}" > "$OUT/sim_vulkan.log" 2>&1 || { echo "- the simulation run failed: $OUT/sim_vulkan.log" >> "$OUT/summary.md"; status=1; }
 for t in frame sim; do
   cand="$OUT/vulkan"; [ $t = sim ] && cand="$OUT/sim/vulkan"
   extra=(--frames "$FRAMES"); [ $t = sim ] && extra=(--frames "$SIM_FRAMES" --sim-only)
   "${EXEC[@]}" "$BIN/hairref" run "$SCENE" "${ARGS[@]}" "${extra[@]}" --out "$OUT/one_step_$t" --one-step-from "$cand" \
-    > "$OUT/one_step_$t.log" 2>&1
+    > "$OUT/one_step_$t.log" 2>&1 || { echo "- one step at a time ($t): the run failed: $OUT/one_step_$t.log" >> "$OUT/summary.md"; status=1; continue; }
   "${EXEC[@]}" "$BIN/hairref" diff "$OUT/one_step_$t" "$cand" --mode one-step --tolerances "$TOL" > "$OUT/diff_one_step_$t.txt" 2>&1 \
     || status=1
   n=$(awk '$1 ~ /^frame_[0-9]+$/' "$OUT/diff_one_step_$t.txt" | wc -l)
@@ -82,7 +83,7 @@ for t in frame sim; do
   echo "- one step at a time ($t, $TOL): $n frames, $fails failing, $warns warning" >> "$OUT/summary.md"
   pairs+=("device-$t:$OUT/one_step_$t:$cand")
 done
-"${EXEC[@]}" "$BIN/hairref" calibrate "${pairs[@]}" --mode one-step --out "$OUT/device-one-step.json" \
+[ ${#pairs[@]} -gt 0 ] && "${EXEC[@]}" "$BIN/hairref" calibrate "${pairs[@]}" --mode one-step --out "$OUT/device-one-step.json" \
   --table "$OUT/device-one-step.md" > /dev/null 2>&1 || true
 [ -f "$OUT/device-one-step.md" ] && { echo; cat "$OUT/device-one-step.md"; } >> "$OUT/summary.md"
 cat "$OUT/summary.md"

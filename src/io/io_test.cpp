@@ -638,6 +638,10 @@ TEST(Exr, ADataWindowWithANegativeOriginReadsItsPixels) {
   EXPECT_EQ(w, 4);
   EXPECT_EQ(h, 2);
   EXPECT_EQ(read, written);
+  ASSERT_EQ(read.size(), 24u);  // the window's first pixel, (-3, -1), by value (the writer used Slice::Make too)
+  EXPECT_EQ(read[0], -3.0f);
+  EXPECT_EQ(read[1], -1.0f);
+  EXPECT_EQ(read[2], -13.0f);
 }
 
 TEST(Png, SrgbEncodingOfKnownValues) {

@@ -487,6 +487,16 @@ TEST(Collide, MeshSdfPushesAPointInsideASphereMeshToItsSurface) {
   const Mat4 toHair = Mat4::rotationX(0.4) * Mat4::rotationY(-0.7) * Mat4::rotationZ(0.25) * Mat4::translation(3.0, -1.5, 2.0);
   set.sdfToHair = other.sdfToHair = toHair;
   set.hairToSdf = other.hairToSdf = toHair.inverse();
+  // The box is in use for such a head (its LU inverse need not end in exactly (0,0,0,1)):
+  // bounded, about the ball's radius (2 units and a voxel) around the moved centre.
+  const SdfHairBox turned = sdfHairBox(set);
+  const Vec3d centre = toHair.transformPoint(Vec3d(0, 0, 0));
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_LT(turned.hi[a] - centre[a], 4.0) << a;  // the 8 corners of a turned cube: at most sqrt(3) x 2.1
+    EXPECT_GT(turned.hi[a] - centre[a], 2.0) << a;
+    EXPECT_LT(centre[a] - turned.lo[a], 4.0) << a;
+    EXPECT_GT(centre[a] - turned.lo[a], 2.0) << a;
+  }
   std::vector<Vec4f> shells;
   for (double radius : {1.9, 1.95, 1.99, 2.0, 2.01, 2.05, 2.1, 4.0})
     for (int k = 0; k < 400; ++k) {
@@ -511,6 +521,7 @@ TEST(Collide, MeshSdfPushesAPointInsideASphereMeshToItsSurface) {
     const double z = 1 - (k + 0.5) / 200.0, rho = std::sqrt(1 - z * z), ph = 2.399963 * k;
     near.push_back(Vec4f(Vec3f(Vec3d(rho * std::cos(ph), z, rho * std::sin(ph)) * 1.9), 1));
   }
+  EXPECT_EQ(sdfHairBox(set).hi.x, SdfHairBox::kInf);  // unbounded: every vertex tested
   SimState<float> mismatched = initialState<float>(near), reference = mismatched;
   r1 = r2 = 0;
   collideObstacles(set, one(near.size()), mismatched, &r1, &d1);
@@ -519,13 +530,15 @@ TEST(Collide, MeshSdfPushesAPointInsideASphereMeshToItsSurface) {
   EXPECT_EQ(r1, r2);
   EXPECT_EQ(std::memcmp(mismatched.pos.data(), reference.pos.data(), near.size() * sizeof(Vec4f)), 0);
   // A projective head (fourth column not (0,0,0,1)): an identity sdfToHair with m[3][3] = 0
-  // times hairToSdf = translation(5,0,0) is the identity in its first three columns, yet
-  // transformPoint, which ignores the fourth column, samples the field 5 units over; such a
-  // head keeps every vertex tested too (the ball sits at -5 in hair space here).
+  // times hairToSdf = translation(5,0,0) is the identity in its first three columns as 4x4
+  // matrices, yet transformPoint, which ignores the fourth column, samples the field 5 units
+  // over; the affine maps do not undo each other, so every vertex is tested (the ball sits
+  // at -5 in hair space here).
   Mat4 projective = Mat4::identity();
   projective.m[3][3] = 0;
   set.sdfToHair = other.sdfToHair = projective;
   set.hairToSdf = other.hairToSdf = Mat4::translation(5, 0, 0);
+  EXPECT_EQ(sdfHairBox(set).hi.x, SdfHairBox::kInf);
   for (Vec4f& v : near) v.x -= 5;
   SimState<float> proj = initialState<float>(near), projRef = proj;
   r1 = r2 = 0;

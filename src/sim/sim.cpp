@@ -512,6 +512,37 @@ double SdfField::sample(const Vec3d& p, Vec3d* grad) const {
   return v;
 }
 
+SdfHairBox sdfHairBox(const ObstacleSet& set) {
+  SdfHairBox b;  // unbounded
+  if (!set.sdf) return b;
+  Vec3d lo, hi;
+  set.sdf->interiorBounds(&lo, &hi);
+  if (lo.x > hi.x || lo.y > hi.y || lo.z > hi.z) {
+    std::swap(b.lo, b.hi);  // empty
+    return b;
+  }
+  for (int a = 0; a < 3; ++a)
+    if (!std::isfinite(lo[a]) || !std::isfinite(hi[a])) return b;
+  // The box is exact only where hairToSdf undoes sdfToHair as the affine maps that
+  // transformPoint applies (it ignores the fourth column, so the composition here does too;
+  // a head's LU inverse need not have that column exactly (0,0,0,1)): anything else (a
+  // singular head, a non-finite one) keeps every vertex tested, as before the box.
+  const Mat4 &S = set.sdfToHair, &H = set.hairToSdf;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 3; ++j) {
+      double round = (S.m[i][0] * H.m[0][j] + S.m[i][1] * H.m[1][j]) + S.m[i][2] * H.m[2][j];
+      if (i == 3) round += H.m[3][j];
+      if (!(std::abs(round - (i == j ? 1.0 : 0.0)) < 1e-9)) return b;
+    }
+  Bounds3d box;
+  for (int c = 0; c < 8; ++c)
+    box.grow(set.sdfToHair.transformPoint(Vec3d(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z)));
+  if (!isFinite(box.lo) || !isFinite(box.hi)) return b;
+  b.lo = box.lo;
+  b.hi = box.hi;
+  return b;
+}
+
 namespace {
 // The obstacle transform in Real, applied as the GPU applies mul(float4(p, 1), M): each
 // output is ((p.x m0j + p.y m1j) + p.z m2j) + m3j, in that order (rule N1).
@@ -555,47 +586,6 @@ std::vector<ObstacleT<Real>> convert(const ObstacleSet& set) {
   return r;
 }
 
-// The hair-space box around the SDF's interior: SdfField::interiorBounds mapped through
-// sdfToHair (the box of its 8 corners). A vertex outside it maps outside the interior's
-// index box (the field's one-voxel margin covers the transforms' rounding), where
-// mayBeInside is false, so its transform into the field and its sample are skipped without
-// changing a result. Unbounded when the field's box is.
-struct SdfHairBox {
-  static constexpr double kInf = std::numeric_limits<double>::infinity();
-  Vec3d lo{-kInf, -kInf, -kInf}, hi{kInf, kInf, kInf};
-  bool contains(const Vec3d& p) const {
-    return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
-  }
-};
-
-SdfHairBox sdfHairBox(const ObstacleSet& set) {
-  SdfHairBox b;  // unbounded
-  if (!set.sdf) return b;
-  Vec3d lo, hi;
-  set.sdf->interiorBounds(&lo, &hi);
-  if (lo.x > hi.x || lo.y > hi.y || lo.z > hi.z) {
-    std::swap(b.lo, b.hi);  // empty
-    return b;
-  }
-  for (int a = 0; a < 3; ++a)
-    if (!std::isfinite(lo[a]) || !std::isfinite(hi[a])) return b;
-  // The box is exact only where hairToSdf undoes sdfToHair as affine maps (transformPoint
-  // ignores the fourth column): anything else (a singular or projective head, a non-finite
-  // one) keeps every vertex tested, as before the box.
-  for (const Mat4* m : {&set.sdfToHair, &set.hairToSdf})
-    if (m->m[0][3] != 0 || m->m[1][3] != 0 || m->m[2][3] != 0 || m->m[3][3] != 1) return b;
-  const Mat4 round = set.sdfToHair * set.hairToSdf;
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 3; ++j)
-      if (!(std::abs(round.m[i][j] - (i == j ? 1.0 : 0.0)) < 1e-9)) return b;
-  Bounds3d box;
-  for (int c = 0; c < 8; ++c)
-    box.grow(set.sdfToHair.transformPoint(Vec3d(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z)));
-  if (!isFinite(box.lo) || !isFinite(box.hi)) return b;
-  b.lo = box.lo;
-  b.hi = box.hi;
-  return b;
-}
 
 // Strand-level cull: the obstacles whose bounding sphere (centre, radius^2, from
 // sphere(i)) meets the box [lo, hi], in order, into near[]. Returns their count, or 65
@@ -1102,7 +1092,9 @@ void measure(const std::vector<Real>& rest, const ObstacleSet* obs, const std::v
         const Vec3d seg = Vec3d(s.pos[i + 1].xyz()) - p;
         const double len = length(seg);
         unitAfter = len > 0 ? seg / len : Vec3d(0, 0, 0);  // normalize(seg)
-        unitAfterOk = len > 0;
+        // 1 to rounding only where len and its square are normal (always, from float
+        // positions; a double state can reach lengths whose square under- or overflows).
+        unitAfterOk = len > 0x1p-500 && len < 0x1p500;
         if (rest[i] > Real(0)) {
           double e = std::abs(len - double(rest[i])) / double(rest[i]);
           if (std::isfinite(e)) { pt.sumSq += e * e; pt.maxE = std::max(pt.maxE, e); }

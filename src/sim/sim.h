@@ -224,6 +224,20 @@ struct ObstacleSet {
   double pushSign = 1.0;                 // -1 only in the discrimination suite (an injected bug)
 };
 
+// The hair-space box around the SDF's interior: SdfField::interiorBounds mapped through
+// sdfToHair (the box of its 8 corners). A vertex outside it maps outside the interior's
+// index box (the field's one-voxel margin covers the transforms' rounding), where
+// mayBeInside is false, so its transform into the field and its sample are skipped without
+// changing a result. Unbounded when the field's box is.
+struct SdfHairBox {
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+  Vec3d lo{-kInf, -kInf, -kInf}, hi{kInf, kInf, kInf};
+  bool contains(const Vec3d& p) const {
+    return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
+  }
+};
+SdfHairBox sdfHairBox(const ObstacleSet& set);
+
 // Push every free vertex inside an implicit out to its surface: for a sphere, in object
 // space a point at radius r < 1 moves by (1 - r) along the radius, mapped back by the
 // linear part of the transform (the centre is pushed along +y and counted). Cylinders

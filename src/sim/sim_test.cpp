@@ -318,6 +318,31 @@ TEST(Measure, LargestBendErrorIsTheBitsOfEvaluatingEveryBend) {
   measure(rl, nullptr, off, s, &d, &rb, 1.0);
   EXPECT_EQ(std::memcmp(&d.maxAngleError, &all, sizeof(double)), 0);
   EXPECT_GT(all, 1.0);
+  // A double state can hold segments whose length squared overflows (1e160: the direction
+  // reads 0, atan2(0, 0) = 0) or is subnormal (1e-160: the direction is not of length 1):
+  // such bends are evaluated, not ordered by c. Here the bend at vertex 4, before the long
+  // segment, would have the smallest c (0), set the record with its error against the rest
+  // bend (atan 0.5 = 0.46) and hide the 45-degree bend at vertex 2 (c = 0.71, error 0.785).
+  std::vector<Vec4f> line{{0, 0, 0, 1}, {1, 0, 0, 1}, {2, 0, 0, 1}, {3, 0, 0, 1}, {4, 0, 0, 1}, {5, 0.5f, 0, 1}};
+  std::vector<uint32_t> offLine{0, 6};
+  const RestBends rbLine = restBends(line, offLine);
+  auto rlLine = restLengths<double>(line, offLine);
+  for (double far : {1e160, 1e-160}) {
+    SimState<double> e = initialState<double>(line);
+    e.pos[3] = Vec4d(3, 1, 0, 1);  // vertex 2 bends 45 degrees, vertex 3 not at all
+    e.pos[4] = Vec4d(4, 2, 0, 1);
+    e.pos[5] = Vec4d(4, 2 + far, 0, 1);
+    if (far < 1) e.pos[5] = Vec4d(4 + far, 2, 0, 1);  // 2 + 1e-160 would round to 2
+    double expect = 0;
+    for (uint32_t i = 1; i + 1 < 6; ++i) {
+      const Vec3d u = normalize(Vec3d(e.pos[i].xyz()) - Vec3d(e.pos[i - 1].xyz())),
+                  w = normalize(Vec3d(e.pos[i + 1].xyz()) - Vec3d(e.pos[i].xyz()));
+      expect = std::max(expect, std::abs(std::atan2(length(cross(u, w)), dot(u, w)) - rbLine.angle[i]));
+    }
+    measure(rlLine, nullptr, offLine, e, &d, &rbLine, 1.0);
+    EXPECT_EQ(std::memcmp(&d.maxAngleError, &expect, sizeof(double)), 0) << far << ": " << d.maxAngleError << " against " << expect;
+    EXPECT_NEAR(expect, 0.7853981633974483, 1e-15) << far;
+  }
 }
 
 TEST(Measure, ReportsLengthErrorPenetrationAndNonFinite) {
