@@ -586,7 +586,6 @@ std::vector<ObstacleT<Real>> convert(const ObstacleSet& set) {
   return r;
 }
 
-
 // Strand-level cull: the obstacles whose bounding sphere (centre, radius^2, from
 // sphere(i)) meets the box [lo, hi], in order, into near[]. Returns their count, or 65
 // when more than 64 do (then every obstacle is tested). A NaN or infinite distance counts
