@@ -151,6 +151,9 @@ inline bool distancePair(Vec4<Real>& P, Vec4<Real>& Q, Real restLen, bool approx
 }
 
 #if defined(__SSE2__)
+// Lane by lane a where m is set, else b.
+inline __m128 selectPs(__m128 m, __m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b)); }
+
 // The lanes set in a 4-bit movemask (x86-64's baseline has no popcnt instruction).
 inline uint32_t laneCount(int mask) {
   static constexpr uint8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
@@ -177,14 +180,13 @@ inline uint32_t distancePairs4(Vec4f* v, const float* rest) {
   const __m128 r = _mm_setr_ps(rest[0], rest[2], rest[4], rest[6]);
   const __m128 k = _mm_sub_ps(one, _mm_div_ps(r, _mm_max_ps(eps, len)));
   const __m128 ex = _mm_mul_ps(dx, k), ey = _mm_mul_ps(dy, k), ez = _mm_mul_ps(dz, k);
-  auto select = [](__m128 m, __m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b)); };
-  const __m128 cp = select(fq, half, one), cq = select(fp, half, one);  // both free: half each
-  px = select(fp, _mm_add_ps(px, _mm_mul_ps(ex, cp)), px);
-  py = select(fp, _mm_add_ps(py, _mm_mul_ps(ey, cp)), py);
-  pz = select(fp, _mm_add_ps(pz, _mm_mul_ps(ez, cp)), pz);
-  qx = select(fq, _mm_sub_ps(qx, _mm_mul_ps(ex, cq)), qx);
-  qy = select(fq, _mm_sub_ps(qy, _mm_mul_ps(ey, cq)), qy);
-  qz = select(fq, _mm_sub_ps(qz, _mm_mul_ps(ez, cq)), qz);
+  const __m128 cp = selectPs(fq, half, one), cq = selectPs(fp, half, one);  // both free: half each
+  px = selectPs(fp, _mm_add_ps(px, _mm_mul_ps(ex, cp)), px);
+  py = selectPs(fp, _mm_add_ps(py, _mm_mul_ps(ey, cp)), py);
+  pz = selectPs(fp, _mm_add_ps(pz, _mm_mul_ps(ez, cp)), pz);
+  qx = selectPs(fq, _mm_sub_ps(qx, _mm_mul_ps(ex, cq)), qx);
+  qy = selectPs(fq, _mm_sub_ps(qy, _mm_mul_ps(ey, cq)), qy);
+  qz = selectPs(fq, _mm_sub_ps(qz, _mm_mul_ps(ez, cq)), qz);
   _MM_TRANSPOSE4_PS(px, py, pz, pw);
   _MM_TRANSPOSE4_PS(qx, qy, qz, qw);
   _mm_storeu_ps(f, px); _mm_storeu_ps(f + 8, py); _mm_storeu_ps(f + 16, pz); _mm_storeu_ps(f + 24, pw);
@@ -661,7 +663,6 @@ void implicits4(Vec4f* v, const std::vector<ObstacleT<float>>& obs, bool cullOn,
   float* f = &v[0].x;
   __m128 px = _mm_loadu_ps(f), py = _mm_loadu_ps(f + 4), pz = _mm_loadu_ps(f + 8), pw = _mm_loadu_ps(f + 12);
   _MM_TRANSPOSE4_PS(px, py, pz, pw);
-  auto select = [](__m128 m, __m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b)); };
   auto set1 = [](float x) { return _mm_set1_ps(x); };
   const __m128 zero = _mm_setzero_ps(), one = set1(1.0f);
   const __m128 active = _mm_cmpge_ps(pw, zero);  // isFree
@@ -685,8 +686,8 @@ void implicits4(Vec4f* v, const std::vector<ObstacleT<float>>& obs, bool cullOn,
     __m128 cy = zero;
     if (o.kind == Obstacle::Kind::kCapsule) {
       const __m128 h = set1(o.halfLength), nh = set1(-o.halfLength);
-      cy = select(_mm_cmplt_ps(qy, nh), nh, qy);  // std::clamp(q.y, -h, h)
-      cy = select(_mm_cmplt_ps(h, cy), h, cy);
+      cy = selectPs(_mm_cmplt_ps(qy, nh), nh, qy);  // std::clamp(q.y, -h, h)
+      cy = selectPs(_mm_cmplt_ps(h, cy), h, cy);
     }
     const __m128 rx = _mm_sub_ps(qx, zero), ry = _mm_sub_ps(qy, cy), rz = _mm_sub_ps(qz, zero);
     const __m128 r2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(rx, rx), _mm_mul_ps(ry, ry)), _mm_mul_ps(rz, rz));
@@ -695,8 +696,8 @@ void implicits4(Vec4f* v, const std::vector<ObstacleT<float>>& obs, bool cullOn,
     if (!insideBits) continue;
     const __m128 r = _mm_sqrt_ps(r2);
     const __m128 positive = _mm_cmpgt_ps(r, zero);
-    const __m128 dx = select(positive, _mm_div_ps(rx, r), zero), dy = select(positive, _mm_div_ps(ry, r), one),
-                 dz = select(positive, _mm_div_ps(rz, r), zero);
+    const __m128 dx = selectPs(positive, _mm_div_ps(rx, r), zero), dy = selectPs(positive, _mm_div_ps(ry, r), one),
+                 dz = selectPs(positive, _mm_div_ps(rz, r), zero);
     const __m128 depth = _mm_sub_ps(one, r);
     const __m128 mx = _mm_mul_ps(dx, depth), my = _mm_mul_ps(dy, depth), mz = _mm_mul_ps(dz, depth);
     const auto& H = o.toHair.m;
@@ -704,15 +705,15 @@ void implicits4(Vec4f* v, const std::vector<ObstacleT<float>>& obs, bool cullOn,
       return _mm_mul_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(mx, set1(H[0][j])), _mm_mul_ps(my, set1(H[1][j]))), _mm_mul_ps(mz, set1(H[2][j]))),
                         set1(pushSign));
     };
-    px = select(inside, _mm_add_ps(px, vec(0)), px);
-    py = select(inside, _mm_add_ps(py, vec(1)), py);
-    pz = select(inside, _mm_add_ps(pz, vec(2)), pz);
+    px = selectPs(inside, _mm_add_ps(px, vec(0)), px);
+    py = selectPs(inside, _mm_add_ps(py, vec(1)), py);
+    pz = selectPs(inside, _mm_add_ps(pz, vec(2)), pz);
     *nres += laneCount(insideBits);
     *ndeg += laneCount(_mm_movemask_ps(_mm_andnot_ps(positive, inside)));
     // A pushed lane stays culled only while inside the box.
     const __m128 inBox = _mm_and_ps(_mm_and_ps(_mm_and_ps(_mm_cmpge_ps(px, blx), _mm_cmple_ps(px, bhx)), _mm_and_ps(_mm_cmpge_ps(py, bly), _mm_cmple_ps(py, bhy))),
                                     _mm_and_ps(_mm_cmpge_ps(pz, blz), _mm_cmple_ps(pz, bhz)));
-    culled = select(inside, _mm_and_ps(culled, inBox), culled);
+    culled = selectPs(inside, _mm_and_ps(culled, inBox), culled);
   }
   _MM_TRANSPOSE4_PS(px, py, pz, pw);
   _mm_storeu_ps(f, px); _mm_storeu_ps(f + 4, py); _mm_storeu_ps(f + 8, pz); _mm_storeu_ps(f + 12, pw);
@@ -789,12 +790,13 @@ void collideStrand(size_t st, const std::vector<ObstacleT<Real>>& obs, const Obs
         for (uint32_t k = 0; k < nNear && nNear <= 64; ++k) nearMask |= uint64_t(1) << near[k];
         for (; i + 4 <= off[st + 1]; i += 4) {
           implicits4(&s.pos[i], obs, nNear <= 64, nearMask, float(set.pushSign), lo, hi, &nres, &ndeg);
-          for (uint32_t k = i; k < i + 4; ++k) {
-            if (!isFree(float(s.pos[k].w)) || !set.sdf) continue;
-            Vec3<Real> p = s.pos[k].xyz();
-            meshSdf(p);
-            s.pos[k].setXyz(p);
-          }
+          if (set.sdf)
+            for (uint32_t k = i; k < i + 4; ++k) {
+              if (!isFree(float(s.pos[k].w))) continue;
+              Vec3<Real> p = s.pos[k].xyz();
+              meshSdf(p);
+              s.pos[k].setXyz(p);
+            }
         }
       }
     }

@@ -630,9 +630,7 @@ void analyseStudy(StudyResult& res, const std::vector<Buffer>& levels, const Buf
       for (size_t i = 0; i + 1 < n; ++i)
         if (!P[i].belowFloor && !P[i + 1].belowFloor) res.reductions.push_back(P[i].rms / P[i + 1].rms);
     }
-    // The price of accuracy: against the reference, or against Richardson's estimates where
-    // the reference is less than 16x finer than the finest level (its own error then biases
-    // the finest levels' errors low).
+    // The price of accuracy, on the errors costOnEstimates chooses.
     const bool estimates = costOnEstimates(res);
     std::vector<double> ts, es;
     for (auto& p : P)
